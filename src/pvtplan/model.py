@@ -1,0 +1,423 @@
+"""Plain data of pvtplan: limits, boxes, trajectories, robots, scenarios, plans.
+
+Everything here is a frozen dataclass; nothing here plans, prints or reads files.
+Units: metres, seconds, m/s, m/s^2; sigma in m/sqrt(s).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InvalidInput
+
+Interval = tuple[float, float]
+Point = tuple[float, float]
+Cover = Literal["paper", "safe", "tight"]
+ZoneModel = Literal["geometric", "paper"]
+Status = Literal["solved", "infeasible", "limit"]
+
+COVERS: tuple[str, ...] = ("paper", "safe", "tight")
+ZONE_MODELS: tuple[str, ...] = ("geometric", "paper")
+
+
+def _finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise InvalidInput(f"{name} must be finite, got {value}")
+    return value
+
+
+def as_interval(name: str, value: float | Sequence[float]) -> Interval:
+    """A number ``v`` becomes ``(v, v)``; a pair must satisfy lo <= hi."""
+    if isinstance(value, (int, float)):
+        v = _finite(name, value)
+        return (v, v)
+    items = list(value)
+    if len(items) != 2:
+        raise InvalidInput(f"{name} must be a number or a [lo, hi] pair, got {value!r}")
+    lo, hi = _finite(name, items[0]), _finite(name, items[1])
+    if lo > hi:
+        raise InvalidInput(f"{name} must have lo <= hi, got [{lo}, {hi}]")
+    return (lo, hi)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Velocity and acceleration bounds along the path.
+
+    v_min: lowest speed, m/s, >= 0 (robots never reverse; 0 lets them wait).
+    v_max: highest speed, m/s, > v_min.
+    a_min: strongest braking, m/s^2, < 0.
+    a_max: strongest acceleration, m/s^2, > 0.
+    """
+
+    v_min: float = 0.0
+    v_max: float = 3.0
+    a_min: float = -3.0
+    a_max: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("v_min", "v_max", "a_min", "a_max"):
+            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        if self.v_min < 0:
+            raise InvalidInput(f"v_min must be >= 0, got {self.v_min}")
+        if not self.v_max > self.v_min:
+            raise InvalidInput(f"v_max must be > v_min ({self.v_min}), got {self.v_max}")
+        if not self.a_min < 0:
+            raise InvalidInput(f"a_min must be < 0, got {self.a_min}")
+        if not self.a_max > 0:
+            raise InvalidInput(f"a_max must be > 0, got {self.a_max}")
+
+
+@dataclass(frozen=True)
+class Box:
+    """An open box (t_lo, t_hi) x (p_lo, p_hi) in one robot's path-time plane.
+
+    A trajectory avoids it by passing before (p(t_lo) >= p_hi) or after
+    (p(t_hi) <= p_lo); touching its boundary is allowed.
+    ``kind`` and ``source`` say where it came from (for plots and reports).
+    """
+
+    t_lo: float
+    t_hi: float
+    p_lo: float
+    p_hi: float
+    kind: str = "obstacle"
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("t_lo", "t_hi", "p_lo", "p_hi"):
+            value = float(getattr(self, name))
+            if math.isnan(value):
+                raise InvalidInput(f"box {name} must not be NaN")
+            object.__setattr__(self, name, value)
+        if self.t_lo > self.t_hi:
+            raise InvalidInput(f"box t_lo must be <= t_hi, got ({self.t_lo}, {self.t_hi})")
+        if self.p_lo > self.p_hi:
+            raise InvalidInput(f"box p_lo must be <= p_hi, got ({self.p_lo}, {self.p_hi})")
+
+    @property
+    def empty(self) -> bool:
+        return self.t_lo >= self.t_hi or self.p_lo >= self.p_hi
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A piece of constant acceleration: from time t at position p with speed v,
+    accelerate at a for dt seconds."""
+
+    t: float
+    p: float
+    v: float
+    a: float
+    dt: float
+
+    @property
+    def t_end(self) -> float:
+        return self.t + self.dt
+
+    @property
+    def p_end(self) -> float:
+        return self.p + self.v * self.dt + 0.5 * self.a * self.dt * self.dt
+
+    @property
+    def v_end(self) -> float:
+        return self.v + self.a * self.dt
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Position along the path over time, as contiguous constant-acceleration segments.
+
+    Before its start the robot is taken to come in at its start speed (or to
+    wait at p = 0 when that speed is 0); after its arrival it keeps moving past
+    the goal at its arrival speed (or stays at the goal when that speed is 0).
+    """
+
+    segments: tuple[Segment, ...]
+
+    def __post_init__(self) -> None:
+        if not self.segments:
+            raise InvalidInput("a trajectory needs at least one segment")
+        object.__setattr__(self, "segments", tuple(self.segments))
+        segs = self.segments
+        object.__setattr__(self, "_t0", np.array([s.t for s in segs], dtype=float))
+        object.__setattr__(self, "_p0", np.array([s.p for s in segs], dtype=float))
+        object.__setattr__(self, "_v0", np.array([s.v for s in segs], dtype=float))
+        object.__setattr__(self, "_a", np.array([s.a for s in segs], dtype=float))
+
+    @property
+    def t_start(self) -> float:
+        return self.segments[0].t
+
+    @property
+    def arrival_time(self) -> float:
+        return self.segments[-1].t_end
+
+    @property
+    def duration(self) -> float:
+        return self.arrival_time - self.t_start
+
+    @property
+    def path_length(self) -> float:
+        return self.segments[-1].p_end
+
+    @property
+    def v_start(self) -> float:
+        return self.segments[0].v
+
+    @property
+    def v_arrival(self) -> float:
+        return self.segments[-1].v_end
+
+    def at(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Position, velocity and acceleration at time(s) t (vectorised)."""
+        tt = np.asarray(t, dtype=float)
+        t0: NDArray[np.float64] = self._t0  # type: ignore[attr-defined]
+        idx = np.clip(np.searchsorted(t0, tt, side="right") - 1, 0, len(t0) - 1)
+        dt = tt - t0[idx]
+        v0 = self._v0[idx]  # type: ignore[attr-defined]
+        a = self._a[idx]  # type: ignore[attr-defined]
+        p = self._p0[idx] + v0 * dt + 0.5 * a * dt * dt  # type: ignore[attr-defined]
+        v = v0 + a * dt
+        before = tt < self.t_start
+        after = tt > self.arrival_time
+        if np.any(before):
+            v_s = self.v_start
+            p = np.where(before, v_s * (tt - self.t_start), p)
+            v = np.where(before, v_s, v)
+            a = np.where(before, 0.0, a)
+        if np.any(after):
+            v_e = self.v_arrival
+            p = np.where(after, self.path_length + v_e * (tt - self.arrival_time), p)
+            v = np.where(after, v_e, v)
+            a = np.where(after, 0.0, a)
+        return p, v, a
+
+    def position(self, t: ArrayLike) -> NDArray[np.float64]:
+        return self.at(t)[0]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "t_start": self.t_start,
+            "arrival_time": self.arrival_time,
+            "path_length": self.path_length,
+            "segments": [
+                {"t": s.t, "p": s.p, "v": s.v, "a": s.a, "dt": s.dt} for s in self.segments
+            ],
+        }
+
+
+@dataclass(frozen=True)
+class Robot:
+    """One robot and its fixed path.
+
+    id: unique name.
+    path: polyline in metres, start to goal (at least 2 points, positive length).
+    length: footprint along the path, m (default 2).
+    width: footprint across the path, m (default 1).
+    limits: speed and acceleration bounds.
+    v_start: start speed, m/s, or an interval when the entry speed is free.
+    v_goal: goal speed interval, or None for any speed in [v_min, v_max].
+    sigma: motion noise, m/sqrt(s): the drift after s seconds is N(0, sigma^2 s).
+    t_start: start time, s.
+    """
+
+    id: str
+    path: tuple[Point, ...]
+    length: float = 2.0
+    width: float = 1.0
+    limits: Limits = field(default_factory=Limits)
+    v_start: Interval = (0.0, 0.0)
+    v_goal: Interval | None = None
+    sigma: float = 0.0
+    t_start: float = 0.0
+
+    def __post_init__(self) -> None:
+        pts = tuple((float(x), float(y)) for x, y in self.path)
+        object.__setattr__(self, "path", pts)
+        who = f"robot {self.id!r}"
+        if len(pts) < 2:
+            raise InvalidInput(f"{who}: path needs at least 2 points, got {len(pts)}")
+        if any(not (math.isfinite(x) and math.isfinite(y)) for x, y in pts):
+            raise InvalidInput(f"{who}: path points must be finite")
+        if self.path_length <= 0:
+            raise InvalidInput(f"{who}: path must have positive length")
+        object.__setattr__(self, "v_start", as_interval(f"{who}: v_start", self.v_start))
+        if self.v_goal is not None:
+            object.__setattr__(self, "v_goal", as_interval(f"{who}: v_goal", self.v_goal))
+        for name in ("length", "width"):
+            if not _finite(f"{who}: {name}", getattr(self, name)) > 0:
+                raise InvalidInput(f"{who}: {name} must be > 0, got {getattr(self, name)}")
+        if not _finite(f"{who}: sigma", self.sigma) >= 0:
+            raise InvalidInput(f"{who}: sigma must be >= 0, got {self.sigma}")
+        _finite(f"{who}: t_start", self.t_start)
+        lim = self.limits
+        lo, hi = self.v_start
+        if lo < lim.v_min or hi > lim.v_max:
+            raise InvalidInput(
+                f"{who}: v_start must lie in [v_min, v_max] = [{lim.v_min}, {lim.v_max}], got {self.v_start}"
+            )
+        if self.v_goal is not None:
+            glo, ghi = self.v_goal
+            if ghi < lim.v_min or glo > lim.v_max:
+                raise InvalidInput(
+                    f"{who}: v_goal {self.v_goal} does not meet [v_min, v_max] = [{lim.v_min}, {lim.v_max}]"
+                )
+
+    @property
+    def path_length(self) -> float:
+        pts = np.asarray(self.path)
+        return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+
+    @property
+    def start(self) -> Point:
+        return self.path[0]
+
+    @property
+    def goal(self) -> Point:
+        return self.path[-1]
+
+    @property
+    def start_goal_distance(self) -> float:
+        (x0, y0), (x1, y1) = self.start, self.goal
+        return math.hypot(x1 - x0, y1 - y0)
+
+
+@dataclass(frozen=True)
+class KnownObstacle:
+    """A known moving obstacle in one robot's path-time plane:
+    it occupies path positions p = (lo, hi) during times t = (lo, hi)."""
+
+    robot: str
+    p: Interval
+    t: Interval
+
+    def box(self) -> Box:
+        return Box(self.t[0], self.t[1], self.p[0], self.p[1], kind="obstacle", source=self.robot)
+
+
+@dataclass(frozen=True)
+class Safety:
+    """p_eps: bound on the per-instant conflict probability, in (0, 1).
+    cover: how probabilistic regions become boxes (paper | safe | tight).
+    zones: how conflict zones come from geometry (geometric | paper)."""
+
+    p_eps: float = 0.01
+    cover: Cover = "safe"
+    zones: ZoneModel = "geometric"
+
+    def __post_init__(self) -> None:
+        if not (0.0 < float(self.p_eps) < 1.0):
+            raise InvalidInput(f"safety.p_eps must be in (0, 1), got {self.p_eps}")
+        if self.cover not in COVERS:
+            raise InvalidInput(f"safety.cover must be one of {COVERS}, got {self.cover!r}")
+        if self.zones not in ZONE_MODELS:
+            raise InvalidInput(f"safety.zones must be one of {ZONE_MODELS}, got {self.zones!r}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A fleet, its known obstacles, its safety settings and an optional horizon (s)."""
+
+    robots: tuple[Robot, ...]
+    obstacles: tuple[KnownObstacle, ...] = ()
+    safety: Safety = field(default_factory=Safety)
+    horizon: float | None = None
+    name: str = "scenario"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "robots", tuple(self.robots))
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        if not self.robots:
+            raise InvalidInput("a scenario needs at least one robot")
+        seen: set[str] = set()
+        for r in self.robots:
+            if r.id in seen:
+                raise InvalidInput(f"duplicate robot id {r.id!r}")
+            seen.add(r.id)
+        for k, ob in enumerate(self.obstacles):
+            if ob.robot not in seen:
+                raise InvalidInput(f"obstacles[{k}]: names unknown robot {ob.robot!r}")
+        if self.horizon is not None and not (_finite("horizon", self.horizon) > 0):
+            raise InvalidInput(f"horizon must be > 0, got {self.horizon}")
+
+    def robot(self, rid: str) -> Robot:
+        for r in self.robots:
+            if r.id == rid:
+                return r
+        raise KeyError(rid)
+
+    @property
+    def ids(self) -> tuple[str, ...]:
+        return tuple(r.id for r in self.robots)
+
+    def obstacles_of(self, rid: str) -> tuple[KnownObstacle, ...]:
+        return tuple(o for o in self.obstacles if o.robot == rid)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The result of planning a scenario.
+
+    status: solved | infeasible | limit; reason says why when not solved.
+    trajectories: robot id -> Trajectory (empty unless solved).
+    stats: search statistics (nodes expanded, low-level calls, conflicts, phase times).
+    """
+
+    scenario: str
+    method: str
+    status: Status
+    trajectories: dict[str, Trajectory] = field(default_factory=dict)
+    reason: str = ""
+    compute_time_s: float = 0.0
+    stats: dict[str, Any] = field(default_factory=dict)
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"
+
+    @property
+    def makespan(self) -> float | None:
+        if not self.trajectories:
+            return None
+        return max(tr.arrival_time for tr in self.trajectories.values())
+
+    @property
+    def sum_of_arrival_times(self) -> float | None:
+        if not self.trajectories:
+            return None
+        return float(sum(tr.arrival_time for tr in self.trajectories.values()))
+
+
+@dataclass(frozen=True)
+class ConflictZone:
+    """Where robots a and b can touch: a is in conflict with b only while a's
+    position lies in zone_a and b's lies in zone_b (closed intervals of arc
+    length on each path). ``where`` is a representative point (m), for plots."""
+
+    a: str
+    b: str
+    zone_a: Interval
+    zone_b: Interval
+    where: Point = (0.0, 0.0)
+
+    def zone_of(self, rid: str) -> Interval:
+        if rid == self.a:
+            return self.zone_a
+        if rid == self.b:
+            return self.zone_b
+        raise KeyError(rid)
+
+    def other(self, rid: str) -> str:
+        if rid == self.a:
+            return self.b
+        if rid == self.b:
+            return self.a
+        raise KeyError(rid)
