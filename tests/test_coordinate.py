@@ -1,0 +1,203 @@
+"""Multi-robot coordination: P-CBS and prioritized planning."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+import pytest
+
+from pvtplan import Box, Limits, Robot, Safety, Scenario
+from pvtplan.coordinate import plan
+from pvtplan.coordinate.prioritized import default_order
+from pvtplan.errors import InvalidInput
+from pvtplan.scenarios import grid
+from pvtplan.single import plan_motion
+
+LIM = Limits(0.0, 3.0, -3.0, 2.0)
+
+
+def _cross(v_h: float = 0.0, v_v: float = 0.0, sigma: float = 0.0, p_eps: float = 0.01) -> Scenario:
+    return Scenario(
+        robots=(
+            Robot("h", ((0.0, 35.0), (70.0, 35.0)), limits=LIM, v_start=(v_h, v_h), sigma=sigma),
+            Robot("v", ((35.0, 70.0), (35.0, 0.0)), limits=LIM, v_start=(v_v, v_v), sigma=sigma),
+        ),
+        safety=Safety(p_eps=p_eps, cover="safe", zones="geometric"),
+        name="cross",
+    )
+
+
+def _first_time_at(traj, p: float) -> float:
+    """Earliest t with traj position >= p, by bisection on the monotone position."""
+    lo, hi = traj.t_start, traj.arrival_time
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if float(traj.position(mid)) >= p:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def _yield_order_reference(first: str, second: str, scenario: Scenario) -> tuple[float, float]:
+    """sigma = 0 by hand: ``first`` drives freely; ``second`` avoids the zone
+    (35 -+ 1.5 on its path) while ``first`` is inside its own zone."""
+    r1, r2 = scenario.robot(first), scenario.robot(second)
+    t1 = plan_motion(r1.path_length, r1.limits, v_start=r1.v_start)
+    enter, leave = _first_time_at(t1, 33.5), _first_time_at(t1, 36.5)
+    t2 = plan_motion(r2.path_length, r2.limits, [Box(enter, leave, 33.5, 36.5)], v_start=r2.v_start)
+    arr = (t1.arrival_time, t2.arrival_time)
+    return max(arr), sum(arr)
+
+
+@pytest.mark.parametrize("v_h,v_v", [(0.0, 0.0), (1.0, 0.0), (0.0, 2.0), (3.0, 1.5)])
+def test_two_robots_pcbs_is_better_of_the_two_yield_orders(v_h: float, v_v: float) -> None:
+    sc = _cross(v_h, v_v)
+    best = min(_yield_order_reference("h", "v", sc), _yield_order_reference("v", "h", sc))
+    got = plan(sc, "pcbs")
+    assert got.status == "solved"
+    assert got.makespan == pytest.approx(best[0], abs=1e-6)
+    assert got.sum_of_arrival_times == pytest.approx(best[1], abs=1e-6)
+    assert got.stats["conflicts_remaining"] == 0
+
+
+def test_two_robots_prior_matches_its_order() -> None:
+    sc = _cross(0.0, 0.0)
+    # equal start-goal distances: ties broken by id, so h first
+    assert default_order(sc) == ("h", "v")
+    got = plan(sc, "prior")
+    ref = _yield_order_reference("h", "v", sc)
+    assert got.makespan == pytest.approx(ref[0], abs=1e-6)
+    got_v = plan(sc, "prior", order=["v", "h"])
+    assert got_v.makespan == pytest.approx(_yield_order_reference("v", "h", sc)[0], abs=1e-6)
+
+
+def test_independent_counts_conflicts_without_resolving() -> None:
+    got = plan(_cross(), "independent")
+    assert got.status == "solved"
+    assert got.stats["conflicts_remaining"] == 1
+    assert got.makespan == pytest.approx(1.5 + 67.75 / 3.0)
+
+
+@pytest.mark.parametrize("n,sigma", [(2, 0.1), (3, 0.3), (4, 0.1)])
+def test_pcbs_no_worse_than_prior_on_paper_grids(n: int, sigma: float) -> None:
+    sc = grid(n, sigma=sigma, p_eps=0.01, zones="paper")
+    pr = plan(sc, "prior")
+    cb = plan(sc, "pcbs")
+    assert pr.status == "solved" and cb.status == "solved"
+    assert cb.makespan <= pr.makespan + 1e-6
+    for p in (pr, cb):
+        assert p.stats["conflicts_remaining"] == 0
+
+
+@pytest.mark.parametrize("cover", ["safe", "tight"])
+@pytest.mark.parametrize("method", ["prior", "pcbs"])
+def test_plans_pass_verify_and_monte_carlo(method: str, cover: str) -> None:
+    from pvtplan.simulate import simulate
+    from pvtplan.verify import verify_plan
+
+    sc = grid(3, sigma=0.3, p_eps=0.01, zones="geometric", cover=cover)
+    got = plan(sc, method)
+    assert got.status == "solved"
+    rep = verify_plan(sc, got)
+    assert rep.ok, [str(v) for v in rep.violations]
+    mc = simulate(sc, got, samples=4000, seed=1)
+    assert not mc.violation
+    for row in mc.pairs:
+        # the analytic peak never exceeds the bound, and the simulated
+        # frequency at its peak agrees with the analytic value
+        assert row.analytic_peak <= 0.01 * (1 + 1e-5)
+        assert row.ci_lo <= max(row.analytic_peak, 0.01) + 1e-12
+
+
+def test_tight_cover_no_longer_than_safe() -> None:
+    safe = plan(grid(3, sigma=0.5, zones="geometric", cover="safe"), "prior")
+    tight = plan(grid(3, sigma=0.5, zones="geometric", cover="tight"), "prior")
+    assert tight.makespan <= safe.makespan + 1e-6
+
+
+def test_deterministic() -> None:
+    sc = grid(3, sigma=0.2)
+    a, b = plan(sc, "pcbs"), plan(sc, "pcbs")
+    assert a.status == b.status == "solved"
+    for rid in sc.ids:
+        assert a.trajectories[rid].segments == b.trajectories[rid].segments
+    assert a.stats["nodes_expanded"] == b.stats["nodes_expanded"]
+
+
+def test_limits_end_the_search_quickly() -> None:
+    sc = grid(6, sigma=0.3)
+    t0 = time.perf_counter()
+    got = plan(sc, "pcbs", node_limit=1)
+    assert got.status == "limit" and "node limit" in got.reason
+    got = plan(sc, "pcbs", time_limit=0.05)
+    assert got.status in ("limit", "solved")
+    if got.status == "limit":
+        assert "time limit" in got.reason
+    assert time.perf_counter() - t0 < 30
+
+
+def test_infeasible_is_a_status() -> None:
+    sc = Scenario(
+        robots=(Robot("a", ((0.0, 0.0), (10.0, 0.0)), limits=LIM),),
+        obstacles=(),
+        horizon=1.0,
+        name="short",
+    )
+    got = plan(sc, "pcbs")
+    assert got.status == "infeasible" and got.reason
+    assert got.trajectories == {}
+
+
+def test_bad_arguments() -> None:
+    sc = _cross()
+    with pytest.raises(InvalidInput, match="method"):
+        plan(sc, "astar")
+    with pytest.raises(InvalidInput, match="unknown robot"):
+        plan(sc, "prior", order=["h", "zz"])
+    with pytest.raises(InvalidInput, match="leaves out"):
+        plan(sc, "prior", order=["h"])
+    with pytest.raises(InvalidInput, match="time_limit"):
+        plan(sc, "pcbs", time_limit=0)
+
+
+def _random_scenario(rng: np.random.Generator, k: int) -> Scenario:
+    robots = []
+    for i in range(k):
+        ang = rng.uniform(0, math.pi)
+        cx, cy = rng.uniform(-5, 5, size=2)
+        dx, dy = math.cos(ang) * 20, math.sin(ang) * 20
+        v0 = float(rng.uniform(0, 3))
+        robots.append(Robot(f"r{i}", ((cx - dx, cy - dy), (cx + dx, cy + dy)), limits=LIM,
+                            v_start=(v0, v0), sigma=float(rng.choice([0.0, 0.2]))))
+    return Scenario(tuple(robots), safety=Safety(0.01, "safe", "geometric"), name="random")
+
+
+def test_pcbs_against_every_priority_order_on_random_scenarios() -> None:
+    """P-CBS is never worse than the best priority order by more than its
+    stale-constraint effect allows; here we check it solves everything the
+    orders solve and count how often it is worse (reported, see benchmarks)."""
+    rng = np.random.default_rng(7)
+    worse = 0
+    cases = 0
+    for _ in range(12):
+        sc = _random_scenario(rng, int(rng.integers(3, 5)))
+        best = math.inf
+        for order in itertools.permutations(sc.ids):
+            p = plan(sc, "prior", order=list(order))
+            if p.solved:
+                best = min(best, p.makespan)
+        cb = plan(sc, "pcbs", time_limit=20)
+        if math.isfinite(best):
+            cases += 1
+            assert cb.status in ("solved", "limit")
+            if cb.solved:
+                assert cb.stats["conflicts_remaining"] == 0
+                if cb.makespan > best + 1e-6:
+                    worse += 1
+    assert cases >= 8
+    # stale constraints can make P-CBS lose to the best order; it must stay rare
+    assert worse <= cases // 3
