@@ -1,0 +1,407 @@
+"""Tests of geometry.py: polylines, swept areas and conflict zones.
+
+Hand-computed cases first, then a seeded brute-force sweep of the key safety
+property: two robots whose footprints overlap are both inside the zones of
+one piece.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+import shapely
+
+from pvtplan.errors import InvalidInput
+from pvtplan.geometry import (
+    arc_lengths,
+    centreline_crossings,
+    conflict_zones,
+    footprint,
+    path_length,
+    point_at,
+    points_at,
+    scenario_zones,
+    swept_area,
+    tangent_at,
+)
+from pvtplan.model import Robot, Scenario
+from pvtplan.scenarios import crossing, grid
+
+TOL = 1e-9
+
+
+def crossing_half_width(theta: float, l_a: float, w_a: float, w_b: float) -> float:
+    """Zone half-width on a's path for straight lanes crossing at theta.
+
+    The two bands overlap in a parallelogram bounded by a's edges v = +-w_a/2
+    and b's edges -u sin(theta) + v cos(theta) = +-w_b/2 (a's frame); its
+    corner furthest along a is u = (w_a/2 |cos(theta)| + w_b/2) / sin(theta),
+    and a's footprint reaches it from l_a/2 further.
+    """
+    return (w_b / 2) / math.sin(theta) + (w_a / 2) / abs(math.tan(theta)) + l_a / 2
+
+
+def angled(theta_deg: float, la: float = 2.0, wa: float = 1.0, lb: float = 2.0, wb: float = 1.0) -> tuple[Robot, Robot]:
+    """a along y = 0 from x = 0 to 70 (crossing at s_a = 30); b through (30, 0) at
+    theta, crossing at s_b = 40."""
+    t = math.radians(theta_deg)
+    d = (math.cos(t), math.sin(t))
+    b_path = ((30 - 40 * d[0], -40 * d[1]), (30 + 30 * d[0], 30 * d[1]))
+    return (
+        Robot("a", ((0, 0), (70, 0)), length=la, width=wa),
+        Robot("b", b_path, length=lb, width=wb),
+    )
+
+
+# --------------------------------------------------------------------------
+# Polylines
+
+
+def test_polyline_arc_length() -> None:
+    path = ((0, 0), (3, 4), (3, 4), (3, 10))
+    assert path_length(path) == pytest.approx(11.0)
+    assert list(arc_lengths(path)) == pytest.approx([0.0, 5.0, 11.0])
+    assert point_at(path, 2.5) == pytest.approx((1.5, 2.0))
+    assert point_at(path, 8.0) == pytest.approx((3.0, 7.0))
+    assert tangent_at(path, 2.5) == pytest.approx((0.6, 0.8))
+    assert tangent_at(path, 5.0) == pytest.approx((0.0, 1.0))  # a vertex takes the outgoing segment
+    assert tangent_at(path, 11.0) == pytest.approx((0.0, 1.0))
+    # Outside [0, L] the end segments extend straight.
+    assert point_at(path, -5.0) == pytest.approx((-3.0, -4.0))
+    assert point_at(path, 12.0) == pytest.approx((3.0, 11.0))
+    pts = points_at(path, [[0.0, 5.0], [11.0, 2.5]])
+    assert pts.shape == (2, 2, 2)
+    assert pts[1, 1] == pytest.approx([1.5, 2.0])
+
+
+def test_degenerate_path_rejected() -> None:
+    with pytest.raises(InvalidInput):
+        path_length(((1, 1), (1, 1)))
+
+
+def test_footprint_and_swept_area_of_a_straight_path() -> None:
+    r = Robot("r", ((0, 0), (10, 0)), length=2.0, width=1.0)
+    f = footprint(r, 3.0)
+    assert f.bounds == pytest.approx((2.0, -0.5, 4.0, 0.5))
+    area = swept_area(r)
+    assert area.bounds == pytest.approx((-1.0, -0.5, 11.0, 0.5))
+    assert area.area == pytest.approx(12.0)
+
+
+def test_swept_area_contains_turning_footprints() -> None:
+    r = Robot("r", ((0, 0), (10, 0), (10, 10)), length=2.0, width=1.0)
+    area = swept_area(r)
+    for heading in np.linspace(0.0, math.pi / 2, 19):
+        assert area.contains(footprint(r, 10.0, heading=float(heading)))
+    for p in np.linspace(0.0, 20.0, 41):
+        assert area.buffer(1e-9).contains(footprint(r, float(p)))
+
+
+# --------------------------------------------------------------------------
+# Hand-computed zones
+
+
+def test_perpendicular_zone_is_1_5_around_the_crossing() -> None:
+    a, b = angled(90.0)
+    (z,) = conflict_zones(a, b)
+    assert (z.a, z.b) == ("a", "b")
+    assert z.zone_a == pytest.approx((28.5, 31.5), abs=TOL)
+    assert z.zone_b == pytest.approx((38.5, 41.5), abs=TOL)
+    assert z.where == pytest.approx((30.0, 0.0), abs=1e-6)
+
+
+@pytest.mark.parametrize("theta_deg", [90.0, 60.0, 45.0, 20.0, 135.0, 160.0])
+def test_angled_zone_matches_parallelogram_formula(theta_deg: float) -> None:
+    theta = math.radians(theta_deg)
+    a, b = angled(theta_deg)
+    (z,) = conflict_zones(a, b)
+    h = crossing_half_width(theta, 2.0, 1.0, 1.0)
+    assert z.zone_a == pytest.approx((30 - h, 30 + h), abs=TOL)
+    assert z.zone_b == pytest.approx((40 - h, 40 + h), abs=TOL)
+
+
+def test_formula_values_at_45_and_20_degrees() -> None:
+    # 45 deg: 0.5 * sqrt(2) + 0.5 + 1; 20 deg: 0.5/sin 20 + 0.5/tan 20 + 1.
+    assert crossing_half_width(math.radians(45), 2, 1, 1) == pytest.approx(2.2071067811865475)
+    assert crossing_half_width(math.radians(20), 2, 1, 1) == pytest.approx(3.8356409098088546)
+    (z,) = conflict_zones(*angled(45.0))
+    assert z.zone_a[1] - 30 == pytest.approx(2.2071067811865475, abs=TOL)
+    (z,) = conflict_zones(*angled(20.0))
+    assert z.zone_a[1] - 30 == pytest.approx(3.8356409098088546, abs=TOL)
+
+
+@pytest.mark.parametrize("theta_deg", [90.0, 20.0])
+def test_unequal_robots(theta_deg: float) -> None:
+    theta = math.radians(theta_deg)
+    a, b = angled(theta_deg, la=2.0, wa=1.0, lb=3.0, wb=0.6)
+    (z,) = conflict_zones(a, b)
+    ha = crossing_half_width(theta, 2.0, 1.0, 0.6)
+    hb = crossing_half_width(theta, 3.0, 0.6, 1.0)
+    assert z.zone_a == pytest.approx((30 - ha, 30 + ha), abs=TOL)
+    assert z.zone_b == pytest.approx((40 - hb, 40 + hb), abs=TOL)
+    if theta_deg == 90.0:
+        assert ha == pytest.approx(1.3) and hb == pytest.approx(2.0)
+
+
+def test_zone_order_is_a_then_b() -> None:
+    a, b = angled(90.0)
+    (z,) = conflict_zones(b, a)
+    assert (z.a, z.b) == ("b", "a")
+    assert z.zone_a == pytest.approx((38.5, 41.5), abs=TOL)
+    assert z.zone_of("a") == pytest.approx((28.5, 31.5), abs=TOL)
+
+
+def test_paper_model_half_width_2_5() -> None:
+    for theta_deg in (90.0, 45.0, 20.0):
+        (z,) = conflict_zones(*angled(theta_deg), model="paper")
+        assert z.zone_a == pytest.approx((27.5, 32.5), abs=TOL)
+        assert z.zone_b == pytest.approx((37.5, 42.5), abs=TOL)
+        assert z.where == pytest.approx((30.0, 0.0), abs=1e-9)
+    # own length + the other's width / 2
+    (z,) = conflict_zones(*angled(90.0, lb=3.0, wb=0.6), model="paper")
+    assert z.zone_a == pytest.approx((30 - 2.3, 30 + 2.3), abs=TOL)
+    assert z.zone_b == pytest.approx((40 - 3.5, 40 + 3.5), abs=TOL)
+
+
+def test_shared_stretch_gives_one_long_zone() -> None:
+    a = Robot("a", ((0, 0), (70, 0)))
+    b = Robot("b", ((20, 0), (50, 0)))
+    for model in ("geometric", "paper"):  # no transversal crossing: paper falls back
+        (z,) = conflict_zones(a, b, model=model)
+        # the overlap is b's whole sweep, x in [19, 51]; +- length/2 on each side
+        assert z.zone_a == pytest.approx((18.0, 52.0), abs=TOL)
+        assert z.zone_b == pytest.approx((-2.0, 32.0), abs=TOL)
+
+
+def test_merging_lanes_one_zone_covering_the_shared_part() -> None:
+    a = Robot("a", ((0, 0), (70, 0)))
+    b = Robot("b", ((0, 20), (30, 0), (70, 0)))
+    geo = conflict_zones(a, b)
+    assert len(geo) == 1
+    za, zb = geo[0].zone_a, geo[0].zone_b
+    assert za[0] < 30 - 1.5 and za[1] == pytest.approx(72.0)
+    lb = math.hypot(30, 20)
+    assert zb[0] < lb - 1.5 and zb[1] == pytest.approx(lb + 40 + 2.0)
+    # the merge point is a crossing, but the piece holds a shared stretch
+    assert conflict_zones(a, b, model="paper") == geo
+
+
+def test_two_crossings_give_two_zones() -> None:
+    a = Robot("a", ((0, 0), (40, 0)))
+    b = Robot("b", ((10, -10), (20, 10), (30, -10)))
+    zones = conflict_zones(a, b)
+    assert len(zones) == 2
+    theta = math.atan2(20, 10)
+    h = crossing_half_width(theta, 2.0, 1.0, 1.0)
+    s_b = math.hypot(5, 10)
+    assert zones[0].zone_a == pytest.approx((15 - h, 15 + h), abs=TOL)
+    assert zones[0].zone_b == pytest.approx((s_b - h, s_b + h), abs=TOL)
+    assert zones[1].zone_a == pytest.approx((25 - h, 25 + h), abs=TOL)
+    assert zones[1].zone_b == pytest.approx((3 * s_b - h, 3 * s_b + h), abs=TOL)
+    paper = conflict_zones(a, b, model="paper")
+    assert [zp.zone_a[k] for zp in paper for k in (0, 1)] == pytest.approx([12.5, 17.5, 22.5, 27.5], abs=TOL)
+    assert [c.s_a for c in centreline_crossings(a.path, b.path)] == pytest.approx([15.0, 25.0])
+
+
+def test_far_parallel_lanes_have_no_zone() -> None:
+    a = Robot("a", ((0, 0), (70, 0)))
+    b = Robot("b", ((0, 5), (70, 5)))
+    assert conflict_zones(a, b) == []
+    assert conflict_zones(a, b, model="paper") == []
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, 77.0])
+def test_lanes_touching_at_width_distance_do_not_conflict(angle_deg: float) -> None:
+    t = math.radians(angle_deg)
+    d, n = np.array([math.cos(t), math.sin(t)]), np.array([-math.sin(t), math.cos(t)])
+    a = Robot("a", (tuple(3 * n), tuple(3 * n + 70 * d)))
+    b = Robot("b", (tuple(3 * n + 1.0 * n), tuple(3 * n + 1.0 * n + 70 * d)))
+    assert conflict_zones(a, b) == []
+    # a hair closer and they do
+    c = Robot("c", (tuple(3 * n + 0.999 * n), tuple(3 * n + 0.999 * n + 70 * d)))
+    (z,) = conflict_zones(a, c)
+    assert z.zone_a == pytest.approx((-2.0, 72.0), abs=1e-6)
+
+
+def test_zones_are_not_clipped_at_the_path_ends() -> None:
+    a = Robot("a", ((0, 0), (70, 0)))
+    near_start = Robot("b", ((0.5, 10), (0.5, -10)))
+    (z,) = conflict_zones(a, near_start)
+    assert z.zone_a == pytest.approx((-1.0, 2.0), abs=TOL)
+    # b crosses a's end cap (a's sweep ends at x = 71): zone runs to L + length
+    past_goal = Robot("b", ((70.8, 10), (70.8, -10)))
+    (z,) = conflict_zones(a, past_goal)
+    assert z.zone_a == pytest.approx((69.3, 72.0), abs=TOL)
+    assert conflict_zones(a, Robot("b", ((71.6, 10), (71.6, -10)))) == []
+
+
+def test_corner_disc_is_conservative_and_recorded() -> None:
+    # a turns left at (10, 0); b passes just outside the corner, touched
+    # only while a turns there (disc radius hypot(1, 0.5) ~ 1.118)
+    a = Robot("a", ((0, 0), (10, 0), (10, 10)))
+    b = Robot("b", ((20, -10), (0, 10)))  # the line x + y = 10, through the corner
+    (z,) = conflict_zones(a, b)
+    assert z.zone_a[0] <= 10.0 <= z.zone_a[1]
+    c = Robot("c", ((10.95, -10), (10.95, 10)))  # x = 10.95: inside the disc only beyond a's sides
+    zones = conflict_zones(a, c)
+    assert len(zones) == 1
+    assert zones[0].zone_a[0] <= 10.0 <= zones[0].zone_a[1]
+
+
+def test_unknown_model_rejected() -> None:
+    a, b = angled(90.0)
+    with pytest.raises(InvalidInput, match="zone model"):
+        conflict_zones(a, b, model="exact")
+
+
+# --------------------------------------------------------------------------
+# Brute force: conservativeness on random polylines
+
+
+def _random_robot(rng: np.random.Generator, rid: str) -> Robot:
+    n = int(rng.integers(2, 5))
+    pts = rng.uniform(0.0, 16.0, size=(n, 2))
+    return Robot(
+        rid,
+        tuple((float(x), float(y)) for x, y in pts),
+        length=float(rng.uniform(0.4, 3.0)),
+        width=float(rng.uniform(0.2, 2.0)),
+    )
+
+
+def _poses(robot: Robot, p: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Centres and headings, computed independently of geometry.py.
+
+    Positions that land on an interior vertex take a random heading between
+    the incoming and outgoing ones (a robot turning in place there).
+    """
+    pts = np.asarray(robot.path)
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    cum = np.concatenate(([0.0], np.cumsum(seg)))
+    k = np.clip(np.searchsorted(cum, p, side="right") - 1, 0, len(seg) - 1)
+    d = (pts[k + 1] - pts[k]) / seg[k][:, None]
+    centres = pts[k] + (p - cum[k])[:, None] * d
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    at_vertex = np.isin(p, cum[1:-1])
+    if np.any(at_vertex):
+        kin = k[at_vertex] - 1
+        din = pts[kin + 1] - pts[kin]
+        h_in = np.arctan2(din[:, 1], din[:, 0])
+        turn = (heading[at_vertex] - h_in + np.pi) % (2 * np.pi) - np.pi
+        heading[at_vertex] = h_in + rng.uniform(0.0, 1.0, size=len(kin)) * turn
+    return centres, heading
+
+
+def _footprints(robot: Robot, p: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    c, h = _poses(robot, p, rng)
+    d = np.column_stack((np.cos(h), np.sin(h)))
+    n = np.column_stack((-d[:, 1], d[:, 0]))
+    hl, hw = robot.length / 2, robot.width / 2
+    corners = np.stack(
+        [c - hl * d - hw * n, c + hl * d - hw * n, c + hl * d + hw * n, c - hl * d + hw * n], axis=1
+    )
+    return shapely.polygons(corners)
+
+
+def _samples(robot: Robot, zones: list[tuple[float, float]], m: int, rng: np.random.Generator) -> np.ndarray:
+    """Uniform positions, the vertices, and positions just inside/outside zone ends."""
+    L = robot.path_length
+    cum = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(np.asarray(robot.path), axis=0).T))))
+    edges = [e + s for lo, hi in zones for e in (lo, hi) for s in (-1e-3, 1e-3)]
+    extra = np.array([x for x in edges if 0.0 <= x <= L] + list(cum[1:-1]) * 5)
+    uniform = rng.uniform(0.0, L, size=m)
+    return np.concatenate((uniform, np.repeat(extra, 8) if len(extra) else extra))
+
+
+def test_zones_are_conservative_on_random_polylines() -> None:
+    rng = np.random.default_rng(20240611)
+    contacts = 0
+    for trial in range(150):
+        ra, rb = _random_robot(rng, "a"), _random_robot(rng, "b")
+        zones = conflict_zones(ra, rb)
+        pa = _samples(ra, [z.zone_a for z in zones], 300, rng)
+        pb = _samples(rb, [z.zone_b for z in zones], 300, rng)
+        ia = rng.integers(0, len(pa), size=6000)
+        ib = rng.integers(0, len(pb), size=6000)
+        xa, xb = pa[ia], pb[ib]
+        fa, fb = _footprints(ra, xa, rng), _footprints(rb, xb, rng)
+        overlap = shapely.area(shapely.intersection(fa, fb)) > 1e-9
+        contacts += int(overlap.sum())
+        covered = np.zeros(len(xa), dtype=bool)
+        for z in zones:
+            covered |= (
+                (z.zone_a[0] - TOL <= xa) & (xa <= z.zone_a[1] + TOL)
+                & (z.zone_b[0] - TOL <= xb) & (xb <= z.zone_b[1] + TOL)
+            )
+        bad = np.flatnonzero(overlap & ~covered)
+        assert bad.size == 0, (trial, ra, rb, zones, xa[bad[:3]], xb[bad[:3]])
+    assert contacts > 10_000  # the sweep must actually exercise contacts
+
+
+def test_zone_ends_are_tight_on_straight_paths() -> None:
+    # Just outside a geometric zone of straight lanes the footprint misses
+    # the piece: the zones are exact there, not merely conservative.
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        theta = float(rng.uniform(0.2, math.pi - 0.2))
+        la, wa, lb, wb = (float(x) for x in rng.uniform(0.3, 3.0, size=4))
+        a = Robot("a", ((0, 0), (70, 0)), length=la, width=wa)
+        d = np.array([math.cos(theta), math.sin(theta)])
+        b = Robot("b", (tuple(np.array([30.0, 0]) - 30 * d), tuple(np.array([30.0, 0]) + 30 * d)), length=lb, width=wb)
+        (z,) = conflict_zones(a, b)
+        piece = swept_area(a).intersection(swept_area(b))
+        for p in z.zone_a:
+            assert footprint(a, p).distance(piece) < 1e-7
+        assert footprint(a, z.zone_a[0] - 1e-3).distance(piece) > 0
+        assert footprint(a, z.zone_a[1] + 1e-3).distance(piece) > 0
+
+
+# --------------------------------------------------------------------------
+# Scenarios
+
+
+def test_scenario_zones_pairs_and_default_model() -> None:
+    sc = grid(2)
+    zones = scenario_zones(sc)
+    assert list(zones) == [
+        ("h1", "h2"), ("h1", "v1"), ("h1", "v2"), ("h2", "v1"), ("h2", "v2"), ("v1", "v2")
+    ]
+    assert zones[("h1", "h2")] == [] and zones[("v1", "v2")] == []
+    (z,) = zones[("h1", "v2")]
+    y1, x2 = 70 / 3, 140 / 3
+    assert z.zone_a == pytest.approx((x2 - 1.5, x2 + 1.5), abs=TOL)  # h1 meets v2 at x = x2
+    assert z.zone_b == pytest.approx((70 - y1 - 1.5, 70 - y1 + 1.5), abs=TOL)
+    paper = scenario_zones(grid(2, zones="paper"))
+    (zp,) = paper[("h1", "v2")]
+    assert zp.zone_a == pytest.approx((x2 - 2.5, x2 + 2.5), abs=TOL)
+    assert scenario_zones(grid(2, zones="paper"), model="geometric") == zones
+
+
+def test_scenario_zones_match_pairwise() -> None:
+    rng = np.random.default_rng(3)
+    robots = tuple(_random_robot(rng, f"r{k}") for k in range(8))
+    sc = Scenario(robots=robots)
+    zones = scenario_zones(sc)
+    for i, ra in enumerate(robots):
+        for rb in robots[i + 1 :]:
+            assert zones[(ra.id, rb.id)] == conflict_zones(ra, rb)
+
+
+def test_crossing_generator_zone() -> None:
+    sc = crossing(45.0)
+    (z,) = scenario_zones(sc)[("a", "b")]
+    h = crossing_half_width(math.radians(45), 2, 1, 1)
+    assert z.zone_a == pytest.approx((35 - h, 35 + h), abs=TOL)
+
+
+def test_twenty_robots_well_under_a_second() -> None:
+    sc = grid(10, spacing=[6.0 * k + 3 for k in range(10)])  # fresh geometry: no cache hits
+    t0 = time.perf_counter()
+    zones = scenario_zones(sc)
+    elapsed = time.perf_counter() - t0
+    assert len(zones) == 190
+    assert sum(len(v) for v in zones.values()) == 100
+    assert elapsed < 0.5, elapsed
