@@ -1,0 +1,249 @@
+"""The command line: exit codes, one-line errors, files written."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from pvtplan.cli import app
+from pvtplan.io import load_plan, load_scenario, save_plan
+from pvtplan.model import Plan, Segment, Trajectory
+from test_io import BAD_CASES, bad_scenario
+
+runner = CliRunner()
+PVTPLAN = Path(sys.executable).with_name("pvtplan")
+
+ONE_ROBOT = "version: 1\nname: lane\nrobots:\n  - id: r1\n    path: [[0, 0], [70, 0]]\n"
+LANE_ARRIVAL = 1.5 + 67.75 / 3.0  # 1.5 s at a_max 2 to reach v_max 3 (2.25 m), then cruise: 24.0833 s
+
+
+def have(*modules: str) -> bool:
+    return all(importlib.util.find_spec(f"pvtplan.{m}") is not None for m in modules)
+
+
+needs_planner = pytest.mark.skipif(
+    not have("single", "risk", "geometry"), reason="single.py / risk.py / geometry.py not written yet"
+)
+
+
+def invoke(*args: str | Path) -> Any:
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def lane_plan() -> Plan:
+    traj = Trajectory((Segment(0.0, 0.0, 0.0, 2.0, 1.5), Segment(1.5, 2.25, 3.0, 0.0, 67.75 / 3.0)))
+    return Plan("lane", "pcbs", "solved", {"r1": traj})
+
+
+@pytest.fixture
+def lane_file(tmp_path: Path) -> Path:
+    path = tmp_path / "lane.yaml"
+    path.write_text(ONE_ROBOT)
+    return path
+
+
+def assert_one_line_error(result: Any, *parts: str) -> None:
+    assert result.exit_code == 2, (result.exit_code, result.output, result.stderr)
+    err = result.stderr.strip()
+    assert err.startswith("pvtplan: error: "), err
+    assert "\n" not in err and "Traceback" not in err
+    for part in parts:
+        assert part in err, f"{part!r} not in {err!r}"
+
+
+# ---------------------------------------------------------------- bad input -> exit 2
+
+
+@pytest.mark.parametrize("case, mutate, expected", BAD_CASES, ids=[c[0] for c in BAD_CASES])
+def test_bad_scenario_exit_2(tmp_path: Path, case: str, mutate: Callable[[dict[str, Any]], None], expected: tuple[str, ...]) -> None:
+    path = bad_scenario(tmp_path, mutate)
+    assert_one_line_error(invoke("plan", path, "-o", tmp_path / "out.json"), str(path), *expected)
+    assert not (tmp_path / "out.json").exists()
+
+
+@pytest.mark.parametrize("command", ["verify", "plot", "simulate"])
+def test_bad_scenario_exit_2_in_every_command(tmp_path: Path, command: str) -> None:
+    path = bad_scenario(tmp_path, BAD_CASES[0][1])
+    plan = tmp_path / "p.json"
+    save_plan(lane_plan(), plan)
+    assert_one_line_error(invoke(command, path, plan), str(path), "unknown field 'colour'")
+
+
+def test_missing_file_exit_2(tmp_path: Path) -> None:
+    assert_one_line_error(invoke("plan", tmp_path / "nope.yaml"), "nope.yaml", "no such file")
+
+
+def test_bad_plan_file_exit_2(tmp_path: Path, lane_file: Path) -> None:
+    plan = tmp_path / "p.json"
+    plan.write_text(json.dumps({"format": "something/2"}))
+    assert_one_line_error(invoke("plot", lane_file, plan), str(plan), "format must be 'pvtplan.plan/1'")
+
+
+def test_plan_of_another_scenario_exit_2(tmp_path: Path, lane_file: Path) -> None:
+    plan = tmp_path / "p.json"
+    other = Plan("x", "pcbs", "solved", {"zz": lane_plan().trajectories["r1"]})
+    save_plan(other, plan)
+    assert_one_line_error(invoke("plot", lane_file, plan), "robot 'zz' is not in scenario 'lane'")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["plan", "{lane}", "--method", "astar"],
+        ["plan", "{lane}", "--cover", "loose"],
+        ["plan", "{lane}", "--time-limit", "soon"],
+        ["plan"],
+        ["frobnicate"],
+        ["scenario", "grid", "-o", "x.yaml"],
+    ],
+    ids=["method", "cover", "time-limit", "no-scenario", "unknown-command", "grid-without-n"],
+)
+def test_usage_errors_exit_2(lane_file: Path, args: list[str]) -> None:
+    result = invoke(*[a.format(lane=lane_file) for a in args])
+    assert result.exit_code == 2, result.output
+
+
+def test_plot_unknown_robot_exit_2(tmp_path: Path, lane_file: Path) -> None:
+    plan = tmp_path / "p.json"
+    save_plan(lane_plan(), plan)
+    assert_one_line_error(invoke("plot", lane_file, plan, "--robot", "zz", "-o", tmp_path / "f.png"), "'zz'")
+
+
+def test_console_script(tmp_path: Path) -> None:
+    if not PVTPLAN.exists():
+        pytest.skip("console script not installed")
+    ok = subprocess.run([PVTPLAN, "--help"], capture_output=True, text=True)
+    assert ok.returncode == 0 and "plan" in ok.stdout
+    path = bad_scenario(tmp_path, BAD_CASES[0][1])
+    bad = subprocess.run([PVTPLAN, "plan", path], capture_output=True, text=True)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == f"pvtplan: error: {path}: unknown field 'colour'"
+
+
+def test_plan_help_describes_methods() -> None:
+    result = invoke("plan", "--help")
+    assert result.exit_code == 0
+    for word in ("independent", "prior", "pcbs", "prioritized", "conflict-based"):
+        assert word in result.output
+
+
+# ---------------------------------------------------------------- plot (no planner needed)
+
+
+def test_plot_writes_png(tmp_path: Path, lane_file: Path) -> None:
+    plan = tmp_path / "lane.plan.json"
+    save_plan(lane_plan(), plan)
+    result = invoke("plot", lane_file, plan, "-o", tmp_path / "fig.png", "--speed", tmp_path / "v.png")
+    assert result.exit_code == 0, result.output + result.stderr
+    for name in ("fig.png", "v.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    default = invoke("plot", lane_file, plan)
+    assert default.exit_code == 0
+    assert (tmp_path / "lane.plan.png").stat().st_size > 1000
+
+
+# ---------------------------------------------------------------- scenario grid
+
+
+@pytest.mark.skipif(not have("scenarios"), reason="scenarios.py not written yet")
+def test_scenario_grid(tmp_path: Path) -> None:
+    out = tmp_path / "grid.yaml"
+    result = invoke("scenario", "grid", "--n", "2", "-o", out, "--sigma", "0.3", "--p-eps", "0.05", "--cover", "tight")
+    assert result.exit_code == 0, result.output + result.stderr
+    sc = load_scenario(out)
+    assert len(sc.robots) == 4
+    assert all(r.sigma == 0.3 for r in sc.robots)
+    assert sc.safety.p_eps == 0.05 and sc.safety.cover == "tight"
+    assert yaml.safe_load(out.read_text())["version"] == 1
+
+
+# ---------------------------------------------------------------- planning (needs the planner)
+
+
+@needs_planner
+def test_plan_one_robot(tmp_path: Path, lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    result = invoke("plan", lane_file)
+    assert result.exit_code == 0, result.output + result.stderr
+    plan = load_plan(tmp_path / "lane.plan.json")
+    assert plan.status == "solved"
+    assert plan.trajectories["r1"].arrival_time == pytest.approx(LANE_ARRIVAL, abs=1e-6)
+    assert plan.trajectories["r1"].path_length == pytest.approx(70.0, abs=1e-6)
+    assert plan.makespan == pytest.approx(24.0833, abs=1e-4)
+    assert "24.083" in result.output and "solved" in result.output
+
+
+@needs_planner
+@pytest.mark.parametrize("method", ["independent", "prior", "pcbs"])
+def test_plan_methods_agree_on_one_robot(tmp_path: Path, lane_file: Path, method: str) -> None:
+    out = tmp_path / f"{method}.json"
+    result = invoke("plan", lane_file, "--method", method, "-o", out, "--time-limit", "10")
+    assert result.exit_code == 0, result.output + result.stderr
+    plan = load_plan(out)
+    assert plan.method == method
+    assert plan.makespan == pytest.approx(LANE_ARRIVAL, abs=1e-6)
+
+
+@needs_planner
+def test_plan_order_is_checked(tmp_path: Path, lane_file: Path) -> None:
+    result = invoke("plan", lane_file, "--method", "prior", "--order", "r1,zz", "-o", tmp_path / "p.json")
+    assert_one_line_error(result, "zz")
+
+
+@needs_planner
+def test_plan_infeasible_exit_1(tmp_path: Path) -> None:
+    path = tmp_path / "late.yaml"
+    path.write_text(ONE_ROBOT + "horizon: 10\n")  # 70 m need 24.08 s
+    out = tmp_path / "late.plan.json"
+    result = invoke("plan", path, "-o", out)
+    assert result.exit_code == 1, result.output + result.stderr
+    assert load_plan(out).status == "infeasible"
+
+
+@needs_planner
+@pytest.mark.skipif(not have("verify"), reason="verify.py not written yet")
+def test_verify(tmp_path: Path, lane_file: Path) -> None:
+    out = tmp_path / "p.json"
+    assert invoke("plan", lane_file, "-o", out).exit_code == 0
+    good = invoke("verify", lane_file, out)
+    assert good.exit_code == 0, good.output + good.stderr
+    data = json.loads(out.read_text())
+    data["robots"][0]["segments"][0]["a"] = 5.0  # beyond a_max and no longer contiguous
+    out.write_text(json.dumps(data))
+    bad = invoke("verify", lane_file, out)
+    assert bad.exit_code == 1, bad.output + bad.stderr
+    assert "violation" in bad.output
+
+
+@needs_planner
+@pytest.mark.skipif(not have("simulate"), reason="simulate.py not written yet")
+def test_simulate(tmp_path: Path) -> None:
+    path = tmp_path / "cross.yaml"
+    path.write_text(
+        "version: 1\nname: cross\ndefaults: {sigma: 0.1}\nrobots:\n"
+        "  - {id: a, path: [[0, 0], [40, 0]]}\n  - {id: b, path: [[20, -20], [20, 20]]}\n"
+    )
+    out = tmp_path / "p.json"
+    assert invoke("plan", path, "-o", out).exit_code == 0
+    result = invoke("simulate", path, out, "--samples", "400", "--seed", "3", "--chunk", "200")
+    assert result.exit_code in (0, 1), result.output + result.stderr
+    assert "peak freq" in result.output
+
+
+@needs_planner
+def test_demo(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "examples").mkdir()
+    (tmp_path / "examples" / "lane.yaml").write_text(ONE_ROBOT)
+    monkeypatch.chdir(tmp_path)
+    result = invoke("demo")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert load_plan(tmp_path / "pvtplan-demo" / "lane.plan.json").solved
+    assert (tmp_path / "pvtplan-demo" / "lane.png").read_bytes()[:4] == b"\x89PNG"
