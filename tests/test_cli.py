@@ -247,3 +247,28 @@ def test_demo(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert result.exit_code == 0, result.output + result.stderr
     assert load_plan(tmp_path / "pvtplan-demo" / "lane.plan.json").solved
     assert (tmp_path / "pvtplan-demo" / "lane.png").read_bytes()[:4] == b"\x89PNG"
+
+
+# ---------------------------------------------------------------- exit 3
+
+
+def test_missing_module_exit_3(tmp_path: Path, lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    plan = tmp_path / "p.json"
+    save_plan(lane_plan(), plan)
+    monkeypatch.setitem(sys.modules, "pvtplan.verify", None)  # import now fails as if not written
+    result = invoke("verify", lane_file, plan)
+    assert result.exit_code == 3
+    assert "pvtplan.verify is not available" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_internal_error_exit_3(lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import pvtplan.cli as cli
+
+    def boom(path: Any) -> Any:
+        raise RuntimeError("bug")
+
+    monkeypatch.setattr(cli, "load_scenario", boom)
+    result = invoke("plan", lane_file)
+    assert result.exit_code == 3
+    assert "internal error: RuntimeError: bug" in result.stderr

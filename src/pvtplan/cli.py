@@ -18,7 +18,9 @@ from pathlib import Path
 from typing import Annotated, Any, Callable, Iterable, Sequence, TypeVar
 
 import typer
+import click
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .errors import InvalidInput, InvalidPlan, InvalidScenario
@@ -85,7 +87,7 @@ def _handle_errors(func: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
-        except (typer.Exit, typer.Abort):
+        except (typer.Exit, typer.Abort, click.exceptions.Exit, click.ClickException, click.Abort):
             raise
         except (InvalidScenario, InvalidPlan, InvalidInput) as exc:
             raise _fail(str(exc), EXIT_BAD_INPUT) from None
@@ -120,9 +122,11 @@ def _call_library(func: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     """Call into the core; a pvtplan module it imports lazily may still be missing."""
     try:
         return func(*args, **kwargs)
-    except ModuleNotFoundError as exc:
+    except ImportError as exc:
+        # a missing module, or one that lacks a function yet (work in progress)
         if exc.name and exc.name.startswith("pvtplan"):
-            raise Unavailable(f"{exc.name} is not available in this installation") from None
+            what = "is not available" if isinstance(exc, ModuleNotFoundError) else f"is incomplete ({exc})"
+            raise Unavailable(f"{exc.name} {what} in this installation") from None
         raise
 
 
@@ -131,7 +135,7 @@ def _fmt(x: float | None, digits: int = 3) -> str:
 
 
 def _plan_table(scenario: Scenario, plan: Plan) -> Table:
-    table = Table(title=f"{plan.scenario} — {plan.method}", title_justify="left")
+    table = Table(title=escape(f"{plan.scenario} — {plan.method}"), title_justify="left")
     table.add_column("robot")
     table.add_column("start (s)", justify="right")
     table.add_column("arrival (s)", justify="right")
@@ -139,7 +143,7 @@ def _plan_table(scenario: Scenario, plan: Plan) -> Table:
     for robot in scenario.robots:
         tr = plan.trajectories.get(robot.id)
         table.add_row(
-            robot.id,
+            escape(robot.id),
             _fmt(robot.t_start),
             _fmt(tr.arrival_time if tr is not None else None),
             _fmt(robot.path_length),
@@ -154,7 +158,7 @@ def _plan_summary(plan: Plan) -> str:
         f"sum of arrivals {_fmt(plan.sum_of_arrival_times)} s   compute {plan.compute_time_s:.3f} s"
     )
     if plan.reason:
-        line += f"\nreason: {plan.reason}"
+        line += f"\nreason: {escape(plan.reason)}"
     remaining = plan.stats.get("conflicts_remaining")
     if isinstance(remaining, int) and remaining > 0:
         line += f"\n[yellow]{remaining} pair(s) remain above p_eps[/]"
@@ -244,7 +248,7 @@ def plan_cmd(
     out = _out()
     out.print(_plan_table(sc, result))
     out.print(_plan_summary(result))
-    out.print(f"wrote {target}")
+    out.print(f"wrote {escape(str(target))}")
     if not result.solved:
         raise typer.Exit(EXIT_FAILED)
 
@@ -265,9 +269,9 @@ def verify_cmd(scenario: ScenarioArg, plan: PlanArg) -> None:
     out = _out()
     for v in violations:
         message = getattr(v, "message", None)
-        out.print(f"[red]violation[/] {message if message is not None else v}", soft_wrap=True)
+        out.print(f"[red]violation[/] {escape(str(message if message is not None else v))}", soft_wrap=True)
     if ok and not violations:
-        out.print(f"[green]ok[/]: {plan} satisfies {scenario}")
+        out.print(f"[green]ok[/]: {escape(str(plan))} satisfies {escape(str(scenario))}")
     else:
         out.print(f"{len(violations)} violation(s)")
         raise typer.Exit(EXIT_FAILED)
@@ -303,10 +307,10 @@ def plot_cmd(
     regions = _call_library(plot.induced_regions, sc, pl) if induced else None
     _call_library(plot.plot_plan, sc, pl, target, robot=robot, regions=regions)
     out = _out()
-    out.print(f"wrote {target}")
+    out.print(f"wrote {escape(str(target))}")
     if speed is not None:
         _call_library(plot.plot_profile, sc, pl, speed, robot=robot)
-        out.print(f"wrote {speed}")
+        out.print(f"wrote {escape(str(speed))}")
 
 
 def _field(row: Any, *names: str) -> Any:
@@ -339,8 +343,8 @@ def _simulation_table(report: Any) -> Table:
             exceeds = lo is not None and p_eps is not None and float(lo) > float(p_eps)
         style = "red" if exceeds else None
         table.add_row(
-            str(_field(row, "a")),
-            str(_field(row, "b")),
+            escape(str(_field(row, "a"))),
+            escape(str(_field(row, "b"))),
             _num(peak),
             f"[{_num(lo)}, {_num(hi)}]",
             _num(_field(row, "analytic_peak")),
@@ -391,7 +395,10 @@ def simulate_cmd(
         if "progress" in params:
             kwargs["progress"] = on_progress
         report = _call_library(simulate, sc, pl, **kwargs)
-    out.print(_simulation_table(report))
+    if list(_field(report, "pairs") or []):
+        out.print(_simulation_table(report))
+    else:
+        out.print("no two robots share a conflict zone: nothing can collide")
     fleet = _field(report, "fleet_p_any")
     if fleet is not None:
         out.print(f"P(any conflict in the fleet) = {_num(fleet)}")
@@ -421,7 +428,7 @@ def scenario_grid_cmd(
             kwargs[key] = value
     sc: Scenario = _call_library(grid, n, **kwargs)
     save_scenario(sc, output)
-    _out().print(f"wrote {output} ({len(sc.robots)} robots)")
+    _out().print(f"wrote {escape(str(output))} ({len(sc.robots)} robots)")
 
 
 # --------------------------------------------------------------------------
@@ -464,30 +471,33 @@ def demo_cmd(
 
     out_dir.mkdir(parents=True, exist_ok=True)
     files = _example_files()
-    jobs: list[tuple[str, Callable[[], Scenario]]] = [(str(f), functools.partial(load_scenario, f)) for f in files]
+    jobs: list[tuple[str, Callable[[], Scenario]]] = [
+        (f.stem, functools.partial(load_scenario, f)) for f in files
+    ]
     if not jobs:
-        jobs = [("built-in lane", functools.partial(scenario_from_dict, _BUILTIN_DEMO, "<built-in>"))]
-    table = Table(title=f"pvtplan demo -> {out_dir}/", title_justify="left")
-    for col in ("scenario", "robots", "method", "status", "makespan (s)", "compute (s)"):
+        jobs = [("lane", functools.partial(scenario_from_dict, _BUILTIN_DEMO, "<built-in>"))]
+    table = Table(title=escape(f"pvtplan demo -> {out_dir}/"), title_justify="left")
+    for col in ("file", "robots", "method", "status", "makespan (s)", "compute (s)"):
         table.add_column(col, justify="right" if col in ("robots", "makespan (s)", "compute (s)") else "left")
     out = _out()
-    problems = 0
-    for label, load in jobs:
+    problems: list[str] = []
+    for stem, load in jobs:
         try:
             sc = load()
         except InvalidInput as exc:
-            problems += 1
-            table.add_row(label, "-", "-", f"[red]invalid[/]: {exc}", "-", "-")
+            problems.append(str(exc))
+            table.add_row(escape(stem), "-", "-", "[red]invalid file[/]", "-", "-")
             continue
-        with out.status(f"planning {sc.name} ({len(sc.robots)} robots)"):
+        with out.status(f"planning {escape(sc.name)} ({len(sc.robots)} robots)"):
             result = _run_plan(sc, "pcbs", time_limit=time_limit)
-        stem = Path(label).stem if files else sc.name
         save_plan(result, out_dir / f"{stem}.plan.json")
         if result.trajectories:
             _call_library(plot.plot_plan, sc, result, out_dir / f"{stem}.png")
-        table.add_row(sc.name, str(len(sc.robots)), result.method, result.status,
+        table.add_row(escape(stem), str(len(sc.robots)), result.method, result.status,
                       _fmt(result.makespan), f"{result.compute_time_s:.2f}")
     out.print(table)
+    for message in problems:
+        typer.echo(f"pvtplan: error: {message}", err=True)
     if problems:
         raise typer.Exit(EXIT_BAD_INPUT)
 
