@@ -130,10 +130,14 @@ def test_peak_well_above_p_eps_is_a_violation_and_at_p_eps_is_not() -> None:
         peak = float(np.max(closed_form(t, 0.3, 0.0) * closed_form(t, 0.3, mid)))
         lo_lag, hi_lag = (mid, hi_lag) if peak > 0.01 else (lo_lag, mid)
     sc, plan, zones = crossing(0.3, 0.3, hi_lag, p_eps=0.01)
-    rep = simulate(sc, plan, samples=10000, seed=2, zones=zones)
-    assert rep.pairs[0].analytic_peak == pytest.approx(0.01, rel=1e-3)
-    assert not rep.violation
-    assert rep.pairs[0].ci_lo_family < rep.pairs[0].ci_lo
+    # seed 11 is one of the ~7 % of runs in which the largest of ~300 per-instant
+    # frequencies has its pointwise lower bound above p_eps by chance; the
+    # family-wise bound does not call that a violation
+    rep = simulate(sc, plan, samples=10000, seed=11, zones=zones)
+    row = rep.pairs[0]
+    assert row.analytic_peak == pytest.approx(0.01, rel=1e-3)
+    assert row.ci_lo > 0.01 > row.ci_lo_family
+    assert not row.exceeds and not rep.violation
 
 
 def test_same_seed_same_report_different_seed_different_numbers() -> None:
@@ -223,3 +227,24 @@ def test_bad_arguments_are_rejected() -> None:
     bad_zone = {("a", "z"): [ConflictZone("a", "z", ZONE, ZONE)]}
     with pytest.raises(InvalidInput, match="'z'"):
         simulate(sc, plan, zones=bad_zone)
+
+
+def test_analytic_peak_after_the_last_arrival_is_sampled() -> None:
+    # both rest at their goals (arrival t = 11 s) while their drift grows; the
+    # zones lie just past the goals, so the conflict probability peaks near t = 100 s
+    beyond = (L + 0.5, L + 2.0)
+    stop = Trajectory((Segment(0.0, 0.0, V, 0.0, 9.5), Segment(9.5, 19.0, V, -2.0, 1.0)))
+    sc = Scenario(
+        (Robot("a", ((0, 0), (L, 0)), v_start=(V, V), sigma=0.1), Robot("b", ((0, 0), (L, 0)), v_start=(V, V), sigma=0.1))
+    )
+    plan = Plan("hand", "hand", "solved", {"a": stop, "b": stop})
+    zones = {("a", "b"): [ConflictZone("a", "b", beyond, beyond)]}
+    rep = simulate(sc, plan, samples=20000, seed=8, zones=zones)
+    row = rep.pairs[0]
+    s = 0.1 * np.sqrt(row.analytic_t_peak)
+    one = float(ndtr((beyond[1] - L) / s) - ndtr((beyond[0] - L) / s))
+    assert row.analytic_t_peak > 50.0 > rep.window[1]
+    assert row.analytic_peak == pytest.approx(one * one, rel=1e-9)
+    lo, hi = row.zones[0].ci_at_analytic_peak
+    assert lo <= row.analytic_peak <= hi
+    assert row.exceeds  # the peak, about 0.08, is far above p_eps = 0.01

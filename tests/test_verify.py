@@ -255,5 +255,93 @@ def test_helpers_against_references() -> None:
     # crossing times of go(): 9 m at t = 5, and the start ramp p = t^2 at 0.25 m is t = 0.5
     np.testing.assert_allclose(crossing_times(go(), 9.0, 0.0, 20.0), [5.0])
     np.testing.assert_allclose(crossing_times(go(), 0.25, 0.0, 20.0), [0.5])
-    peak, t_peak = analytic_pair_peak(go(0.0), 0.0, ZONE, go(0.5), 0.0, ZONE, (0.0, 11.0))
+    peak, t_peak = analytic_pair_peak(go(0.0), 0.0, ZONE, go(0.5), 0.0, ZONE)
     assert peak == 1.0 and 5.5 < t_peak < 6.0
+
+
+def go_stop(t0: float = 0.0) -> Trajectory:
+    """From rest to 2 m/s, cruise, brake to rest exactly at the goal (arrives t0 + 11 s)."""
+    return Trajectory(
+        (Segment(t0, 0.0, 0.0, 2.0, 1.0), Segment(t0 + 1.0, 1.0, 2.0, 0.0, 9.0), Segment(t0 + 10.0, 19.0, 2.0, -2.0, 1.0))
+    )
+
+
+BEYOND = (L + 0.5, L + 2.0)  # just past both goals: reached only by drift
+
+
+def parked_pair(sigma: float = 0.1) -> tuple[Scenario, Plan, Zones]:
+    sc = Scenario(
+        (robot("a", sigma, v_goal=(0.0, 0.0)), robot("b", sigma, v_goal=(0.0, 0.0))), safety=Safety(p_eps=0.01)
+    )
+    return sc, solved(a=go_stop(), b=go_stop()), {("a", "b"): [ConflictZone("a", "b", BEYOND, BEYOND)]}
+
+
+def test_pair_conflict_after_the_last_arrival_is_found() -> None:
+    # both robots rest at their goals while their drift keeps growing: the
+    # conflict probability peaks long after the makespan (about t = 100 s)
+    sc, plan, zones = parked_pair()
+    rep = check(sc, plan, zones)
+    (v,) = rep.violations
+    assert v.kind == "pair_risk" and v.t is not None and v.t > 50.0
+    s = np.linspace(0.01, 10.0, 200001)
+    one = norm.cdf((BEYOND[1] - L) / s) - norm.cdf((BEYOND[0] - L) / s)
+    assert v.value == pytest.approx(float(np.max(one * one)), rel=1e-6)
+
+
+def test_pair_peak_agrees_with_risk_module() -> None:
+    risk = pytest.importorskip("pvtplan.risk")
+    if not hasattr(risk, "pair_peak"):
+        pytest.skip("pvtplan.risk has no pair_peak yet")
+    rng = np.random.default_rng(42)
+    for _ in range(25):
+        lag = float(rng.uniform(-3.0, 3.0))
+        sa, sb = (float(x) for x in rng.uniform(0.0, 0.6, 2))
+        za = (float(rng.uniform(2.0, 14.0)),)
+        zb = (float(rng.uniform(2.0, 14.0)),)
+        zone_a = (za[0], za[0] + float(rng.uniform(0.5, 4.0)))
+        zone_b = (zb[0], zb[0] + float(rng.uniform(0.5, 4.0)))
+        ta, tb = go(0.0), go(max(lag, 0.0))
+        mine, _ = analytic_pair_peak(ta, sa, zone_a, tb, sb, zone_b)
+        theirs = risk.pair_peak(ta, sa, zone_a, tb, sb, zone_b)
+        assert mine == pytest.approx(float(theirs.p), rel=1e-4, abs=1e-12)
+    ta, tb = go_stop(), go_stop()
+    mine, _ = analytic_pair_peak(ta, 0.1, BEYOND, tb, 0.1, BEYOND)
+    assert mine == pytest.approx(float(risk.pair_peak(ta, 0.1, BEYOND, tb, 0.1, BEYOND).p), rel=1e-4)
+
+
+def random_motion(rng: np.random.Generator, lim: Limits) -> tuple[Trajectory, float]:
+    """A random contiguous motion within ``lim`` from rest at p = 0; returns it and its length."""
+    segs: list[Segment] = []
+    t, p, v = 0.0, 0.0, 0.0
+    for _ in range(int(rng.integers(1, 8))):
+        a = float(rng.uniform(lim.a_min, lim.a_max))
+        dt = float(rng.uniform(0.1, 3.0))
+        # stop the piece where the speed would leave [v_min, v_max]
+        if a > 0:
+            dt = min(dt, (lim.v_max - v) / a)
+        elif a < 0:
+            dt = min(dt, (lim.v_min - v) / a)
+        seg = Segment(t, p, v, a, max(dt, 0.0))
+        segs.append(seg)
+        t, p, v = seg.t_end, seg.p_end, seg.v_end
+    return Trajectory(tuple(segs)), p
+
+
+def test_random_motions_within_limits_pass_and_a_moved_joint_fails() -> None:
+    rng = np.random.default_rng(2024)
+    lim = Limits(v_min=0.0, v_max=3.0, a_min=-3.0, a_max=2.0)
+    for case in range(300):
+        traj, length = random_motion(rng, lim)
+        if length < 1e-3:
+            continue
+        r = Robot(f"r{case}", ((0.0, 0.0), (length, 0.0)), limits=lim)
+        rep = check(Scenario((r,)), solved(**{r.id: traj}))
+        assert rep.ok, (case, [v.message for v in rep.violations])
+        if len(traj.segments) > 1:
+            k = int(rng.integers(1, len(traj.segments)))
+            segs = list(traj.segments)
+            s = segs[k]
+            segs[k] = Segment(s.t, s.p + 1e-3, s.v, s.a, s.dt)
+            moved = check(Scenario((r,)), solved(**{r.id: Trajectory(tuple(segs))}))
+            assert "discontinuity" in moved.kinds
+            assert f"segments {k - 1} and {k} do not join" in moved.of_kind("discontinuity")[0].message

@@ -18,11 +18,13 @@ conflicts.
 Time grid. A regular step ``dt`` (default 0.02 s) over [earliest start,
 last arrival + tail], merged with: every start time (so each Brownian motion
 starts exactly on the grid), every analytic peak instant (so the frequency
-there is an unbiased estimate of the analytic peak), and every instant at
-which a planned position crosses a zone end or centre plus the midpoints
-between them (so a short deterministic overlap is never stepped over).
-"Any conflict during the motion" is observed at the grid instants only, so
-it is a slight under-estimate that tends to the continuous value as dt -> 0.
+there is an unbiased estimate of the analytic peak, even when that instant
+lies after the last arrival), and every instant at which a planned position
+crosses a zone end or centre plus the midpoints between them (so a short
+noiseless overlap is never stepped over). "Any conflict during the motion"
+is observed at the grid instants only, so it is a slight under-estimate that
+tends to the continuous value as dt -> 0; after the last arrival (plus
+``tail``) only those isolated instants are observed.
 
 Random numbers and chunking. Samples are cut into fixed blocks of 100
 (:data:`BLOCK`); block b of robot i draws its increments from its own stream,
@@ -366,13 +368,12 @@ def simulate(
     extra: list[FloatArray] = [np.array([t.t_start for t in tr], dtype=float)]
     for _key, _k, z in zone_list:
         ia, ib = order[z.a], order[z.b]
-        peak = analytic_pair_peak(
-            tr[ia], sig[ia], z.zone_a, tr[ib], sig[ib], z.zone_b, (t_first, t_last), analytic_dt, _DET_TOL
-        )
+        peak = analytic_pair_peak(tr[ia], sig[ia], z.zone_a, tr[ib], sig[ib], z.zone_b, analytic_dt, _DET_TOL)
         analytic.append(peak)
         extra.append(np.array([peak[1]]))
-        extra.append(event_times([(tr[ia], z.zone_a), (tr[ib], z.zone_b)], t_first, t_last))
-    times = fine_grid(t_first, t_last, step, np.concatenate(extra))
+        extra.append(event_times([(tr[ia], z.zone_a), (tr[ib], z.zone_b)]))
+    extra_t = np.concatenate(extra)
+    times = fine_grid(t_first, t_last, step, extra_t)
     n_t = times.size
     q = [t.position(times) for t in tr]
     s = [drift_sigma(sig[i], tr[i].t_start, times) for i in range(len(robots))]

@@ -7,7 +7,11 @@ horizon), known obstacles (the raw box and the per-instant probability of
 being inside it), and the per-instant conflict probability of every pair at
 every zone (DESIGN.md section 3, the paper's eq. 9-11):
 
-    P_a(t) * P_b(t) <= p_eps,   P_i(t) = P(l_i < q_i(t) + sigma_i W_i(t - t0_i) < h_i).
+    P_a(t) * P_b(t) <= p_eps for all t,   P_i(t) = P(l_i < q_i(t) + sigma_i W_i(t - t0_i) < h_i),
+
+with t0_i the robot's start and q_i extended before its start and after its
+arrival as :class:`~pvtplan.model.Trajectory` does (the same "all t" that the
+planners guard).
 
 It deliberately shares no code with the planner, the covers or ``risk``: the
 Gaussian is a private helper here, and maxima over time are found on a fine
@@ -63,6 +67,7 @@ KINDS: tuple[str, ...] = (
 )
 
 _REFINE_TOP = 4  # grid maxima refined by the bounded maximiser
+_TAIL_POINTS = 400  # log-spaced instants after the last event of a pair
 
 
 # --------------------------------------------------------------------------- results
@@ -214,15 +219,19 @@ def crossing_times(traj: Trajectory, level: float, t_lo: float, t_hi: float) -> 
     out: list[float] = []
     for seg in traj.segments:
         d = level - seg.p
+        taus: list[float] = []
         if seg.a == 0.0:
-            taus = [d / seg.v] if seg.v != 0.0 else []
+            if seg.v != 0.0:
+                taus = [d / seg.v]
         else:
+            # a/2 tau^2 + v tau - d = 0, in the form without cancellation
             disc = seg.v * seg.v + 2.0 * seg.a * d
-            if disc < 0:
-                taus = []
-            else:
-                r = math.sqrt(disc)
-                taus = [(-seg.v + r) / seg.a, (-seg.v - r) / seg.a]
+            if disc >= 0:
+                qq = -0.5 * (seg.v + math.copysign(math.sqrt(disc), seg.v))
+                if qq != 0.0:
+                    taus = [qq / (0.5 * seg.a), -d / qq]
+                else:
+                    taus = [0.0]
         out.extend(seg.t + tau for tau in taus if 0.0 <= tau <= seg.dt)
     if traj.v_start != 0.0:
         tb = traj.t_start + level / traj.v_start
@@ -237,12 +246,13 @@ def crossing_times(traj: Trajectory, level: float, t_lo: float, t_hi: float) -> 
 
 
 def event_times(
-    items: Sequence[tuple[Trajectory, Interval]], t_lo: float, t_hi: float
+    items: Sequence[tuple[Trajectory, Interval]], t_lo: float = -math.inf, t_hi: float = math.inf
 ) -> FloatArray:
-    """Instants where something can change: segment breakpoints, start times,
-    crossings of each interval's ends and centre, and the midpoint between
-    consecutive events (so every elementary interval is sampled inside)."""
-    pts: list[FloatArray] = [np.array([t_lo, t_hi], dtype=float)]
+    """Instants in [t_lo, t_hi] where something can change: segment breakpoints,
+    start and arrival times, crossings of each interval's ends and centre, the
+    window's finite ends, and the midpoint between consecutive events (so every
+    elementary interval is sampled inside)."""
+    pts: list[FloatArray] = [np.array([x for x in (t_lo, t_hi) if math.isfinite(x)], dtype=float)]
     for traj, (lo, hi) in items:
         pts.append(np.array([s.t for s in traj.segments] + [traj.arrival_time], dtype=float))
         for level in (lo, hi, 0.5 * (lo + hi)):
@@ -298,21 +308,28 @@ def pair_curve(
     traj_b: Trajectory,
     sigma_b: float,
     zone_b: Interval,
-    window: Interval,
     grid_dt: float = 0.005,
     tol: float = 0.0,
 ) -> tuple[Callable[[FloatArray], FloatArray], FloatArray]:
     """The per-instant conflict probability t -> P_a(t) P_b(t) of one zone and
-    the fine grid (step ``grid_dt`` plus events) on which to maximise it."""
-    t_lo, t_hi = window
+    the instants on which to maximise it over all t.
+
+    Before the first event both robots are noiseless and move straight without
+    crossing a zone end, so the value is constant there; between the first and
+    the last event the grid has step ``grid_dt`` plus the events; after the
+    last event both move straight (or stay) while their drift grows, so a
+    log-spaced tail (35 points per decade, out to 1e9 s) follows the smooth decay.
+    """
+    ev = event_times([(traj_a, zone_a), (traj_b, zone_b)])
+    t_lo, t_hi = float(ev[0]), float(ev[-1])
+    tail = t_hi + np.logspace(math.log10(grid_dt), 9.0, _TAIL_POINTS)
 
     def fn(t: FloatArray) -> FloatArray:
         return inside_probability(traj_a, sigma_a, zone_a, t, tol) * inside_probability(
             traj_b, sigma_b, zone_b, t, tol
         )
 
-    ev = event_times([(traj_a, zone_a), (traj_b, zone_b)], t_lo, t_hi)
-    return fn, fine_grid(t_lo, t_hi, grid_dt, ev)
+    return fn, fine_grid(t_lo, t_hi, grid_dt, np.concatenate([ev, tail]))
 
 
 def analytic_pair_peak(
@@ -322,13 +339,13 @@ def analytic_pair_peak(
     traj_b: Trajectory,
     sigma_b: float,
     zone_b: Interval,
-    window: Interval,
     grid_dt: float = 0.005,
     tol: float = 0.0,
 ) -> tuple[float, float]:
-    """Largest per-instant conflict probability P_a(t) P_b(t) over ``window``
-    and the instant it is reached (fine grid plus events plus refinement)."""
-    fn, times = pair_curve(traj_a, sigma_a, zone_a, traj_b, sigma_b, zone_b, window, grid_dt, tol)
+    """Largest per-instant conflict probability P_a(t) P_b(t) over all t (the
+    extensions before the starts and after the arrivals included) and an
+    instant where it is reached: fine grid plus events plus refinement."""
+    fn, times = pair_curve(traj_a, sigma_a, zone_a, traj_b, sigma_b, zone_b, grid_dt, tol)
     return curve_peak(fn, times)
 
 
@@ -556,8 +573,6 @@ def verify_plan(
     zones: Zones | None = None,
     tol: float = 1e-6,
     grid_dt: float = 0.005,
-    *,
-    tail: float = 0.0,
 ) -> VerifyReport:
     """Re-check ``plan`` against ``scenario`` from the plan's data alone.
 
@@ -566,8 +581,6 @@ def verify_plan(
     zones: conflict zones per pair; None asks ``pvtplan.geometry.scenario_zones``.
     tol: absolute tolerance on p, v, a, t; relative on probabilities (default 1e-6).
     grid_dt: step of the fine time grid for probability maxima, s (default 0.005).
-    tail: seconds after the last arrival still checked for pair conflicts
-        (default 0: the plan's motion ends at its makespan).
 
     Pairs are checked only when the plan is solved and has every robot.
     Returns a :class:`VerifyReport`; it never raises on a bad plan, only on
@@ -577,8 +590,6 @@ def verify_plan(
         raise InvalidInput(f"tol must be finite and >= 0, got {tol}")
     if not (grid_dt > 0 and math.isfinite(grid_dt)):
         raise InvalidInput(f"grid_dt must be finite and > 0, got {grid_dt}")
-    if not (tail >= 0 and math.isfinite(tail)):
-        raise InvalidInput(f"tail must be finite and >= 0, got {tail}")
     p_eps = scenario.safety.p_eps
     violations: list[Violation] = []
     checked = {"robots": 0, "segments": 0, "obstacles": 0, "zones": 0, "instants": 0}
@@ -623,11 +634,10 @@ def verify_plan(
             obstacle_checks.append(check)
 
     if plan.solved and not missing and not broken and plan.trajectories:
-        window = plan_window(plan, tail)
         for _key, k, z in zones_list(scenario, zones):
             ra, rb = scenario.robot(z.a), scenario.robot(z.b)
             ta, tb = plan.trajectories[z.a], plan.trajectories[z.b]
-            fn, times = pair_curve(ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, window, grid_dt, tol)
+            fn, times = pair_curve(ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, grid_dt, tol)
             peak, t_peak = curve_peak(fn, times)
             checked["zones"] += 1
             checked["instants"] += int(times.size)
