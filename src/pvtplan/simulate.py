@@ -75,7 +75,7 @@ CONFIDENCE = 0.95
 
 _REACH = 8.0  # drift standard deviations beyond which a zone is out of reach
 _DET_TOL = 1e-6  # m; a noiseless robot within this of a zone end is outside
-_CHUNK_BYTES = 96 * 2**20  # working-set target of one chunk
+_CHUNK_BYTES = 32 * 2**20  # working-set target of one chunk
 
 
 # --------------------------------------------------------------------------- results
@@ -336,7 +336,7 @@ def simulate(
     seed: int >= 0, SeedSequence or numpy Generator (one draw of it seeds everything).
     dt: regular grid step, s (default 0.02); see the module docstring for the extra instants.
     chunk: samples processed at once (default 2000): rounded up to whole blocks of
-        100 and lowered if its working set would pass ~96 MB; results do not depend on it.
+        100 and lowered if its working set would pass ~32 MB; results do not depend on it.
     zones: conflict zones per pair; None asks ``pvtplan.geometry.scenario_zones``.
     progress: called as progress(done, samples) after each chunk.
     tail: seconds simulated after the last arrival (default 0).
