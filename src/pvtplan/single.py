@@ -27,6 +27,7 @@ propagation from one corner to all later ones is vectorised with numpy.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -53,9 +54,12 @@ _EPS_T = 1e-12  # times (s): shorter pieces are dropped
 # input checks
 
 
-def _speed_range(name: str, value: object, lim: Limits) -> tuple[float, float]:
+def _speed_range(name: str, value: object) -> tuple[float, float]:
     if isinstance(value, (int, float)):
         lo = hi = float(value)
+        if not math.isfinite(lo):
+            raise InvalidInput(f"{name} must be finite, got {value!r}")
+        return lo, hi
     else:
         try:
             items = [float(x) for x in value]  # type: ignore[attr-defined]
@@ -77,7 +81,7 @@ def _check(
     if not isinstance(limits, Limits):
         raise InvalidInput(f"limits must be a Limits, got {type(limits).__name__}")
     length = float(length)
-    if not (math.isfinite(length) and length > 0):
+    if not (length > 0 and length < math.inf):
         raise InvalidInput(f"length must be finite and > 0, got {length}")
     t_start = float(t_start)
     if not math.isfinite(t_start):
@@ -86,24 +90,19 @@ def _check(
         horizon = float(horizon)
         if math.isnan(horizon):
             raise InvalidInput("horizon must not be NaN")
-    lo, hi = _speed_range("v_start", v_start, limits)
-    tol = _EPS * max(1.0, limits.v_max)
-    if lo < limits.v_min - tol or hi > limits.v_max + tol:
-        raise InvalidInput(
-            f"v_start must lie in [v_min, v_max] = [{limits.v_min}, {limits.v_max}], got {v_start!r}"
-        )
-    vs = (max(lo, limits.v_min), min(hi, limits.v_max))
+    v_min, v_max = limits.v_min, limits.v_max
+    tol = _EPS * max(1.0, v_max)
+    lo, hi = _speed_range("v_start", v_start)
+    if lo < v_min - tol or hi > v_max + tol:
+        raise InvalidInput(f"v_start must lie in [v_min, v_max] = [{v_min}, {v_max}], got {v_start!r}")
+    vs = (max(lo, v_min), min(hi, v_max))
     if v_goal is None:
-        vg = (limits.v_min, limits.v_max)
-    else:
-        glo, ghi = _speed_range("v_goal", v_goal, limits)
-        if ghi < limits.v_min - tol or glo > limits.v_max + tol:
-            raise InvalidInput(
-                f"v_goal {v_goal!r} does not meet [v_min, v_max] = [{limits.v_min}, {limits.v_max}]"
-            )
-        vg = (max(glo, limits.v_min), min(ghi, limits.v_max))
-        vg = (min(vg[0], vg[1]), max(vg[0], vg[1]))
-    return length, vs, vg, t_start, horizon
+        return length, vs, (v_min, v_max), t_start, horizon
+    glo, ghi = _speed_range("v_goal", v_goal)
+    if ghi < v_min - tol or glo > v_max + tol:
+        raise InvalidInput(f"v_goal {v_goal!r} does not meet [v_min, v_max] = [{v_min}, {v_max}]")
+    glo, ghi = max(glo, v_min), min(ghi, v_max)
+    return length, vs, (min(glo, ghi), max(glo, ghi)), t_start, horizon
 
 
 # --------------------------------------------------------------------------
@@ -122,6 +121,7 @@ class _Dyn:
     V: float  # v_max - v_min
 
     @staticmethod
+    @functools.lru_cache(maxsize=64)
     def of(lim: Limits) -> "_Dyn":
         return _Dyn(lim.v_min, lim.v_max, lim.a_max, -lim.a_min, lim.v_max - lim.v_min)
 
@@ -470,6 +470,8 @@ def plan_motion(
     length, vs, vg, t_start, horizon = _check(length, limits, v_start, v_goal, t_start, horizon)
     dyn = _Dyn.of(limits)
     bx = _relevant_boxes(obstacles, length, t_start)
+    if horizon is None and bx.shape[0] == 0:
+        return _free_trajectory(dyn, length, vs, vg, t_start)
     t_free = _free_time(dyn, length, vs, vg)
     if t_free is None:
         raise Infeasible(_goal_reason(length, vs, vg))
@@ -479,15 +481,32 @@ def plan_motion(
             f"{t_start + t_free:.6g} s > horizon {horizon:.6g} s"
         )
     if bx.shape[0] == 0:
-        prof = _goal_profile(dyn, length, vs[0], vs[1], vg[0], vg[1])
-        assert prof is not None
-        w, durs, _ = prof
-        path = _Path(w, np.array([t_start]), np.zeros(0)).extend(t_start, (dyn.A, 0.0, -dyn.B), durs)
-        return Trajectory(_segments(path, limits, length))
+        return _free_trajectory(dyn, length, vs, vg, t_start)
     return _Planner(dyn, limits, length, vs, vg, t_start, horizon, bx).solve()
 
 
+_NO_BOXES = np.zeros((0, 4))
+
+
+def _free_trajectory(
+    dyn: _Dyn, length: float, vs: tuple[float, float], vg: tuple[float, float], t_start: float
+) -> Trajectory:
+    prof = _goal_profile(dyn, length, vs[0], vs[1], vg[0], vg[1])
+    if prof is None:
+        raise Infeasible(_goal_reason(length, vs, vg))
+    v, durs, _ = prof
+    segs = []
+    t, p = t_start, 0.0
+    for a, dt in zip((dyn.A, 0.0, -dyn.B), durs):
+        if dt > _EPS_T:
+            segs.append(Segment(t, p, v, a, dt))
+            t, p, v = t + dt, p + v * dt + 0.5 * a * dt * dt, v + a * dt
+    return Trajectory(tuple(segs))
+
+
 def _relevant_boxes(obstacles: Iterable[Box], length: float, t_start: float) -> FArr:
+    if not obstacles:
+        return _NO_BOXES
     rows: list[tuple[float, float, float, float]] = []
     for k, b in enumerate(obstacles):
         if not isinstance(b, Box):
