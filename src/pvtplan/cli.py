@@ -492,7 +492,8 @@ def demo_cmd(
             result = _run_plan(sc, "pcbs", time_limit=time_limit)
         save_plan(result, out_dir / f"{stem}.plan.json")
         if result.trajectories:
-            _call_library(plot.plot_plan, sc, result, out_dir / f"{stem}.png")
+            regions = _call_library(plot.induced_regions, sc, result)
+            _call_library(plot.plot_plan, sc, result, out_dir / f"{stem}.png", regions=regions)
         table.add_row(escape(stem), str(len(sc.robots)), result.method, result.status,
                       _fmt(result.makespan), f"{result.compute_time_s:.2f}")
     out.print(table)

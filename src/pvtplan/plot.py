@@ -165,7 +165,7 @@ def _panel(
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles))
     if unique:
-        ax.legend(list(unique.values()), list(unique.keys()), fontsize=6, loc="upper left")
+        ax.legend(list(unique.values()), list(unique.keys()), fontsize=6, loc="best")
 
 
 def plot_plan(
