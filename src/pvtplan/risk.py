@@ -1,0 +1,1115 @@
+"""Gaussian drift model and box covers of the regions it forbids.
+
+Implements the paper's Sections 3.2 and 4.1-4.3 (eq. 3-15) as DESIGN.md
+section 3 states them.
+
+Noise model. The executed position of a robot is its planned position plus
+``sigma * W(t - t0)``, W a standard Brownian motion and t0 the robot's start
+time (``trajectory.t_start``), so at time t it is Gaussian with standard
+deviation ``s(t) = sigma * sqrt(max(t - t0, 0))``. The chance that it lies in
+the path interval [a, b] while planned at q is
+
+    P(q, t) = Phi((b - q) / s) - Phi((a - q) / s),
+
+and when s = 0 it is exactly the indicator of the open interval a < q < b, so
+sigma = 0 gives the deterministic answers exactly (no tolerance involved).
+
+Reliability. Maxima over time and the set of times where a probability
+exceeds a level are found by branch and bound on time intervals, never by
+fixed-step sampling. Over a time interval a monotone trajectory's planned
+position lies between its values at the ends and s between its values at the
+ends, and over such a (position, s) rectangle the largest and smallest P have
+closed forms (P falls with the distance to the zone centre; in s it falls, or
+rises then falls with its peak at s*^2 = d L / ln((d + L/2) / (d - L/2))).
+Intervals whose upper bound cannot beat the best value found are discarded,
+the rest are halved, so no peak can be stepped over. Infinite time ranges
+(a robot that stops inside a zone stays there forever) are searched with
+intervals that reach to +inf, whose bounds use s -> inf and are split
+geometrically; P decays like 1 / s there, so the search ends.
+
+Box covers are conservative: every half-width used in a box is a certified
+upper bound of the true supremum (the branch and bound's bound, not its best
+sample), and every root of a window is taken on its outer side.
+
+Trajectories must be non-decreasing in position (robots never reverse,
+DESIGN.md section 1); the functions raise InvalidInput otherwise.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+from dataclasses import dataclass
+from typing import Callable, NamedTuple, ParamSpec, Sequence, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import erf, log_ndtr, ndtr, ndtri
+
+from .errors import InvalidInput
+from .model import COVERS, Box, Interval, Trajectory
+
+__all__ = [
+    "Peak",
+    "active_windows",
+    "drift_std",
+    "exact_forbidden",
+    "induced_region_cover",
+    "obstacle_cover",
+    "obstacle_forbidden",
+    "pair_peak",
+    "prob_inside",
+    "region_half_width",
+    "zone_probability",
+]
+
+log = logging.getLogger(__name__)
+
+Array = NDArray[np.float64]
+P = ParamSpec("P")
+R = TypeVar("R")
+
+_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+_SQRT_E = math.sqrt(math.e)
+#: Relative width under which a time interval is no longer split.
+_T_EPS = 1e-12
+#: Iteration cap of the branch and bound (each level halves the live intervals;
+#: the search normally ends after 20-50 levels).
+_MAX_LEVELS = 400
+#: Pieces an undecided interval is cut into per level (fewer, larger numpy
+#: calls: per-call overhead dominates at these sizes).
+_MAX_PARTS = 4
+_LEVEL_PARTS = 8
+#: Relative width (about t_ref) at which an undecided interval with a sign
+#: change is handed to the root finder.
+_ROOT_WIDTH = 1e-5
+#: Tolerances of the searches for the largest half-width of a region: the
+#: width used in a box is a certified upper bound, at most this far above the
+#: true largest half-width (m, relative).
+_WIDTH_ATOL = 1e-6
+_WIDTH_RTOL = 1e-4
+#: Samples of the window used by the ``paper`` cover of a known obstacle.
+PAPER_SAMPLES = 32
+
+
+# --------------------------------------------------------------------------
+# The noise model
+# --------------------------------------------------------------------------
+
+
+def drift_std(sigma: float, t: ArrayLike, t0: float) -> Array:
+    """Standard deviation of the drift at time(s) t, m: sigma * sqrt(max(t - t0, 0)).
+
+    sigma: noise, m/sqrt(s), >= 0 (0 gives exactly 0 at every t, also t = inf).
+    t: time(s), s; t0: the robot's start time, s.
+    """
+    if not sigma >= 0:
+        raise InvalidInput(f"sigma must be >= 0, got {sigma}")
+    tt = np.asarray(t, dtype=float)
+    if sigma == 0.0:
+        return np.zeros_like(tt)
+    out: Array = sigma * np.sqrt(np.maximum(tt - t0, 0.0))
+    return out
+
+
+def prob_inside(q: ArrayLike, s: ArrayLike, a: ArrayLike, b: ArrayLike) -> Array:
+    """Chance that a Gaussian N(q, s^2) lies in [a, b] (vectorised, broadcast).
+
+    Where s == 0 it is exactly the indicator of the open interval a < q < b.
+    Uses upper tails when the interval lies beyond q, so tiny values keep their
+    relative accuracy. A position q = +-inf gives 0.
+    """
+    qq, ss, aa, bb = np.broadcast_arrays(
+        np.asarray(q, dtype=float),
+        np.asarray(s, dtype=float),
+        np.asarray(a, dtype=float),
+        np.asarray(b, dtype=float),
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (aa - qq) / ss
+        v = (bb - qq) / ss
+        p = np.where(u > 0.0, ndtr(-u) - ndtr(-v), ndtr(v) - ndtr(u))
+    det = ss <= 0.0
+    if np.any(det):
+        p = np.where(det, ((aa < qq) & (qq < bb)).astype(float), p)
+    p = np.where(np.isinf(qq), 0.0, p)
+    out: Array = np.maximum(p, 0.0)
+    return out
+
+
+def _prob(q: Array, s: Array, a: float, b: float) -> Array:
+    """prob_inside for 1-D float arrays of one shape and scalar a < b (no checks)."""
+    u = (a - q) / s
+    v = (b - q) / s
+    right = u > 0.0
+    p: Array = np.where(right, ndtr(-u) - ndtr(-v), ndtr(v) - ndtr(u))
+    det = ~(s > 0.0)
+    if det.any():
+        p[det] = ((a < q[det]) & (q[det] < b)).astype(float)
+    p[np.isnan(p)] = 0.0
+    return p
+
+
+def _quiet(func: Callable[P, R]) -> Callable[P, R]:
+    """Run ``func`` with floating-point warnings off: the internals divide by
+    zero and overflow on purpose (s = 0, t = inf) and handle the results."""
+
+    @functools.wraps(func)
+    def run(*args: P.args, **kwargs: P.kwargs) -> R:
+        with np.errstate(all="ignore"):
+            return func(*args, **kwargs)
+
+    return run
+
+
+@_quiet
+def region_half_width(s: ArrayLike, r: ArrayLike, length: float) -> Array:
+    """Half-width h of {q : P(q) > r} for an interval of the given length, m.
+
+    The set is the open interval (c - h, c + h) around the interval's centre c
+    (P is symmetric and falls with |q - c|); h = 0 means it is empty (even the
+    centre has P <= r). With s == 0 it is length / 2 when r < 1, else 0.
+
+    The value is approached from above by Newton's method on the concave
+    log P, so it is never below the true half-width (up to rounding): boxes
+    built from it are covers.
+    """
+    ss, rr = np.broadcast_arrays(np.asarray(s, dtype=float), np.asarray(r, dtype=float))
+    return _half_width(ss.ravel(), rr.ravel(), float(length), 1e-14).reshape(ss.shape)
+
+
+def _half_width(ss: Array, rr: Array, length: float, step_tol: float = 1e-10) -> Array:
+    """region_half_width for 1-D arrays; Newton stops once its relative step is
+    below step_tol (its iterates stay above the root, so any stop is an upper
+    estimate)."""
+    half = 0.5 * length
+    out = np.zeros(ss.shape)
+    det = ss <= 0.0
+    out[det & (rr < 1.0)] = half
+    out[rr <= 0.0] = np.inf
+    idx = np.flatnonzero(~det & (rr < 1.0) & (rr > 0.0))
+    if idx.size:
+        sv = ss[idx]
+        rv = rr[idx]
+        ell = length / sv
+        centre = erf(ell / (2.0 * math.sqrt(2.0)))
+        ok = centre > rv
+        if not ok.all():
+            idx, sv, rv, ell = idx[ok], sv[ok], rv[ok], ell[ok]
+        if idx.size:
+            y = _solve_extension(ell, rv, step_tol)
+            out[idx] = np.maximum(half + sv * y, 0.0)
+    return out
+
+
+def _solve_extension(ell: Array, r: Array, step_tol: float) -> Array:
+    """Root y >= -ell/2 of G(y) = Phi(-y) - Phi(-y - ell) = r, from above.
+
+    G is log-concave, so Newton's method on log G - log r started above the
+    root stays above it and converges monotonically. Two starting upper
+    bounds: G(y) <= Phi(-y) gives y <= Phi^-1(1 - r); G(y) <= ell phi(y) (for
+    y >= 0) gives y <= sqrt(2 ln(ell / (r sqrt(2 pi)))).
+    """
+    k = -ndtri(r)
+    log_r = np.log(r)
+    arg = np.log(ell) - log_r - _LOG_SQRT_2PI
+    y = np.minimum(k, np.sqrt(2.0 * np.maximum(arg, 0.0)))
+    for _ in range(60):
+        la = log_ndtr(-y)
+        lg = la + np.log(-np.expm1(log_ndtr(-y - ell) - la))
+        slope = np.exp(-0.5 * (y + ell) ** 2 - _LOG_SQRT_2PI - lg) - np.exp(-0.5 * y * y - _LOG_SQRT_2PI - lg)
+        step = (lg - log_r) / slope
+        step[~np.isfinite(step)] = 0.0
+        y = y - step
+        if np.all(np.abs(step) <= step_tol * (1.0 + np.abs(y))):
+            break
+    out: Array = np.maximum(y, -0.5 * ell)
+    return out
+
+
+# --------------------------------------------------------------------------
+# Bounds over (position, s) rectangles
+# --------------------------------------------------------------------------
+
+
+def _prob_upper(p_lo: Array, p_hi: Array, s_lo: Array, s_hi: Array, a: float, b: float) -> Array:
+    """Largest P over planned positions in [p_lo, p_hi] and s in [s_lo, s_hi]."""
+    c = 0.5 * (a + b)
+    half = 0.5 * (b - a)
+    d = np.maximum(np.maximum(c - p_hi, p_lo - c), 0.0)
+    outside = d > half
+    s_star = np.sqrt(d * (b - a) / np.log((d + half) / (d - half)))
+    s_star = np.where(outside & np.isfinite(s_star), s_star, 0.0)
+    s_use = np.minimum(np.maximum(s_star, s_lo), s_hi)
+    # P is discontinuous at s = 0 on the zone's edge (the open indicator gives
+    # 0, the limit s -> 0+ gives 1/2): the supremum over s in (0, s_hi] is the
+    # limit, so use a tiny positive s whenever the range has any.
+    s_use[(s_use <= 0.0) & (s_hi > 0.0)] = 1e-300
+    return _prob(c + d, s_use, a, b)
+
+
+def _prob_lower(p_lo: Array, p_hi: Array, s_lo: Array, s_hi: Array, a: float, b: float) -> Array:
+    """Smallest P over the same rectangle (P is quasi-concave in s)."""
+    c = 0.5 * (a + b)
+    far = c + np.maximum(np.abs(p_lo - c), np.abs(p_hi - c))
+    return np.minimum(_prob(far, s_lo, a, b), _prob(far, s_hi, a, b))
+
+
+def _half_width_upper(s_lo: Array, s_hi: Array, r: Array, length: float) -> Array:
+    """An upper bound of region_half_width(s, r', length) over s in [s_lo, s_hi], r' >= r.
+
+    With x(l) = (h - L/2) / s the extension in units of s, x grows with
+    l = L / s, so on [s_lo, s_hi] the extension z = s x is at most z(s_lo)
+    when that is <= 0 and at most z(s_lo) s_hi / s_lo otherwise (x(inf) =
+    Phi^-1(1 - r) when s_lo = 0). A second bound from P <= L phi / s,
+    z <= s sqrt(2 ln(A / s)) with A = L / (r sqrt(2 pi)), stays finite as
+    s_hi -> inf. Empty at s_lo means empty on the whole range (the centre's P
+    falls with s).
+    """
+    half = 0.5 * length
+    h_lo = _half_width(s_lo, r, length)
+    z_lo = h_lo - half
+    k = -ndtri(np.minimum(r, 1.0))
+    z_a = np.where(
+        s_lo > 0.0,
+        np.where(z_lo <= 0.0, z_lo, z_lo * (s_hi / s_lo)),
+        np.maximum(0.0, np.where(s_hi > 0.0, s_hi * k, 0.0)),
+    )
+    big_a = length / (r * math.sqrt(2.0 * math.pi))
+    sp = np.minimum(np.maximum(big_a / _SQRT_E, s_lo), s_hi)
+    z_b = np.where((sp > 0.0) & (sp < big_a), sp * np.sqrt(2.0 * np.log(big_a / sp)), 0.0)
+    z_b[np.isnan(z_b)] = np.inf
+    z_a[np.isnan(z_a)] = np.inf
+    out: Array = np.where(h_lo <= 0.0, 0.0, half + np.minimum(z_a, z_b))
+    return out
+
+
+# --------------------------------------------------------------------------
+# A robot's term: trajectory, noise and zone
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Term:
+    """One robot's probability of being in its zone, as a function of time."""
+
+    tr: Trajectory
+    sigma: float
+    t0: float
+    a: float
+    b: float
+
+    @property
+    def deterministic(self) -> bool:
+        return self.sigma == 0.0
+
+    def __post_init__(self) -> None:
+        segs = self.tr.segments
+        object.__setattr__(self, "_ts", np.array([g.t for g in segs]))
+        object.__setattr__(self, "_ps", np.array([g.p for g in segs]))
+        object.__setattr__(self, "_vs", np.array([g.v for g in segs]))
+        object.__setattr__(self, "_as", np.array([g.a for g in segs]))
+
+    def position(self, t: Array) -> Array:
+        """Planned position at times t (1-D), as Trajectory.at, also at t = +-inf."""
+        ts: Array = self._ts  # type: ignore[attr-defined]
+        idx = np.searchsorted(ts, t, side="right") - 1
+        np.maximum(idx, 0, out=idx)
+        dt = t - ts[idx]
+        p: Array = self._ps[idx] + dt * (self._vs[idx] + 0.5 * self._as[idx] * dt)  # type: ignore[attr-defined]
+        tr = self.tr
+        before = t < tr.t_start
+        if before.any():
+            vs = tr.v_start
+            p[before] = vs * (t[before] - tr.t_start) if vs > 0.0 else 0.0
+        after = t > tr.arrival_time
+        if after.any():
+            ve = tr.v_arrival
+            p[after] = tr.path_length + (ve * (t[after] - tr.arrival_time) if ve > 0.0 else 0.0)
+        return p
+
+    def std(self, t: Array) -> Array:
+        return drift_std(self.sigma, t, self.t0)
+
+    def prob(self, t: ArrayLike) -> Array:
+        tt = np.asarray(t, dtype=float)
+        flat = tt.ravel()
+        return _prob(self.position(flat), self.std(flat), self.a, self.b).reshape(tt.shape)
+
+    def occupancy(self) -> Interval:
+        """The open time interval (possibly empty or unbounded) of a < p(t) < b."""
+        return (_first_reach(self.tr, self.a, strict=True), _first_reach(self.tr, self.b, strict=False))
+
+    def breakpoints(self) -> list[float]:
+        ts = [s.t for s in self.tr.segments] + [self.tr.arrival_time, self.t0]
+        ts.extend(x for x in self.occupancy() if math.isfinite(x))
+        return ts
+
+
+def _make_term(tr: Trajectory, sigma: float, zone: Interval, t0: float | None = None, who: str = "") -> _Term:
+    if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma >= 0):
+        raise InvalidInput(f"{who}sigma must be a finite number >= 0, got {sigma!r}")
+    a, b = float(zone[0]), float(zone[1])
+    if not (math.isfinite(a) and math.isfinite(b) and a < b):
+        raise InvalidInput(f"{who}zone must be a finite interval with a < b, got {zone!r}")
+    _check_monotone(tr, who)
+    return _Term(tr, float(sigma), tr.t_start if t0 is None else float(t0), a, b)
+
+
+def _check_monotone(tr: Trajectory, who: str) -> None:
+    for k, seg in enumerate(tr.segments):
+        if min(seg.v, seg.v_end) < -1e-9 or seg.dt < 0:
+            raise InvalidInput(
+                f"{who}trajectory segment {k} must be non-decreasing with dt >= 0, "
+                f"got v={seg.v}, v_end={seg.v_end}, dt={seg.dt}"
+            )
+
+
+def _first_reach(tr: Trajectory, x: float, strict: bool) -> float:
+    """inf{t : p(t) >= x} (strict: p(t) > x) for a non-decreasing trajectory,
+    including its extensions before the start and after the arrival."""
+
+    def reached(value: float) -> bool:
+        return value > x if strict else value >= x
+
+    vs = tr.v_start
+    t_start = tr.t_start
+    if vs > 0.0:
+        if x < 0.0:
+            return t_start + x / vs
+    elif reached(0.0):
+        return -math.inf
+    for seg in tr.segments:
+        if reached(seg.p_end) and seg.dt > 0.0:
+            if reached(seg.p):
+                return seg.t
+            dx = x - seg.p
+            disc = math.sqrt(max(seg.v * seg.v + 2.0 * seg.a * dx, 0.0))
+            den = seg.v + disc
+            tau = 2.0 * dx / den if den > 0.0 else 0.0
+            return seg.t + min(max(tau, 0.0), seg.dt)
+        if reached(seg.p_end):
+            return seg.t
+    ve = tr.v_arrival
+    if ve > 0.0:
+        return tr.arrival_time + max(x - tr.path_length, 0.0) / ve
+    return math.inf
+
+
+@_quiet
+def zone_probability(tr: Trajectory, sigma: float, zone: Interval, t: ArrayLike) -> Array:
+    """P_i(t): chance that the robot following ``tr`` with noise ``sigma`` lies in
+    ``zone`` (path interval, m) at time(s) t (vectorised); its t0 is tr.t_start."""
+    return _make_term(tr, sigma, zone).prob(t)
+
+
+# --------------------------------------------------------------------------
+# Branch and bound on time intervals
+# --------------------------------------------------------------------------
+
+Features = Callable[[Array], Array]
+Values = Callable[[Array], Array]
+Bounds = Callable[[Array, Array], Array]
+
+
+def _split(
+    lo: Array, hi: Array, x_lo: Array, x_hi: Array, feat: Features, t_ref: float, parts: int
+) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """Cut each interval into ``parts`` pieces: evenly; geometrically about
+    t_ref when it spans more than a factor 4 in elapsed time (so long ranges
+    take log-many levels); an interval reaching +inf at t_ref + base * 16^k.
+
+    Returns the pieces' ends and features, and the new points with theirs.
+    """
+    n = lo.size
+    k = np.arange(1, parts, dtype=float)[:, None]
+    a = lo - t_ref
+    b = hi - t_ref
+    finite = np.isfinite(hi)
+    pts = lo + (hi - lo) * (k / parts)
+    geo = finite & (a > 0.0) & (b > 4.0 * a)
+    if geo.any():
+        pts[:, geo] = t_ref + a[geo] * (b[geo] / a[geo]) ** (k / parts)
+    if not finite.all():
+        inf = ~finite
+        pts[:, inf] = t_ref + np.maximum(a[inf], 1.0) * 16.0**k
+    new_t = pts.ravel()
+    x_new = feat(new_t)
+    m = x_lo.shape[0]
+    edges_t = np.vstack((lo[None, :], pts, hi[None, :]))
+    edges_x = np.concatenate((x_lo[:, None, :], x_new.reshape(m, parts - 1, n), x_hi[:, None, :]), axis=1)
+    c_lo = edges_t[:-1].ravel()
+    c_hi = edges_t[1:].ravel()
+    cx_lo = edges_x[:, :-1, :].reshape(m, -1)
+    cx_hi = edges_x[:, 1:, :].reshape(m, -1)
+    return c_lo, c_hi, cx_lo, cx_hi, new_t, x_new
+
+
+def _update_best(best: Array, best_t: Array, t: Array, v: Array, g: NDArray[np.int64]) -> None:
+    if t.size == 0:
+        return
+    if best.size == 1:
+        k = int(np.argmax(v))
+        if v[k] > best[0]:
+            best[0] = v[k]
+            best_t[0] = t[k]
+        return
+    order = np.lexsort((v, g))
+    gs = g[order]
+    last = order[np.r_[gs[1:] != gs[:-1], True]]
+    gg = g[last]
+    better = v[last] > best[gg]
+    best[gg[better]] = v[last][better]
+    best_t[gg[better]] = t[last][better]
+
+
+@dataclass
+class _MaxResult:
+    best: Array  # largest sampled value per group
+    t: Array  # where it was sampled
+    bound: Array  # certified upper bound of the supremum per group (>= best)
+
+
+def _maximise(
+    feat: Features,
+    value: Values,
+    upper: Bounds,
+    lo: Array,
+    hi: Array,
+    group: NDArray[np.int64],
+    n_groups: int,
+    atol: float,
+    rtol: float,
+    t_ref: float,
+) -> _MaxResult:
+    """Maximise value(feat(t)) over the union of intervals of each group.
+
+    upper(feat(lo), feat(hi)) must bound the value over [lo, hi] from above.
+    Ends when every live interval's bound is within max(atol, rtol * best) of
+    its group's best; ``bound`` is then a certified upper bound of the
+    supremum (the largest bound of a discarded interval, or the best).
+    """
+    best = np.full(n_groups, -np.inf)
+    best_t = np.full(n_groups, np.nan)
+    bound = np.full(n_groups, -np.inf)
+    keep0 = hi > lo
+    lo, hi, group = lo[keep0], hi[keep0], group[keep0]
+    x_lo = feat(lo)
+    x_hi = feat(hi)
+    fin_hi = np.isfinite(hi)
+    _update_best(best, best_t, lo, value(x_lo), group)
+    _update_best(best, best_t, hi[fin_hi], value(x_hi[:, fin_hi]), group[fin_hi])
+    ub = upper(x_lo, x_hi)
+    for _ in range(_MAX_LEVELS):
+        ref = best[group]
+        thr = ref + np.maximum(atol, rtol * np.abs(ref))
+        tiny = np.isfinite(hi) & (hi - lo <= _T_EPS * (1.0 + np.abs(lo)))
+        keep = (ub > thr) & ~tiny
+        if not np.all(keep):
+            np.maximum.at(bound, group[~keep], ub[~keep])
+        if not np.any(keep):
+            break
+        lo, hi, group, x_lo, x_hi = lo[keep], hi[keep], group[keep], x_lo[:, keep], x_hi[:, keep]
+        lo, hi, x_lo, x_hi, new_t, x_new = _split(lo, hi, x_lo, x_hi, feat, t_ref, _MAX_PARTS)
+        _update_best(best, best_t, new_t, value(x_new), np.tile(group, _MAX_PARTS - 1))
+        group = np.tile(group, _MAX_PARTS)
+        ub = upper(x_lo, x_hi)
+    else:
+        log.warning("branch and bound stopped at %d levels with %d live intervals", _MAX_LEVELS, lo.size)
+        np.maximum.at(bound, group, ub)
+    return _MaxResult(best, best_t, np.maximum(bound, best))
+
+
+def _partition(points: Sequence[float], lo: float, hi: float) -> tuple[Array, Array]:
+    """Consecutive intervals between the finite points inside [lo, hi] (hi may be inf)."""
+    pts = sorted({lo, *(p for p in points if lo < p < hi and math.isfinite(p))})
+    if math.isfinite(hi):
+        pts.append(hi)
+        return np.array(pts[:-1]), np.array(pts[1:])
+    return np.array(pts), np.array(pts[1:] + [math.inf])
+
+
+def _level_set(
+    feat: Features,
+    value: Values,
+    upper: Bounds,
+    lower: Bounds,
+    lo: Array,
+    hi: Array,
+    level: float,
+    t_ref: float,
+) -> list[Interval]:
+    """The open set {t : value > level} within the given intervals, as merged
+    intervals, each end taken on its outer side (a cover of the true set).
+
+    Intervals are classified by their bounds (all above, all below) and the
+    undecided ones halved; once narrow, a sign change between the ends is
+    resolved by a vectorised bracketing root finder, and a narrow interval
+    with no sign change is kept whole (conservative).
+    """
+    found_lo: list[Array] = []
+    found_hi: list[Array] = []
+    keep0 = hi > lo
+    lo, hi = lo[keep0], hi[keep0]
+    x_lo, x_hi = feat(lo), feat(hi)
+    roots_lo: list[Array] = []
+    roots_hi: list[Array] = []
+    roots_x: list[tuple[Array, Array]] = []
+    for _ in range(_MAX_LEVELS):
+        if lo.size == 0:
+            break
+        ub = upper(x_lo, x_hi)
+        lb = lower(x_lo, x_hi)
+        inside = lb > level
+        undecided = (ub > level) & ~inside
+        found_lo.append(lo[inside])
+        found_hi.append(hi[inside])
+        finite = np.isfinite(hi)
+        width = np.where(finite, hi - lo, np.inf)
+        scale = 1.0 + np.abs(lo)
+        narrow = undecided & (width <= _ROOT_WIDTH * (1.0 + np.abs(lo - t_ref)))
+        if np.any(narrow):
+            v_lo = value(x_lo[:, narrow])
+            v_hi = value(x_hi[:, narrow])
+            change = (v_lo > level) != (v_hi > level)
+            tiny = width[narrow] <= _T_EPS * scale[narrow]
+            nl, nh = lo[narrow], hi[narrow]
+            done = change | tiny
+            whole = tiny & ~change
+            found_lo.append(nl[whole])
+            found_hi.append(nh[whole])
+            roots_lo.append(nl[change])
+            roots_hi.append(nh[change])
+            roots_x.append((x_lo[:, narrow][:, change], x_hi[:, narrow][:, change]))
+            split = undecided.copy()
+            split[np.flatnonzero(narrow)[done]] = False
+        else:
+            split = undecided
+        lo, hi, x_lo, x_hi = lo[split], hi[split], x_lo[:, split], x_hi[:, split]
+        lo, hi, x_lo, x_hi, _, _ = _split(lo, hi, x_lo, x_hi, feat, t_ref, _LEVEL_PARTS)
+    else:
+        log.warning("level-set search stopped at %d levels; keeping %d undecided intervals", _MAX_LEVELS, lo.size)
+        found_lo.append(lo)
+        found_hi.append(hi)
+    if roots_lo:
+        rl, rh = np.concatenate(roots_lo), np.concatenate(roots_hi)
+        xl = np.concatenate([x[0] for x in roots_x], axis=1)
+        xh = np.concatenate([x[1] for x in roots_x], axis=1)
+        entering = value(xh) > level
+        b_lo, b_hi = _bracket_roots(feat, value, level, rl, rh)
+        found_lo.append(np.where(entering, b_lo, rl))
+        found_hi.append(np.where(entering, rh, b_hi))
+    return _merge(np.concatenate(found_lo), np.concatenate(found_hi))
+
+
+def _bracket_roots(feat: Features, value: Values, level: float, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """Shrink brackets [lo, hi] around a crossing of ``level`` to ~1e-13
+    relative width, vectorised. Each step probes both sides of the false
+    position estimate, at +-1% of the width, and keeps the smallest piece with
+    a sign change (about 50x narrower per step when the estimate is good); a
+    step that fails to halve the bracket is followed by one about the
+    midpoint. Returns the final brackets; each end keeps its side."""
+    lo, hi = lo.copy(), hi.copy()
+    f_lo = value(feat(lo)) - level
+    f_hi = value(feat(hi)) - level
+    use_mid = np.zeros(lo.size, dtype=bool)
+    for _ in range(60):
+        width = hi - lo
+        live = width > 1e-13 * (1.0 + np.abs(lo))
+        if not live.any():
+            break
+        t_fp = hi - f_hi * width / (f_hi - f_lo)
+        bad = ~np.isfinite(t_fp) | (t_fp <= lo) | (t_fp >= hi) | use_mid
+        centre = np.where(bad, 0.5 * (lo + hi), t_fp)
+        eps = 0.01 * width
+        p1 = np.maximum(centre - eps, lo + 0.25 * eps)
+        p2 = np.minimum(centre + eps, hi - 0.25 * eps)
+        f12 = value(feat(np.concatenate((p1, p2)))) - level
+        f1, f2 = f12[: lo.size], f12[lo.size :]
+        s_lo, s1, s2 = f_lo > 0.0, f1 > 0.0, f2 > 0.0
+        first = s_lo != s1  # crossing in [lo, p1]
+        middle = ~first & (s1 != s2)  # in [p1, p2]
+        last = ~first & ~middle  # in [p2, hi]
+        new_lo = np.where(first, lo, np.where(middle, p1, p2))
+        new_hi = np.where(first, p1, np.where(middle, p2, hi))
+        f_new_lo = np.where(first, f_lo, np.where(middle, f1, f2))
+        f_new_hi = np.where(first, f1, np.where(middle, f2, f_hi))
+        use_mid = (new_hi - new_lo) > 0.5 * width
+        lo = np.where(live, new_lo, lo)
+        hi = np.where(live, new_hi, hi)
+        f_lo = np.where(live, f_new_lo, f_lo)
+        f_hi = np.where(live, f_new_hi, f_hi)
+    return lo, hi
+
+
+def _merge(lo: Array, hi: Array) -> list[Interval]:
+    """Union of intervals, touching ones joined."""
+    if lo.size == 0:
+        return []
+    order = np.argsort(lo, kind="stable")
+    out: list[Interval] = []
+    cur_lo, cur_hi = float(lo[order[0]]), float(hi[order[0]])
+    for k in order[1:]:
+        a, b = float(lo[k]), float(hi[k])
+        if a <= cur_hi:
+            cur_hi = max(cur_hi, b)
+        else:
+            out.append((cur_lo, cur_hi))
+            cur_lo, cur_hi = a, b
+    out.append((cur_lo, cur_hi))
+    return out
+
+
+# --------------------------------------------------------------------------
+# Known obstacles (paper eq. 4-8, Sec. 4.3 "dynamic obstacle simplification")
+# --------------------------------------------------------------------------
+
+
+def _check_common(sigma: float, p_eps: float, cover: str, pieces: int, who: str = "") -> None:
+    if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma >= 0):
+        raise InvalidInput(f"{who}sigma must be a finite number >= 0, got {sigma!r}")
+    if not (isinstance(p_eps, (int, float)) and 0.0 < p_eps < 1.0):
+        raise InvalidInput(f"p_eps must be in (0, 1), got {p_eps!r}")
+    if cover not in COVERS:
+        raise InvalidInput(f"cover must be one of {COVERS}, got {cover!r}")
+    if not (isinstance(pieces, int) and pieces >= 1):
+        raise InvalidInput(f"pieces must be an integer >= 1, got {pieces!r}")
+
+
+def _equal_pieces(lo: float, hi: float, pieces: int) -> list[Interval]:
+    if pieces == 1 or not math.isfinite(hi) or not math.isfinite(lo):
+        return [(lo, hi)]
+    edges = np.linspace(lo, hi, pieces + 1)
+    return [(float(edges[k]), float(edges[k + 1])) for k in range(pieces)]
+
+
+@_quiet
+def obstacle_cover(
+    box: Box, sigma: float, t0: float, p_eps: float, cover: str = "safe", pieces: int = 8
+) -> list[Box]:
+    """Boxes covering the planned positions where a known obstacle is hit with
+    probability > p_eps (paper eq. 4-8 and Sec. 4.3).
+
+    box: the obstacle (t_lo, t_hi) x (p_lo, p_hi) in the robot's path-time plane.
+    sigma: the robot's noise, m/sqrt(s), >= 0; t0: its start time, s.
+    p_eps: probability bound in (0, 1).
+    cover: ``paper`` one box widened by the largest extension z over
+        PAPER_SAMPLES evenly spaced instants of the window (the paper's
+        construction; may miss the true largest z); ``safe`` one box widened by
+        a certified upper bound of the largest z; ``tight`` the window cut into
+        ``pieces`` equal parts, each widened by its own certified largest z.
+    pieces: number of parts for ``tight`` (an unbounded window is not cut).
+
+    At time t the forbidden planned positions are (c - w(t), c + w(t)) around
+    the box centre c; the extension z(t) = w(t) - (p_hi - p_lo) / 2 grows then
+    shrinks as s(t) grows. z is clipped at 0: a cover is never smaller than
+    the obstacle. sigma = 0 returns the box unchanged. Returned boxes keep the
+    obstacle's kind and source.
+    """
+    _check_common(sigma, p_eps, cover, pieces)
+    length = box.p_hi - box.p_lo
+    if sigma == 0.0 or box.empty or box.t_hi <= t0:
+        return [box]
+    half = 0.5 * length
+    t_a = max(box.t_lo, t0)
+    if cover == "paper":
+        if math.isfinite(box.t_hi):
+            ts = np.linspace(t_a, box.t_hi, PAPER_SAMPLES)
+            z = float(np.max(region_half_width(drift_std(sigma, ts, t0), p_eps, length))) - half
+            return [_widen(box, box.t_lo, box.t_hi, max(z, 0.0))]
+        cover = "safe"
+    parts = [(t_a, box.t_hi)] if cover == "safe" else _equal_pieces(t_a, box.t_hi, pieces)
+    if cover == "tight" and t_a > box.t_lo:
+        parts = [(box.t_lo, t_a)] + parts
+    lo = np.array([p[0] for p in parts])
+    hi = np.array([p[1] for p in parts])
+    group = np.arange(len(parts), dtype=np.int64)
+
+    def feat(t: Array) -> Array:
+        return drift_std(sigma, t, t0)[None, :]
+
+    def value(x: Array) -> Array:
+        return _half_width(x[0], np.full(x.shape[1], p_eps), length)
+
+    def upper(x_lo: Array, x_hi: Array) -> Array:
+        return _half_width_upper(x_lo[0], x_hi[0], np.full(x_lo.shape[1], p_eps), length)
+
+    res = _maximise(feat, value, upper, lo, hi, group, len(parts), atol=_WIDTH_ATOL, rtol=_WIDTH_RTOL, t_ref=t0)
+    zs = np.maximum(res.bound - half, 0.0)
+    boxes = [_widen(box, p[0], p[1], float(z)) for p, z in zip(parts, zs)]
+    if cover == "safe":
+        return [_widen(box, box.t_lo, box.t_hi, float(zs[0]))]
+    return _join_equal(boxes)
+
+
+def _widen(box: Box, t_lo: float, t_hi: float, z: float) -> Box:
+    return Box(t_lo, t_hi, box.p_lo - z, box.p_hi + z, kind=box.kind, source=box.source)
+
+
+def _join_equal(boxes: list[Box]) -> list[Box]:
+    """Join neighbouring boxes (in time) with the same position range."""
+    out: list[Box] = []
+    for bx in boxes:
+        if out and out[-1].t_hi == bx.t_lo and (out[-1].p_lo, out[-1].p_hi) == (bx.p_lo, bx.p_hi):
+            prev = out.pop()
+            bx = Box(prev.t_lo, bx.t_hi, bx.p_lo, bx.p_hi, kind=bx.kind, source=bx.source)
+        out.append(bx)
+    return out
+
+
+@_quiet
+def obstacle_forbidden(
+    box: Box, sigma: float, t0: float, p_eps: float, t_grid: ArrayLike, q_grid: ArrayLike
+) -> NDArray[np.bool_]:
+    """Brute-force mask [len(t_grid), len(q_grid)] of the exact region
+    {(t, q) : t_lo < t < t_hi, P(q, t) > p_eps} of a known obstacle (tests, plots)."""
+    tt = np.asarray(t_grid, dtype=float)
+    qq = np.asarray(q_grid, dtype=float)
+    s = drift_std(sigma, tt, t0)[:, None]
+    p = prob_inside(qq[None, :], s, box.p_lo, box.p_hi)
+    within = ((tt > box.t_lo) & (tt < box.t_hi))[:, None]
+    out: NDArray[np.bool_] = (p > p_eps) & within
+    return out
+
+
+# --------------------------------------------------------------------------
+# Robot-robot risk (paper eq. 9-15)
+# --------------------------------------------------------------------------
+
+
+class Peak(NamedTuple):
+    """The largest pointwise conflict probability of a pair and when it occurs.
+
+    t: time, s, where P_i(t) * P_j(t) == p (an attained value, not an estimate).
+    p: the value; the true supremum is at most p + max(atol, rtol * p).
+    """
+
+    t: float
+    p: float
+
+
+def _pair_features(terms: Sequence[_Term]) -> Features:
+    def feat(t: Array) -> Array:
+        rows: list[Array] = []
+        for term in terms:
+            rows.append(term.position(t))
+            rows.append(term.std(t))
+        return np.vstack(rows) if rows else np.zeros((0, t.size))
+
+    return feat
+
+
+def _product_value(terms: Sequence[_Term]) -> Values:
+    def value(x: Array) -> Array:
+        out = np.ones(x.shape[1])
+        for k, term in enumerate(terms):
+            out = out * _prob(x[2 * k], x[2 * k + 1], term.a, term.b)
+        return out
+
+    return value
+
+
+def _product_upper(terms: Sequence[_Term]) -> Bounds:
+    def upper(x_lo: Array, x_hi: Array) -> Array:
+        out = np.ones(x_lo.shape[1])
+        for k, term in enumerate(terms):
+            out = out * _prob_upper(x_lo[2 * k], x_hi[2 * k], x_lo[2 * k + 1], x_hi[2 * k + 1], term.a, term.b)
+        return out
+
+    return upper
+
+
+def _finite_point(lo: float, hi: float) -> float:
+    if math.isfinite(lo) and math.isfinite(hi):
+        return 0.5 * (lo + hi)
+    if math.isfinite(lo):
+        return lo + 1.0
+    if math.isfinite(hi):
+        return hi - 1.0
+    return 0.0
+
+
+def _peak_of(terms: Sequence[_Term], atol: float, rtol: float) -> Peak:
+    """Supremum over all t of the product of the terms' probabilities."""
+    det_lo, det_hi = -math.inf, math.inf
+    for term in terms:
+        if term.deterministic:
+            o_lo, o_hi = term.occupancy()
+            det_lo, det_hi = max(det_lo, o_lo), min(det_hi, o_hi)
+    stoch = [term for term in terms if not term.deterministic]
+    t_any = terms[0].tr.t_start
+    if det_lo >= det_hi:
+        return Peak(t_any, 0.0)
+    # Before every noisy robot has started, all are deterministic: the
+    # product is 1 exactly on the common occupancy, and 1 is the maximum.
+    t_det = min((term.t0 for term in stoch), default=math.inf)
+    lo_all, hi_all = det_lo, min(det_hi, t_det)
+    for term in stoch:
+        o_lo, o_hi = term.occupancy()
+        lo_all, hi_all = max(lo_all, o_lo), min(hi_all, o_hi)
+    if lo_all < hi_all:
+        return Peak(_finite_point(lo_all, hi_all), 1.0)
+    if not stoch:
+        return Peak(t_any, 0.0)
+    d_lo = max(det_lo, t_det)
+    if d_lo >= det_hi:
+        return Peak(t_any, 0.0)
+    points: list[float] = []
+    for term in terms:
+        points.extend(term.breakpoints())
+    lo, hi = _partition(points, d_lo, det_hi)
+    res = _maximise(
+        _pair_features(terms),
+        _product_value(terms),
+        _product_upper(terms),
+        lo,
+        hi,
+        np.zeros(lo.size, dtype=np.int64),
+        1,
+        atol=atol,
+        rtol=rtol,
+        t_ref=t_det,
+    )
+    t_best = float(res.t[0])
+    p_best = float(res.best[0])
+    if not math.isfinite(t_best) or p_best <= 0.0:
+        return Peak(t_any if not math.isfinite(t_best) else t_best, max(p_best, 0.0))
+    return _polish(terms, t_best, p_best, lo)
+
+
+def _polish(terms: Sequence[_Term], t_best: float, p_best: float, lo: Array) -> Peak:
+    """Refine the branch and bound's best sample with a few zooming grids
+    (vectorised); the value returned is always attained at the time returned."""
+    value = _product_value(terms)
+    feat = _pair_features(terms)
+    t_c, p_c = t_best, p_best
+    width = 1e-3 * (1.0 + abs(t_best))
+    for _ in range(6):
+        ts = t_c + width * np.linspace(-1.0, 1.0, 33)
+        vs = value(feat(ts))
+        k = int(np.argmax(vs))
+        if vs[k] > p_c:
+            t_c, p_c = float(ts[k]), float(vs[k])
+        width /= 12.0
+    return Peak(t_c, p_c)
+
+
+@_quiet
+def pair_peak(
+    tr_i: Trajectory,
+    sigma_i: float,
+    zone_i: Interval,
+    tr_j: Trajectory,
+    sigma_j: float,
+    zone_j: Interval,
+    atol: float = 1e-12,
+    rtol: float = 1e-5,
+) -> Peak:
+    """The largest pointwise conflict probability max_t P_i(t) * P_j(t) (paper eq. 11).
+
+    tr_i, tr_j: the planned trajectories (their t_start is each robot's t0).
+    sigma_i, sigma_j: noises, m/sqrt(s), >= 0.
+    zone_i, zone_j: the conflict zone on each path, m.
+    atol, rtol: the true supremum is at most p + max(atol, rtol * p).
+
+    Searches all t in (-inf, inf), including the extensions before the starts
+    and after the arrivals. With both sigmas 0 the answer is exactly 1 when
+    the robots occupy their open zones at a common time, else exactly 0.
+    """
+    ti = _make_term(tr_i, sigma_i, zone_i, who="robot i: ")
+    tj = _make_term(tr_j, sigma_j, zone_j, who="robot j: ")
+    return _peak_of((ti, tj), atol, rtol)
+
+
+@_quiet
+def active_windows(tr_i: Trajectory, sigma_i: float, zone_i: Interval, p_eps: float) -> list[Interval]:
+    """The open time intervals where P_i(t) > p_eps, each end taken on its outer
+    side (within ~1e-15 relative of the true crossing). Ends may be +-inf
+    (a robot waiting in its zone forever with sigma 0, or entering from
+    t = -inf). With sigma 0 it is exactly the occupancy of the open zone."""
+    if not (isinstance(p_eps, (int, float)) and 0.0 < p_eps < 1.0):
+        raise InvalidInput(f"p_eps must be in (0, 1), got {p_eps!r}")
+    return _windows(_make_term(tr_i, sigma_i, zone_i, who="robot i: "), p_eps)
+
+
+def _windows(ti: _Term, p_eps: float) -> list[Interval]:
+    o_lo, o_hi = ti.occupancy()
+    if ti.deterministic:
+        return [(o_lo, o_hi)] if o_lo < o_hi else []
+    pre: list[Interval] = []
+    if o_lo < min(o_hi, ti.t0):
+        pre = [(o_lo, min(o_hi, ti.t0))]
+    lo, hi = _partition(ti.breakpoints(), ti.t0, math.inf)
+    a, b = ti.a, ti.b
+
+    def feat(t: Array) -> Array:
+        return np.vstack((ti.position(t), ti.std(t)))
+
+    def value(x: Array) -> Array:
+        return _prob(x[0], x[1], a, b)
+
+    def upper(x_lo: Array, x_hi: Array) -> Array:
+        return _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
+
+    def lower(x_lo: Array, x_hi: Array) -> Array:
+        return _prob_lower(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
+
+    post = _level_set(feat, value, upper, lower, lo, hi, p_eps, ti.t0)
+    allw = pre + post
+    return _merge(np.array([w[0] for w in allw]), np.array([w[1] for w in allw]))
+
+
+@_quiet
+def induced_region_cover(
+    tr_i: Trajectory,
+    sigma_i: float,
+    zone_i: Interval,
+    zone_j: Interval,
+    sigma_j: float,
+    t0_j: float,
+    p_eps: float,
+    cover: str = "safe",
+    pieces: int = 8,
+    source: str = "",
+) -> list[Box]:
+    """Boxes in robot j's path-time plane covering where j must not plan to be,
+    given robot i's plan (paper eq. 12-15).
+
+    tr_i, sigma_i, zone_i: robot i's plan, noise (m/sqrt(s)) and zone on its path.
+    zone_j, sigma_j, t0_j: robot j's zone on its own path, noise and start time.
+    p_eps: bound on the pointwise conflict probability, in (0, 1).
+    cover: ``paper`` the text's rectangle: time window from the smallest to the
+        largest root of P_i = p_eps (eq. 13), half-width from the single
+        instant where P_i peaks, with s_j at that instant (eq. 14-15); not
+        always a cover. ``safe`` one box per connected piece of the active
+        window {P_i > p_eps}, half-width a certified maximum of h(t) over the
+        piece. ``tight`` each piece cut into ``pieces`` equal parts, each with
+        its own certified maximum (an unbounded piece is not cut).
+    pieces: number of parts per piece for ``tight``.
+    source: robot i's id, stored in the boxes (kind is "robot").
+
+    The exact region is {(t, q) : P_i(t) P_j(q, t) > p_eps}: at each t an
+    interval (c - h(t), c + h(t)) around the zone centre c, where
+    P_j(c +- h, t) = p_eps / P_i(t), empty where even the centre is below.
+    Boxes never contain empty parts; the list is empty when P_i never exceeds
+    p_eps. With sigma_j = 0 the region is the zone during the window; with
+    sigma_i = 0 the window is exactly the time i is in its open zone. A box
+    may reach t = +-inf (i waits in its zone forever with sigma_i = 0).
+    """
+    _check_common(sigma_j, p_eps, cover, pieces, who="robot j: ")
+    ti = _make_term(tr_i, sigma_i, zone_i, who="robot i: ")
+    a_j, b_j = float(zone_j[0]), float(zone_j[1])
+    if not (math.isfinite(a_j) and math.isfinite(b_j) and a_j < b_j):
+        raise InvalidInput(f"robot j: zone must be a finite interval with a < b, got {zone_j!r}")
+    if not math.isfinite(t0_j):
+        raise InvalidInput(f"robot j: t0 must be finite, got {t0_j!r}")
+    windows = _windows(ti, p_eps)
+    if not windows:
+        return []
+    length = b_j - a_j
+    c = 0.5 * (a_j + b_j)
+    half = 0.5 * length
+
+    def make(t_lo: float, t_hi: float, h: float) -> Box:
+        return Box(t_lo, t_hi, c - h, c + h, kind="robot", source=source)
+
+    if sigma_j == 0.0:
+        return [make(lo, hi, half) for lo, hi in windows]
+
+    if cover == "paper":
+        t_d, t_u = windows[0][0], windows[-1][1]
+        t_max, p_max = _argmax_prob(ti)
+        s_j = drift_std(sigma_j, np.array([t_max]), t0_j)
+        h = float(region_half_width(s_j, p_eps / p_max, length)[0])
+        return [make(t_d, t_u, h)] if h > 0.0 else []
+
+    if cover == "safe":
+        parts = windows
+    else:
+        parts = [p for w in windows for p in _equal_pieces(w[0], w[1], pieces)]
+    hs = _max_half_width(ti, parts, p_eps, sigma_j, t0_j, length)
+    boxes = [make(p[0], p[1], float(h)) for p, h in zip(parts, hs) if h > 0.0]
+    return _join_equal(boxes)
+
+
+def _argmax_prob(ti: _Term) -> tuple[float, float]:
+    """Where P_i peaks over all t, and the peak."""
+    peak = _peak_of((ti,), atol=1e-15, rtol=1e-9)
+    return peak.t, peak.p
+
+
+def _max_half_width(
+    ti: _Term, parts: list[Interval], p_eps: float, sigma_j: float, t0_j: float, length: float
+) -> Array:
+    """Certified upper bounds of max h(t) over each part of the active window
+    (0 where the region is empty throughout)."""
+    half = 0.5 * length
+    a, b = ti.a, ti.b
+    floor = np.zeros(len(parts))
+    los: list[Array] = []
+    his: list[Array] = []
+    grp: list[Array] = []
+    pts = [t0_j] + ti.breakpoints()
+    for g, (lo, hi) in enumerate(parts):
+        if lo < t0_j:
+            # Before j starts s_j = 0: inside the window h is exactly half.
+            floor[g] = half
+            lo = t0_j
+        if lo < hi:
+            a_lo, a_hi = _partition(pts, lo, hi)
+            los.append(a_lo)
+            his.append(a_hi)
+            grp.append(np.full(a_lo.size, g, dtype=np.int64))
+    if not los:
+        return floor
+
+    def feat(t: Array) -> Array:
+        return np.vstack((ti.position(t), ti.std(t), drift_std(sigma_j, t, t0_j)))
+
+    def value(x: Array) -> Array:
+        p_i = _prob(x[0], x[1], a, b)
+        r = np.where(p_i > 0.0, p_eps / p_i, np.inf)
+        return _half_width(x[2], r, length)
+
+    def upper(x_lo: Array, x_hi: Array) -> Array:
+        ub_i = _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
+        r = np.where(ub_i > 0.0, p_eps / ub_i, np.inf)
+        return _half_width_upper(x_lo[2], x_hi[2], r, length)
+
+    res = _maximise(
+        feat,
+        value,
+        upper,
+        np.concatenate(los),
+        np.concatenate(his),
+        np.concatenate(grp),
+        len(parts),
+        atol=_WIDTH_ATOL,
+        rtol=_WIDTH_RTOL,
+        t_ref=t0_j,
+    )
+    return np.maximum(np.maximum(res.bound, 0.0), floor)
+
+
+@_quiet
+def exact_forbidden(
+    tr_i: Trajectory,
+    sigma_i: float,
+    zone_i: Interval,
+    zone_j: Interval,
+    sigma_j: float,
+    t0_j: float,
+    p_eps: float,
+    t_grid: ArrayLike,
+    q_grid: ArrayLike,
+) -> NDArray[np.bool_]:
+    """Brute-force mask [len(t_grid), len(q_grid)] of the exact region
+    {(t, q) : P_i(t) * P_j(q, t) > p_eps} in robot j's plane (tests, plots)."""
+    tt = np.asarray(t_grid, dtype=float)
+    qq = np.asarray(q_grid, dtype=float)
+    p_i = zone_probability(tr_i, sigma_i, zone_i, tt)[:, None]
+    s_j = drift_std(sigma_j, tt, t0_j)[:, None]
+    p_j = prob_inside(qq[None, :], s_j, zone_j[0], zone_j[1])
+    out: NDArray[np.bool_] = p_i * p_j > p_eps
+    return out
