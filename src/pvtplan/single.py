@@ -166,9 +166,10 @@ def _free_time(dyn: _Dyn, D: float, vs: tuple[float, float], vg: tuple[float, fl
 
 
 def _extremes(
-    dyn: _Dyn, k_lo: float, k_hi: float, dT: FArr, dP: FArr
+    dyn: _Dyn, k_lo: FArr, k_hi: FArr, dT: FArr, dP: FArr
 ) -> tuple[BArr, FArr, FArr, FArr, FArr, FArr, FArr]:
-    """VIP from (0, 0) with a start speed in [k_lo, k_hi] to the points (dT, dP).
+    """VIP from (0, 0) with start speeds in [k_lo, k_hi] to the points (dT, dP)
+    (all arrays of one length, one problem per element).
 
     Returns ok, and for the lowest end speed (the highest motion, fast then
     slow) its start speed, phase durations (n x 4, accelerate, cruise, brake, crawl) and end
@@ -262,37 +263,51 @@ def _extremes(
 
 
 def _positions(w: FArr, dur: FArr, acc: FArr, s: FArr) -> FArr:
-    """Positions at relative times s (n x m) of n four-phase profiles (start at 0
-    with speed w, phase durations dur (n x 4), accelerations acc (4,))."""
+    """Positions at relative times s (k,) of k four-phase profiles (start at 0
+    with speed w (k,), phase durations dur (k x 4), accelerations acc (4,))."""
     p = np.zeros_like(s)
     v = w.copy()
     c = np.zeros_like(w)
     for k in range(4):
         d = dur[:, k]
-        ds = np.clip(s - c[:, None], 0.0, d[:, None])
-        p += v[:, None] * ds + (0.5 * acc[k]) * ds * ds
+        ds = np.minimum(np.maximum(s - c, 0.0), d)
+        p += (v + (0.5 * acc[k]) * ds) * ds
         c = c + d
         v = v + acc[k] * d
     return p
 
 
 def _sides(
-    t_c: float, p_c: float, ends: FArr, w: FArr, dur: FArr, acc: FArr, bx: FArr
-) -> tuple[BArr, BArr]:
-    """For pieces starting at (t_c, p_c) and ending at times ends (n,): which boxes
-    (rows of bx: t_lo, t_hi, p_lo, p_hi) each piece collides with and which it
-    passes after (below), both n x m."""
+    t_c: float, p_c: float, ends: FArr, p_ends: FArr, profiles: Sequence[tuple[FArr, FArr, FArr]], bx: FArr
+) -> list[tuple[BArr, BArr]]:
+    """For pieces from (t_c, p_c) to (ends, p_ends) (n,), each given as several
+    profiles (start speeds, n x 4 phase durations, accelerations): per profile,
+    which boxes (rows of bx: t_lo, t_hi, p_lo, p_hi) it collides with and which
+    it passes after (below), both n x m."""
     tlo, thi, plo, phi = bx[:, 0], bx[:, 1], bx[:, 2], bx[:, 3]
-    t1 = np.maximum(tlo, t_c)[None, :]
+    t1 = np.maximum(tlo, t_c)
     t2 = np.minimum(thi[None, :], ends[:, None])
-    active = t2 > t1 + _EPS_T
-    s = np.concatenate([np.broadcast_to(t1 - t_c, t2.shape), t2 - t_c], axis=1)
-    ps = p_c + _positions(w, dur, acc, s)
-    m = bx.shape[0]
-    p1, p2 = ps[:, :m], ps[:, m:]
-    hit = active & (p1 < phi - _EPS) & (p2 > plo + _EPS)
-    after = active & (p2 <= plo + _EPS)
-    return hit, after
+    active = t2 > t1[None, :] + _EPS_T
+    # a piece stays within [p_c, p_end]: only boxes overlapping that need a look
+    below = p_ends[:, None] <= plo[None, :] + _EPS
+    need = active & ~below & (phi[None, :] > p_c + _EPS)
+    rows, cols = np.nonzero(need)
+    s1 = t1[cols] - t_c
+    s2 = t2[rows, cols] - t_c
+    s = np.concatenate([s1, s2])
+    k = rows.size
+    out = []
+    for w, dur, acc in profiles:
+        hit = np.zeros(need.shape, dtype=bool)
+        after = active & below
+        if k:
+            r2 = np.concatenate([rows, rows])
+            ps = p_c + _positions(w[r2], dur[r2], acc, s)
+            p1, p2 = ps[:k], ps[k:]
+            hit[rows, cols] = (p1 < phi[cols] - _EPS) & (p2 > plo[cols] + _EPS)
+            after[rows, cols] = p2 <= plo[cols] + _EPS
+        out.append((hit, after))
+    return out
 
 
 # --------------------------------------------------------------------------
@@ -548,6 +563,7 @@ class _Planner:
         self.accL = np.array([dyn.A, 0.0, -dyn.B, 0.0])  # phases of _extremes' highest motion
         self.accU = np.array([-dyn.B, 0.0, dyn.A, 0.0])  # and of its lowest
         self.accG = np.array([dyn.A, 0.0, -dyn.B])
+        self.accG4 = np.array([dyn.A, 0.0, -dyn.B, 0.0])
         self._corners()
 
     def _corners(self) -> None:
@@ -570,12 +586,10 @@ class _Planner:
 
     def solve(self) -> Trajectory:
         self.nodes.append(_Node(self.t0, 0.0, self.vs[0], self.vs[1], None, None))
-        self._expand(0, self.t0, 0.0, bytes(self.nbytes), -1)
+        self._expand(self.t0, 0.0, [(bytes(self.nbytes), 0)])
         for ci in range(self.ct.size):
-            if not self.entries[ci] or self.lbv[ci] > self.best_t:
-                continue
-            for label, nid in self.entries[ci].items():
-                self._expand(nid, float(self.ct[ci]), float(self.cp[ci]), label, ci)
+            if self.entries[ci] and self.lbv[ci] <= self.best_t:
+                self._expand(float(self.ct[ci]), float(self.cp[ci]), list(self.entries[ci].items()))
         if self.best is None:
             if math.isfinite(self.best_t):
                 raise Infeasible("no collision-free motion reaches the goal before the horizon")
@@ -585,45 +599,69 @@ class _Planner:
         path = _rebuild(self.nodes, self.t0, nid, w).extend(nd.t, tuple(self.accG), durs)
         return Trajectory(_segments(path, self.lim, self.L))
 
-    def _expand(self, nid: int, t_c: float, p_c: float, label: bytes, ci: int) -> None:
-        nd = self.nodes[nid]
-        dyn = self.dyn
-        # goal
-        prof = _goal_profile(dyn, self.L - p_c, nd.lo, nd.hi, self.vg[0], self.vg[1])
-        if prof is not None:
-            w, durs, _ = prof
-            t_arr = t_c + sum(durs)
-            if t_arr < self.best_t - _EPS_T or (self.best is None and t_arr <= self.best_t):
-                hit, _ = _sides(
-                    t_c, p_c, np.array([t_arr]), np.array([w]),
-                    np.array([durs + (0.0,)]), np.append(self.accG, 0.0), self.bx,
-                )
-                if not hit.any():
-                    self.best_t = t_arr
-                    self.best = (nid, w, durs)
-        # later corners
+    def _goal(self, t_c: float, p_c: float, items: list[tuple[bytes, int]]) -> None:
+        cands = []
+        for _, nid in items:
+            nd = self.nodes[nid]
+            prof = _goal_profile(self.dyn, self.L - p_c, nd.lo, nd.hi, self.vg[0], self.vg[1])
+            if prof is not None:
+                t_arr = t_c + sum(prof[1])
+                if t_arr <= self.best_t:
+                    cands.append((t_arr, nid, prof[0], prof[1]))
+        if not cands:
+            return
+        cands.sort()
+        w = np.array([c[2] for c in cands])
+        dur = np.array([c[3] + (0.0,) for c in cands])
+        ends = np.array([c[0] for c in cands])
+        ((hit, _),) = _sides(t_c, p_c, ends, np.full(ends.size, self.L), [(w, dur, self.accG4)], self.bx)
+        free = np.nonzero(~hit.any(axis=1))[0]
+        if free.size:
+            t_arr, nid, w0, durs = cands[int(free[0])]
+            if self.best is None or t_arr < self.best_t - _EPS_T:
+                self.best_t = t_arr
+                self.best = (nid, w0, durs)
+
+    def _expand(self, t_c: float, p_c: float, items: list[tuple[bytes, int]]) -> None:
+        """Propagate every (class label, node) of the corner at (t_c, p_c) to the
+        goal and to all later corners, in one vectorised pass."""
+        self._goal(t_c, p_c, items)
         j0 = int(np.searchsorted(self.ct, t_c + _EPS_T, side="right"))
         if j0 >= self.ct.size:
             return
         idx = np.arange(j0, self.ct.size)
-        idx = idx[(self.cp[idx] >= p_c - _EPS) & (self.lbv[idx] <= self.best_t)]
+        dyn = self.dyn
+        sel_t = (self.cp[idx] >= p_c - _EPS) & (self.lbv[idx] <= self.best_t)
+        dT0 = self.ct[idx] - t_c
+        dP0 = self.cp[idx] - p_c
+        sel_t &= (dP0 - dyn.vmin * dT0 >= -_EPS) & (dP0 <= dyn.vmax * dT0 + _EPS)
+        idx = idx[sel_t]
         if idx.size == 0:
             return
-        dT = self.ct[idx] - t_c
-        dP = np.maximum(self.cp[idx] - p_c, 0.0)
-        ok, wL, durL, vL, wU, durU, vU = _extremes(dyn, nd.lo, nd.hi, dT, dP)
-        if not ok.any():
+        n_e, n_t = len(items), idx.size
+        lo = np.array([self.nodes[nid].lo for _, nid in items])
+        hi = np.array([self.nodes[nid].hi for _, nid in items])
+        er = np.repeat(np.arange(n_e), n_t)
+        tj = np.tile(idx, n_e)
+        dT = self.ct[tj] - t_c
+        dP = np.maximum(self.cp[tj] - p_c, 0.0)
+        ok, wL, durL, vL, wU, durU, vU = _extremes(dyn, lo[er], hi[er], dT, dP)
+        keep = np.nonzero(ok)[0]
+        if keep.size == 0:
             return
-        idx, wL, durL, vL, wU, durU, vU = idx[ok], wL[ok], durL[ok], vL[ok], wU[ok], durU[ok], vU[ok]
-        ends = self.ct[idx]
+        er, tj = er[keep], tj[keep]
+        wL, durL, vL, wU, durU, vU = wL[keep], durL[keep], vL[keep], wU[keep], durU[keep], vU[keep]
+        ends, p_ends = self.ct[tj], self.cp[tj]
         bx = self.bx
-        sel = np.nonzero((bx[:, 1] > t_c) & (bx[:, 0] < ends.max()) & (bx[:, 3] > p_c) & (bx[:, 2] < self.cp[idx].max()))[0]
-        n = idx.size
-        base = np.frombuffer(label, dtype=np.uint8)
+        sel = np.nonzero(
+            (bx[:, 1] > t_c) & (bx[:, 0] < ends.max()) & (bx[:, 3] > p_c) & (bx[:, 2] < p_ends.max())
+        )[0]
+        n = keep.size
+        base = np.frombuffer(b"".join(lab for lab, _ in items), dtype=np.uint8).reshape(n_e, self.nbytes)[er]
         if sel.size:
-            sub = bx[sel]
-            hitL, aftL = _sides(t_c, p_c, ends, wL, durL, self.accL, sub)
-            hitU, aftU = _sides(t_c, p_c, ends, wU, durU, self.accU, sub)
+            (hitL, aftL), (hitU, aftU) = _sides(
+                t_c, p_c, ends, p_ends, [(wL, durL, self.accL), (wU, durU, self.accU)], bx[sel]
+            )
             okL: BArr = np.asarray(~hitL.any(axis=1), dtype=np.bool_)
             okU: BArr = np.asarray(~hitU.any(axis=1), dtype=np.bool_)
             full = np.zeros((n, self.n_box), dtype=bool)
@@ -633,22 +671,29 @@ class _Planner:
             labU = np.packbits(full, axis=1) | base
         else:
             okL = okU = np.ones(n, dtype=bool)
-            labL = labU = np.broadcast_to(base, (n, self.nbytes))
+            labL = labU = base
+        same = okL & okU & (labL == labU).all(axis=1)
         accL_t = tuple(float(a) for a in self.accL)
         accU_t = tuple(float(a) for a in self.accU)
+        nids = [nid for _, nid in items]
+        erl, tjl = er.tolist(), tj.tolist()
+        wLl, vLl, wUl, vUl = wL.tolist(), vL.tolist(), wU.tolist(), vU.tolist()
+        okLl, okUl, samel = okL.tolist(), okU.tolist(), same.tolist()
         for r in range(n):
-            j = int(idx[r])
-            if okL[r]:
-                kL = labL[r].tobytes()
-                provL: _Prov = (nid, float(wL[r]), accL_t, tuple(durL[r].tolist()))
-                self._add(j, kL, float(vL[r]), provL)
-            if okU[r]:
-                kU = labU[r].tobytes()
-                provU: _Prov = (nid, float(wU[r]), accU_t, tuple(durU[r].tolist()))
-                if okL[r] and kU == kL:
-                    self._add_interval(j, kU, float(vL[r]), provL, float(vU[r]), provU)
-                else:
-                    self._add(j, kU, float(vU[r]), provU)
+            if not (okLl[r] or okUl[r]):
+                continue
+            j, src = tjl[r], nids[erl[r]]
+            if okLl[r]:
+                provL: _Prov = (src, wLl[r], accL_t, tuple(durL[r].tolist()))
+            if okUl[r]:
+                provU: _Prov = (src, wUl[r], accU_t, tuple(durU[r].tolist()))
+            if samel[r]:
+                self._add_interval(j, labL[r].tobytes(), vLl[r], provL, vUl[r], provU)
+                continue
+            if okLl[r]:
+                self._add(j, labL[r].tobytes(), vLl[r], provL)
+            if okUl[r]:
+                self._add(j, labU[r].tobytes(), vUl[r], provU)
 
     def _add(self, j: int, key: bytes, v: float, prov: _Prov) -> None:
         self._add_interval(j, key, v, prov, v, prov)
