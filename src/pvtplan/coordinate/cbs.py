@@ -7,10 +7,18 @@ of arrival times); at a node the earliest conflicting pair is found and two
 children are made, each adding to one robot the region induced by the other's
 current trajectory and re-planning that robot only.
 
-Two refinements, both recorded in the stats:
+Three refinements, all recorded in the stats:
 
 - among nodes of equal cost the one with fewer conflicts is expanded first
   (a tie-break only: the order on cost is untouched);
+- bypass (Boyarski et al., "ICBS: improved conflict-based search algorithm
+  for multi-agent pathfinding", IJCAI 2015): when a child keeps the parent's
+  makespan and has fewer conflicts, its trajectory replaces the parent's and
+  the parent is expanded again instead of branching. The new trajectory meets
+  the parent's constraints (it meets a superset), so no solution of the
+  parent's subtree is lost and makespan-optimality is kept; the sum of arrival
+  times is then only a tie-break, not optimised exactly (``bypass=False``
+  restores the plain best-first on (makespan, sum));
 - a child whose new constraint does not cut its robot's current trajectory
   would re-plan to the same motion; it is not generated. A conflict that no
   child can cut (possible only with the ``paper`` cover, which is not a true
@@ -81,6 +89,7 @@ def pcbs(
     root_solution: dict[str, Trajectory],
     deadline: float | None = None,
     node_limit: int | None = None,
+    bypass: bool = True,
 ) -> CbsResult:
     """Search from ``root_solution`` (every robot planned under no constraint)."""
     stats: dict[str, int] = {
@@ -90,6 +99,7 @@ def pcbs(
         "children_duplicate": 0,
         "conflicts_found": 0,
         "max_depth": 0,
+        "bypasses": 0,
     }
     root = _Node({rid: () for rid in domain.ids}, dict(root_solution), domain.conflicts(root_solution))
     stats["conflicts_found"] += len(root.conflicts)
@@ -121,6 +131,8 @@ def pcbs(
             stats["residual_conflicts"] = len(residual)
             return CbsResult("solved", node.solution, "", residual, dict(stats))
         stats["nodes_expanded"] += 1
+        made: list[_Node] = []
+        bypassed = False
         for rid, boxes in children:
             constraints = dict(node.constraints)
             constraints[rid] = constraints[rid] + boxes
@@ -138,6 +150,18 @@ def pcbs(
             solution[rid] = traj
             child = _Node(constraints, solution, domain.conflicts(solution), node.depth + 1)
             stats["conflicts_found"] += len(child.conflicts)
+            if (bypass and child.cost[0] <= node.cost[0] + 1e-9
+                    and len(child.conflicts) < len(node.conflicts)):
+                # same makespan, fewer conflicts: keep the parent's constraints
+                # with the child's motion, and look at the parent again
+                stats["bypasses"] += 1
+                push(_Node(node.constraints, solution, child.conflicts, node.depth))
+                bypassed = True
+                break
+            made.append(child)
+        if bypassed:
+            continue
+        for child in made:
             stats["nodes_generated"] += 1
             stats["max_depth"] = max(stats["max_depth"], child.depth)
             push(child)
