@@ -108,7 +108,8 @@ def run_instance(inst: Instance) -> dict[str, Any]:
     from .coordinate import plan
     from .scenarios import grid
 
-    scenario = grid(inst.n, sigma=inst.sigma, p_eps=inst.p_eps, zones=inst.zones, cover=inst.cover)
+    scenario = grid(inst.n, sigma=inst.sigma, p_eps=inst.p_eps,
+                    zones=inst.zones, cover=inst.cover)  # type: ignore[arg-type]  # checked by _check
     result = plan(scenario, inst.method, time_limit=inst.time_limit)
     stats = result.stats
     row: dict[str, Any] = {
@@ -193,14 +194,14 @@ def _dask_results(todo: Sequence[Instance], scheduler: str | Any) -> Iterator[di
         from distributed import as_completed as dask_completed
     except ImportError as exc:  # pragma: no cover - depends on the extra
         raise InvalidInput("the dask executor needs the optional extra: pip install 'pvtplan[dask]'") from exc
-    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)  # type: ignore[no-untyped-call]
     try:
         futures = [client.submit(run_instance, inst, pure=False) for inst in todo]
-        for fut in dask_completed(futures):
+        for fut in dask_completed(futures):  # type: ignore[no-untyped-call]
             yield fut.result()
     finally:
         if client is not scheduler:
-            client.close()
+            client.close()  # type: ignore[no-untyped-call]
 
 
 def run_sweep(
