@@ -13,7 +13,7 @@ from pvtplan import Box, Limits, Robot, Safety, Scenario
 from pvtplan.coordinate import plan
 from pvtplan.coordinate.prioritized import default_order
 from pvtplan.errors import InvalidInput
-from pvtplan.scenarios import grid
+from pvtplan.scenarios import grid, random_crossings
 from pvtplan.single import plan_motion
 
 LIM = Limits(0.0, 3.0, -3.0, 2.0)
@@ -164,18 +164,6 @@ def test_bad_arguments() -> None:
         plan(sc, "pcbs", time_limit=0)
 
 
-def _random_scenario(rng: np.random.Generator, k: int) -> Scenario:
-    robots = []
-    for i in range(k):
-        ang = rng.uniform(0, math.pi)
-        cx, cy = rng.uniform(-5, 5, size=2)
-        dx, dy = math.cos(ang) * 20, math.sin(ang) * 20
-        v0 = float(rng.uniform(0, 3))
-        robots.append(Robot(f"r{i}", ((cx - dx, cy - dy), (cx + dx, cy + dy)), limits=LIM,
-                            v_start=(v0, v0), sigma=float(rng.choice([0.0, 0.2]))))
-    return Scenario(tuple(robots), safety=Safety(0.01, "safe", "geometric"), name="random")
-
-
 def test_pcbs_against_every_priority_order_on_random_scenarios() -> None:
     """P-CBS is never worse than the best priority order by more than its
     stale-constraint effect allows; here we check it solves everything the
@@ -184,7 +172,7 @@ def test_pcbs_against_every_priority_order_on_random_scenarios() -> None:
     worse = 0
     cases = 0
     for _ in range(12):
-        sc = _random_scenario(rng, int(rng.integers(3, 5)))
+        sc = random_crossings(int(rng.integers(3, 5)), rng)
         best = math.inf
         for order in itertools.permutations(sc.ids):
             p = plan(sc, "prior", order=list(order))

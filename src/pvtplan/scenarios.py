@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from typing import Any, Sequence
 
+import numpy as np
+
 from .errors import InvalidInput
 from .model import (
     Cover,
@@ -24,7 +26,7 @@ from .model import (
     ZoneModel,
 )
 
-__all__ = ["SCENARIO_VERSION", "crossing", "grid", "lane_positions", "scenario_to_dict"]
+__all__ = ["SCENARIO_VERSION", "crossing", "grid", "lane_positions", "random_crossings", "scenario_to_dict"]
 
 SCENARIO_VERSION = 1
 
@@ -151,6 +153,35 @@ def crossing(
         safety=Safety(p_eps=p_eps, cover=cover, zones=zones),
         name=name if name is not None else f"crossing-{float(angle):g}deg",
     )
+
+
+def random_crossings(
+    k: int,
+    seed: int | np.random.Generator = 0,
+    *,
+    arm: float = 20.0,
+    spread: float = 5.0,
+    sigmas: Sequence[float] = (0.0, 0.2),
+    p_eps: float = 0.01,
+    zones: ZoneModel = "geometric",
+    cover: Cover = "safe",
+) -> Scenario:
+    """``k`` robots on straight paths of length ``2 * arm`` through random points
+    within ``spread`` of the origin, at random headings and start speeds, each
+    with a sigma drawn from ``sigmas``: dense random intersections for tests."""
+    if k < 1:
+        raise InvalidInput(f"k must be >= 1, got {k}")
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    lim = Limits()
+    robots = []
+    for i in range(k):
+        ang = float(rng.uniform(0.0, math.pi))
+        cx, cy = (float(x) for x in rng.uniform(-spread, spread, size=2))
+        dx, dy = math.cos(ang) * arm, math.sin(ang) * arm
+        v0 = float(rng.uniform(lim.v_min, lim.v_max))
+        robots.append(Robot(f"r{i}", ((cx - dx, cy - dy), (cx + dx, cy + dy)), limits=lim,
+                            v_start=(v0, v0), sigma=float(rng.choice(np.asarray(sigmas)))))
+    return Scenario(tuple(robots), safety=Safety(p_eps, cover, zones), name=f"random-{k}")
 
 
 def _interval_out(value: Interval) -> float | list[float]:
