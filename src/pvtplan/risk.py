@@ -29,7 +29,20 @@ geometrically; P decays like 1 / s there, so the search ends.
 
 Box covers are conservative: every half-width used in a box is a certified
 upper bound of the true supremum (the branch and bound's bound, not its best
-sample), and every root of a window is taken on its outer side.
+sample), at most 1e-4 relative (+1e-6 m) above it, and every root of a window
+is bracketed to ~1e-13 relative and taken on its outer side. Half-widths come
+from Newton's method on the concave log P started above the root, so they
+never fall short either.
+
+Tolerances and limits. pair_peak returns an attained value; the true
+supremum is at most p + max(atol, rtol * p) (defaults 1e-12, 1e-5). Window
+roots are handed to the root finder once an undecided interval is 1e-5
+(relative to the elapsed time) wide and its ends differ in sign; a crossing
+that enters and leaves again inside such an interval would be missed, which
+needs P_i to wiggle across p_eps within that width. Speed (one core, numpy):
+sigma = 0 answers are closed form (~20 us); with noise a call takes a few ms
+(pair_peak median ~2-6 ms, induced_region_cover ~3-8 ms), dominated by numpy
+per-call overhead of ~25 vectorised levels.
 
 Trajectories must be non-decreasing in position (robots never reverse,
 DESIGN.md section 1); the functions raise InvalidInput otherwise.
@@ -1035,7 +1048,7 @@ def induced_region_cover(
 
 def _argmax_prob(ti: _Term) -> tuple[float, float]:
     """Where P_i peaks over all t, and the peak."""
-    peak = _peak_of((ti,), atol=1e-15, rtol=1e-9)
+    peak = _peak_of((ti,), atol=1e-15, rtol=1e-7)
     return peak.t, peak.p
 
 
