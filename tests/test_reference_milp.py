@@ -23,7 +23,7 @@ DT = 0.1
 @pytest.mark.parametrize("case", CASES, ids=[c["name"] for c in CASES])
 def test_milp_agrees_with_hand_answer(case: dict[str, Any]) -> None:
     args = (case["length"], case["limits"], case["boxes"])
-    ref = milp_min_arrival(*args, dt=DT, refine=True, **case_kwargs(case))
+    ref = milp_min_arrival(*args, dt=DT, t_max=case["horizon"], refine=True, **case_kwargs(case))
     if case["expected"] == "infeasible":
         assert not ref.found, f"MILP finds a motion arriving at {ref.arrival_time}"
         return

@@ -22,11 +22,12 @@ CASES = load_edge_cases()
 @pytest.mark.parametrize("case", CASES, ids=[c["name"] for c in CASES])
 def test_planner_on_edge_case(case: dict[str, Any]) -> None:
     args = (case["length"], case["limits"], case["boxes"])
+    horizon = case["horizon"]
     if case["expected"] == "infeasible":
         with pytest.raises(Infeasible):
-            plan_motion(*args, **case_kwargs(case))
+            plan_motion(*args, horizon=horizon, **case_kwargs(case))
         return
-    traj = plan_motion(*args, **case_kwargs(case))
+    traj = plan_motion(*args, horizon=horizon, **case_kwargs(case))
     bad = violations(traj, *args, tol=1e-7, **case_kwargs(case))
     assert not bad, "\n".join(bad)
     assert traj.arrival_time == pytest.approx(case["expected"], abs=1e-6)

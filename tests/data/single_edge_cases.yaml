@@ -2,8 +2,9 @@
 #
 # Each case: name, length (m), limits {v_min, v_max, a_min, a_max}, v_start
 # (number or [lo, hi]), v_goal ([lo, hi] or null = any), t_start (default 0),
-# boxes [[t_lo, t_hi, p_lo, p_hi], ...] (open boxes in the path-time plane),
-# and expected: the earliest arrival time (s) or "infeasible".
+# boxes [[t_lo, t_hi, p_lo, p_hi], ...] (open boxes in the path-time plane;
+# .inf allowed), horizon (latest arrival time, s; default null = none), and
+# expected: the earliest arrival time (s) or "infeasible".
 #
 # Unless a case says otherwise the limits are v_min 0, v_max 2, a_min -1,
 # a_max 1 ("unit limits"). Free motion from rest under them: 2 s and 2 m to
@@ -18,6 +19,7 @@ defaults:
   v_start: 0.0
   v_goal: null
   t_start: 0.0
+  horizon: null
 
 cases:
   - name: free_from_rest
@@ -221,3 +223,45 @@ cases:
     length: 10.0
     boxes: [[0.0, 30.0, 10.0, 12.0]]
     expected: 6.0
+
+  - name: endless_box_passed_before_touching
+    # (4,inf)x(-1,6) never ends, so only before works: p(4) >= 6, which the
+    # free motion meets with equality.
+    length: 10.0
+    boxes: [[4.0, .inf, -1.0, 6.0]]
+    expected: 6.0
+
+  - name: endless_box_blocks
+    # (2,inf)x(3,4): p(2) <= 2 < 4, and it never ends.
+    length: 10.0
+    boxes: [[2.0, .inf, 3.0, 4.0]]
+    expected: infeasible
+
+  - name: horizon_equal_to_optimum
+    # the free motion arrives at exactly the horizon.
+    length: 10.0
+    horizon: 6.0
+    boxes: []
+    expected: 6.0
+
+  - name: horizon_just_short
+    length: 10.0
+    horizon: 5.99
+    boxes: []
+    expected: infeasible
+
+  - name: horizon_forbids_waiting_out_a_box
+    # as pass_corner_at_top_speed (optimum 14 - sqrt 2 = 12.59) and "before" is
+    # impossible, so a horizon of 12.5 leaves nothing.
+    length: 10.0
+    horizon: 12.5
+    boxes: [[2.0, 8.0, 1.0, 10.0]]
+    expected: infeasible
+
+  - name: horizon_with_late_start
+    # the horizon is an absolute time: start at 5, free arrival at 11.
+    length: 10.0
+    t_start: 5.0
+    horizon: 11.0
+    boxes: []
+    expected: 11.0

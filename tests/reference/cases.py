@@ -10,7 +10,7 @@ import yaml
 from pvtplan.model import Box, Limits
 
 EDGE_CASES = Path(__file__).resolve().parent.parent / "data" / "single_edge_cases.yaml"
-_KEYS = {"name", "length", "limits", "v_start", "v_goal", "t_start", "boxes", "expected"}
+_KEYS = {"name", "length", "limits", "v_start", "v_goal", "t_start", "horizon", "boxes", "expected"}
 
 
 def load_edge_cases(path: Path = EDGE_CASES) -> list[dict[str, Any]]:

@@ -167,11 +167,19 @@ def free_space_min_arrival(
     return t_start + t
 
 
+# Infinite box times map to grid indices beyond any horizon.
+_FAR = 1 << 40
+
+
 def _grid_index_floor(t: float, t_start: float, h: float) -> int:
+    if math.isinf(t):
+        return _FAR if t > 0 else -_FAR
     return math.floor((t - t_start) / h + _GRID_SNAP)
 
 
 def _grid_index_ceil(t: float, t_start: float, h: float) -> int:
+    if math.isinf(t):
+        return _FAR if t > 0 else -_FAR
     return math.ceil((t - t_start) / h - _GRID_SNAP)
 
 
