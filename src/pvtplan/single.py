@@ -520,7 +520,7 @@ def _free_trajectory(
 
 
 def _relevant_boxes(obstacles: Iterable[Box], length: float, t_start: float) -> FArr:
-    if not obstacles:
+    if isinstance(obstacles, (tuple, list)) and not obstacles:
         return _NO_BOXES
     rows: list[tuple[float, float, float, float]] = []
     for k, b in enumerate(obstacles):
@@ -595,6 +595,11 @@ class _Planner:
                 raise Infeasible("no collision-free motion reaches the goal before the horizon")
             raise Infeasible("no collision-free motion reaches the goal")
         nid, w, durs = self.best
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug(
+                "plan_motion: %d boxes, %d corners, %d (corner, class) nodes, arrival %.6g s",
+                self.n_box, self.ct.size, len(self.nodes), self.best_t,
+            )
         nd = self.nodes[nid]
         path = _rebuild(self.nodes, self.t0, nid, w).extend(nd.t, tuple(self.accG), durs)
         return Trajectory(_segments(path, self.lim, self.L))
