@@ -25,7 +25,7 @@ from typing import Any, Callable
 import numpy as np
 
 from pvtplan.errors import Infeasible
-from pvtplan.model import Box, Limits
+from pvtplan.model import Box, Limits, Segment, Trajectory
 from pvtplan.single import plan_motion
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,13 +83,16 @@ def bench_free() -> None:
 
         theirs = per_call(rk)
         otg.calculate(inp, out)
+        segs = traj.segments
+        floor = per_call(lambda: Trajectory(tuple(Segment(s.t, s.p, s.v, s.a, s.dt) for s in segs)))
         ratios.append(ours / theirs)
         print(
-            f"  L={length:5.1f} v0={v0:3.1f} v_goal={str(vg):10s}  pvtplan {ours * 1e6:7.1f} us"
-            f"  ruckig {theirs * 1e6:6.1f} us  ratio {ours / theirs:4.2f}"
+            f"  L={length:5.1f} v0={v0:3.1f} v_goal={str(vg):10s}  pvtplan {ours * 1e6:5.1f} us"
+            f" (building its {len(segs)}-segment Trajectory alone: {floor * 1e6:4.1f} us)"
+            f"  ruckig {theirs * 1e6:4.1f} us  ratio {ours / theirs:5.1f}"
             f"  (arrival {traj.arrival_time:.4f} vs {out.duration:.4f} s)"
         )
-    print(f"  worst ratio {max(ratios):.2f}")
+    print(f"  worst ratio {max(ratios):.1f}")
 
 
 def bench_boxes(counts: tuple[int, ...] = (5, 10, 20, 50), n_inst: int = 40) -> None:
