@@ -418,7 +418,7 @@ def _at_speed(nd: _Node, nid: int, w: float, memo: dict[tuple[int, int], _Path],
     return _combine(memo[(nid, 0)], memo[(nid, 1)], lam)
 
 
-def _segments(path: _Path, lim: Limits, length: float) -> tuple[Segment, ...]:
+def _segments(path: _Path) -> tuple[Segment, ...]:
     segs: list[Segment] = []
     t, p, v = float(path.tb[0]), 0.0, float(path.v0)
     for k in range(path.acc.size):
@@ -602,7 +602,7 @@ class _Planner:
             )
         nd = self.nodes[nid]
         path = _rebuild(self.nodes, self.t0, nid, w).extend(nd.t, tuple(self.accG), durs)
-        return Trajectory(_segments(path, self.lim, self.L))
+        return Trajectory(_segments(path))
 
     def _goal(self, t_c: float, p_c: float, items: list[tuple[bytes, int]]) -> None:
         cands = []
