@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import importlib.util
 import json
 import subprocess
@@ -238,15 +239,123 @@ def test_simulate(tmp_path: Path) -> None:
     assert "peak freq" in result.output
 
 
-@needs_planner
-def test_demo(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    (tmp_path / "examples").mkdir()
-    (tmp_path / "examples" / "lane.yaml").write_text(ONE_ROBOT)
+def test_demo_calls_run_demo(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import pvtplan.demo as demo
+
+    calls: list[dict[str, Any]] = []
+
+    def fake_run_demo(**kwargs: Any) -> Any:
+        calls.append(kwargs)
+        kwargs["say"]("fig1: planning 8 robots with pcbs")
+        out = Path(kwargs["out_dir"])
+        return demo.DemoResult(out, out / "index.html", rows=[
+            {"scenario": "fig1", "method": "pcbs", "status": "solved", "makespan_s": 25.788, "compute_s": 0.2,
+             "verify": "ok", "mc_worst_freq": 0.00125},
+        ])
+
+    monkeypatch.setattr(demo, "run_demo", fake_run_demo)
     monkeypatch.chdir(tmp_path)
     result = invoke("demo")
     assert result.exit_code == 0, result.output + result.stderr
-    assert load_plan(tmp_path / "pvtplan-demo" / "lane.plan.json").solved
-    assert (tmp_path / "pvtplan-demo" / "lane.png").read_bytes()[:4] == b"\x89PNG"
+    assert [c["out_dir"] for c in calls] == ["pvtplan-demo"]
+    assert "fig1: planning 8 robots with pcbs" in result.output
+    assert "25.788" in result.output and "0.00125" in result.output
+    assert "report: pvtplan-demo/index.html" in result.output
+
+
+def test_demo_without_examples_exit_2(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import pvtplan.demo as demo
+
+    def missing(**kwargs: Any) -> Any:
+        raise FileNotFoundError("no examples/ folder with fig1.yaml found")
+
+    monkeypatch.setattr(demo, "run_demo", missing)
+    assert_one_line_error(invoke("demo"), "no examples/ folder")
+
+
+# ---------------------------------------------------------------- animate
+
+
+def test_animate_writes_gif(tmp_path: Path, lane_file: Path) -> None:
+    plan = tmp_path / "p.json"
+    save_plan(lane_plan(), plan)
+    result = invoke("animate", lane_file, plan, "--fps", "2", "--max-frames", "7")
+    assert result.exit_code == 0, result.output + result.stderr
+    target = tmp_path / "p.gif"
+    assert "wrote" in result.output and "7 frames" in result.output
+    from PIL import Image
+
+    with Image.open(target) as im:
+        assert im.format == "GIF" and im.n_frames == 7
+
+
+def test_animate_mp4_without_ffmpeg_exit_2(tmp_path: Path, lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import shutil
+
+    plan = tmp_path / "p.json"
+    save_plan(lane_plan(), plan)
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    assert_one_line_error(invoke("animate", lane_file, plan, "-o", tmp_path / "a.mp4"),
+                          "mp4 needs ffmpeg on PATH; write a .gif instead")
+    assert_one_line_error(invoke("animate", lane_file, plan, "-o", tmp_path / "a.avi"), ".gif or .mp4")
+
+
+def test_animate_unsolved_plan_exit_1(tmp_path: Path, lane_file: Path) -> None:
+    plan = tmp_path / "p.json"
+    save_plan(Plan("lane", "pcbs", "infeasible", reason="test"), plan)
+    result = invoke("animate", lane_file, plan)
+    assert result.exit_code == 1
+    assert "no trajectories to animate" in result.stderr
+
+
+# ---------------------------------------------------------------- bench
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["noise", "--methods", "prior,astar"], "method must be 'prior' or 'pcbs', got 'astar'"),
+        (["noise", "--sigmas", "0.1,-1"], "sigma must be >= 0, got -1"),
+        (["noise", "--n", "0"], "n must be >= 1, got 0"),
+        (["noise", "--n", "2,x"], "--n: 'x' is not an integer"),
+        (["noise", "--sigmas", "0.1,lots"], "--sigmas: 'lots' is not a number"),
+        (["noise", "--p-eps", "1.5"], "--p-eps must be in (0, 1), got 1.5"),
+        (["noise", "--time-limit", "0"], "--time-limit must be > 0"),
+        (["noise", "--jobs", "0"], "--jobs must be >= 1"),
+        (["noise", "--mc", "-5"], "--mc must be >= 0"),
+        (["threshold", "--p-eps-values", "0.01,1"], "p_eps must be in (0, 1), got 1"),
+        (["threshold", "--sigma", "-1"], "sigma must be >= 0, got -1"),
+        (["noise", "--executor", "dask"], "--executor dask needs --scheduler ADDRESS"),
+    ],
+    ids=["method", "sigma", "n0", "n-word", "sigma-word", "p-eps", "time-limit", "jobs", "mc",
+         "p-eps-values", "threshold-sigma", "dask-without-scheduler"],
+)
+def test_bench_bad_arguments_exit_2(tmp_path: Path, args: list[str], expected: str) -> None:
+    out = tmp_path / "bench"
+    assert_one_line_error(invoke("bench", *args, "-o", out), expected)
+    assert not (out / "noise.csv").exists() and not (out / "threshold.csv").exists()
+
+
+@pytest.mark.parametrize("args", [["noise", "--zones", "round"], ["threshold", "--executor", "spark"], ["speed"]])
+def test_bench_usage_errors_exit_2(tmp_path: Path, args: list[str]) -> None:
+    assert invoke("bench", *args, "-o", tmp_path).exit_code == 2
+
+
+@needs_planner
+@pytest.mark.parametrize("kind, swept", [("noise", ["--sigmas", "0.2"]), ("threshold", ["--p-eps-values", "0.05"])])
+def test_bench_tiny(tmp_path: Path, kind: str, swept: list[str]) -> None:
+    out = tmp_path / "bench"
+    result = invoke("bench", kind, "--n", "2", *swept, "--methods", "pcbs", "--jobs", "1", "-o", out)
+    assert result.exit_code == 0, result.output + result.stderr
+    rows = list(csv.DictReader((out / f"{kind}.csv").open()))
+    assert [(r["n"], r["method"], r["status"]) for r in rows] == [("2", "pcbs", "solved")]
+    assert (out / f"{kind}.png").read_bytes()[:4] == b"\x89PNG"
+    assert f"wrote {out / f'{kind}.csv'}" in result.output and f"wrote {out / f'{kind}.png'}" in result.output
+    assert f"{float(rows[0]['makespan']):.2f}" in result.output  # the summary table
+
+    again = invoke("bench", kind, "--n", "2", *swept, "--methods", "pcbs", "--jobs", "1", "--resume", "-o", out)
+    assert again.exit_code == 0, again.output + again.stderr
+    assert list(csv.DictReader((out / f"{kind}.csv").open())) == rows, "resume kept the row, ran nothing"
 
 
 # ---------------------------------------------------------------- exit 3

@@ -11,11 +11,12 @@ from __future__ import annotations
 import functools
 import importlib
 import inspect
+import math
 import sys
 import traceback
 from enum import Enum
 from pathlib import Path
-from typing import Annotated, Any, Callable, Iterable, Sequence, TypeVar
+from typing import Annotated, Any, Callable, Sequence, TypeVar
 
 import typer
 import click
@@ -435,72 +436,324 @@ def scenario_grid_cmd(
 # Demo
 
 
-def _example_dirs() -> Iterable[Path]:
-    yield Path.cwd() / "examples"
-    here = Path(__file__).resolve().parent
-    yield here / "examples"
-    yield here.parents[1] / "examples"  # src layout: <repo>/src/pvtplan
-
-
-def _example_files() -> list[Path]:
-    for directory in _example_dirs():
-        if directory.is_dir():
-            files = sorted(p for p in directory.iterdir() if p.suffix.lower() in (".yaml", ".yml", ".json"))
-            if files:
-                return files
-    return []
-
-
-_BUILTIN_DEMO: dict[str, Any] = {
-    "version": 1,
-    "name": "lane",
-    "robots": [{"id": "r1", "path": [[0, 0], [70, 0]]}],
-    "obstacles": [{"robot": "r1", "p": [20, 23], "t": [5, 12]}],
-}
-
-
 @app.command("demo")
 @_handle_errors
 def demo_cmd(
-    out_dir: Annotated[Path, typer.Option("-o", "--output", help="Directory for plans and figures.")] = Path(DEMO_DIR),
-    time_limit: Annotated[float, typer.Option(help="Seconds per scenario.")] = 30.0,
+    out_dir: Annotated[Path, typer.Option("-o", "--output", help="Directory for plans, figures and the report.")] = Path(DEMO_DIR),
 ) -> None:
-    """Plan every example scenario; write plans and figures into ./pvtplan-demo/."""
+    """Run the main demo and write a report into ./pvtplan-demo/.
+
+    Plans the paper's 8-robot scenario (examples/fig1.yaml) with both
+    methods, verifies and simulates the plans, draws and animates them, runs
+    a small noise sweep, and writes index.html.
+    """
+    import time
+
+    run_demo = _need("demo", "run_demo")
+    out = _out()
+    began = time.perf_counter()
+
+    def say(message: str) -> None:
+        out.print(f"[dim]{time.perf_counter() - began:6.1f} s[/]  {escape(message)}", soft_wrap=True)
+
+    result = _call_library(run_demo, out_dir=str(out_dir), say=say)
+    rows = list(getattr(result, "rows", []) or [])
+    if rows:
+        out.print(_rows_table("pvtplan demo", rows))
+    report = getattr(result, "report", None)
+    if report is not None:
+        out.print(f"report: {escape(str(report))}")
+
+
+_DEMO_COLUMNS = {
+    "scenario": "scenario", "method": "method", "status": "status", "makespan_s": "makespan (s)",
+    "compute_s": "compute (s)", "verify": "verify", "mc_worst_freq": "MC worst p",
+}
+
+
+def _rows_table(title: str, rows: Sequence[dict[str, Any]]) -> Table:
+    """The demo's rows, in the columns that fit a terminal (all of them when none is known)."""
+    present: list[str] = []
+    for row in rows:
+        present += [c for c in row if c not in present]
+    columns = [c for c in _DEMO_COLUMNS if c in present] or present
+    from rich import box
+
+    table = Table(title=escape(title), title_justify="left", box=box.SIMPLE_HEAD)
+    for col in columns:
+        text = col in ("scenario", "method", "status", "verify")
+        table.add_column(escape(_DEMO_COLUMNS.get(col, col)), justify="left" if text else "right", no_wrap=text)
+    for row in rows:
+        table.add_row(*(escape(_cell(row.get(c))) for c in columns))
+    return table
+
+
+def _cell(x: Any) -> str:
+    if x is None or x == "":
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.3g}" if x != 0 and abs(x) < 1e-2 else f"{x:.3f}"
+    return str(x)
+
+
+# --------------------------------------------------------------------------
+# Animation
+
+
+@app.command("animate")
+@_handle_errors
+def animate_cmd(
+    scenario: ScenarioArg,
+    plan: PlanArg,
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="Animation to write, .gif or .mp4 (mp4 needs ffmpeg; default: the plan file's name with .gif).", show_default=False)
+    ] = None,
+    fps: Annotated[float, typer.Option(help="Frames per second.")] = 10.0,
+    max_frames: Annotated[int, typer.Option(help="Most frames; a longer plan plays faster.")] = 300,
+    duration: Annotated[
+        float | None, typer.Option(help="Playback length in seconds (default: real time).", show_default=False)
+    ] = None,
+) -> None:
+    """Animate PLAN seen from above (GIF, or MP4 with ffmpeg).
+
+    Robots move along their paths with their +-2 sigma noise bands; a
+    conflict zone turns red while both of its robots are inside it.
+    """
+    import time
+
     from . import plot
-    from .io import scenario_from_dict
+
+    sc = load_scenario(scenario)
+    pl = load_plan(plan)
+    check_plan_against(sc, pl, source=str(plan))
+    if not pl.trajectories:
+        raise _fail(f"{plan}: the plan is {pl.status} and has no trajectories to animate", EXIT_FAILED)
+    target = output if output is not None else plan.with_name(plan.name.removesuffix(".json") + ".gif")
+    began = time.perf_counter()
+    frames = _call_library(plot.animate_plan, sc, pl, target, fps=fps, duration=duration, max_frames=max_frames)
+    _out().print(f"wrote {escape(str(target))} ({frames} frames, {time.perf_counter() - began:.1f} s)")
+
+
+# --------------------------------------------------------------------------
+# Benchmarks: the paper's experiments
+
+bench_app = typer.Typer(
+    help="Reproduce the paper's experiments: makespan and compute time over a grid of lanes.",
+    no_args_is_help=True,
+)
+app.add_typer(bench_app, name="bench")
+
+
+class ExecutorChoice(str, Enum):
+    process = "process"
+    dask = "dask"
+
+
+def _numbers(option: str, text: str, kind: Callable[[str], Any]) -> list[Any]:
+    parts = [part.strip() for part in text.split(",") if part.strip()]
+    if not parts:
+        raise InvalidInput(f"{option} must list values separated by commas, got {text!r}")
+    out = []
+    for part in parts:
+        try:
+            value = kind(part)
+        except ValueError:
+            what = "an integer" if kind is int else "a number"
+            raise InvalidInput(f"{option}: {part!r} is not {what}") from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise InvalidInput(f"{option}: {part!r} is not finite")
+        out.append(value)
+    return out
+
+
+NsOpt = Annotated[str, typer.Option("--n", help="Lanes per direction (2n robots), separated by commas.")]
+MethodsOpt = Annotated[str, typer.Option(help="Methods separated by commas: prior, pcbs.")]
+BenchZonesOpt = Annotated[ZonesChoice, typer.Option(help="Conflict zone model.")]
+BenchCoverOpt = Annotated[CoverChoice, typer.Option(help="Cover of probabilistic regions.")]
+TimeLimitOpt = Annotated[float, typer.Option(help="Seconds per instance.")]
+JobsOpt = Annotated[
+    int | None, typer.Option(help="Worker processes (default: the number of cores).", show_default=False)
+]
+McOpt = Annotated[int, typer.Option(help="Monte Carlo samples per solved instance (0: off).")]
+ResumeOpt = Annotated[bool, typer.Option("--resume", help="Keep the rows already in the CSV and skip them.")]
+ExecutorOpt = Annotated[ExecutorChoice, typer.Option(help="Run on local processes or on a Dask cluster.")]
+SchedulerOpt = Annotated[
+    str | None, typer.Option(help="Dask scheduler address (implies --executor dask).", show_default=False)
+]
+BenchOutOpt = Annotated[Path, typer.Option("-o", "--out", help="Directory for the CSV and the figure.")]
+
+
+def _bench(
+    kind: str,
+    swept_values: list[float],
+    fixed: float,
+    n: str,
+    methods: str,
+    zones: ZonesChoice,
+    cover: CoverChoice,
+    time_limit: float,
+    jobs: int | None,
+    mc: int,
+    resume: bool,
+    executor: ExecutorChoice,
+    scheduler: str | None,
+    out_dir: Path,
+) -> None:
+    import os
+    import time
+
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                               TimeRemainingColumn)
+
+    from . import plot
+    from .experiments import noise_sweep, run_sweep, threshold_sweep
+
+    ns = _numbers("--n", n, int)
+    method_list = [m.strip() for m in methods.split(",") if m.strip()]
+    if not method_list:
+        raise InvalidInput("--methods must list prior and/or pcbs, separated by commas")
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise InvalidInput(f"--time-limit must be > 0 s, got {time_limit}")
+    if mc < 0:
+        raise InvalidInput(f"--mc must be >= 0, got {mc}")
+    workers = jobs if jobs is not None else max(1, os.cpu_count() or 1)
+    if workers < 1:
+        raise InvalidInput(f"--jobs must be >= 1, got {workers}")
+    chosen_executor = "dask" if scheduler is not None else executor.value
+    if chosen_executor == "dask" and scheduler is None:
+        raise InvalidInput("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+    common: dict[str, Any] = {"ns": ns, "methods": method_list, "zones": zones.value, "cover": cover.value,
+                              "time_limit": time_limit, "mc": mc}
+    if kind == "noise":
+        if not (0.0 < fixed < 1.0):
+            raise InvalidInput(f"--p-eps must be in (0, 1), got {fixed}")
+        instances = _call_library(noise_sweep, sigmas=swept_values, p_eps=fixed, **common)
+        swept = "sigma"
+    else:
+        instances = _call_library(threshold_sweep, p_epss=swept_values, sigma=fixed, **common)
+        swept = "p_eps"
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = _example_files()
-    jobs: list[tuple[str, Callable[[], Scenario]]] = [
-        (f.stem, functools.partial(load_scenario, f)) for f in files
-    ]
-    if not jobs:
-        jobs = [("lane", functools.partial(scenario_from_dict, _BUILTIN_DEMO, "<built-in>"))]
-    table = Table(title=escape(f"pvtplan demo -> {out_dir}/"), title_justify="left")
-    for col in ("file", "robots", "method", "status", "makespan (s)", "compute (s)"):
-        table.add_column(col, justify="right" if col in ("robots", "makespan (s)", "compute (s)") else "left")
+    csv_path, png_path = out_dir / f"{kind}.csv", out_dir / f"{kind}.png"
     out = _out()
-    problems: list[str] = []
-    for stem, load in jobs:
+    began = time.perf_counter()
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+        TimeRemainingColumn(), console=Console(stderr=True),
+    ) as progress:
+        task = progress.add_task(f"{kind} sweep", total=len(instances))
+
+        def on_progress(done: int, total: int, row: dict[str, Any] | None) -> None:
+            if row is None:
+                progress.update(task, completed=done, total=total,
+                                description=f"{kind} sweep" + (f" (resumed, {done} kept)" if done else ""))
+                return
+            last = f"n={row.get('n')} {swept}={row.get(swept)} {row.get('method')}: {row.get('status')}"
+            progress.update(task, completed=done, total=total, description=escape(last))
+
         try:
-            sc = load()
-        except InvalidInput as exc:
-            problems.append(str(exc))
-            table.add_row(escape(stem), "-", "-", "[red]invalid file[/]", "-", "-")
-            continue
-        with out.status(f"planning {escape(sc.name)} ({len(sc.robots)} robots)"):
-            result = _run_plan(sc, "pcbs", time_limit=time_limit)
-        save_plan(result, out_dir / f"{stem}.plan.json")
-        if result.trajectories:
-            regions = _call_library(plot.induced_regions, sc, result)
-            _call_library(plot.plot_plan, sc, result, out_dir / f"{stem}.png", regions=regions)
-        table.add_row(escape(stem), str(len(sc.robots)), result.method, result.status,
-                      _fmt(result.makespan), f"{result.compute_time_s:.2f}")
-    out.print(table)
-    for message in problems:
-        typer.echo(f"pvtplan: error: {message}", err=True)
-    if problems:
-        raise typer.Exit(EXIT_BAD_INPUT)
+            rows = _call_library(run_sweep, instances, csv_path, jobs=workers, executor=chosen_executor,
+                                 scheduler=scheduler, resume=resume, progress=on_progress)
+        except KeyboardInterrupt:
+            progress.stop()
+            typer.echo(f"pvtplan: interrupted; finished rows are in {csv_path} (rerun with --resume)", err=True)
+            raise typer.Exit(130) from None
+        except (OSError, TimeoutError) as exc:
+            if chosen_executor != "dask":
+                raise
+            raise InvalidInput(f"cannot use the dask scheduler {scheduler!r}: {exc}") from None
+    drawn = _call_library(plot.plot_sweep, rows, swept, png_path)
+    out.print(f"{kind} sweep, makespan (s) by {swept}:")
+    out.print(_bench_table(swept, rows))
+    statuses = [str(r.get("status")) for r in rows]
+    counts = ", ".join(f"{statuses.count(s)} {s}" for s in ("solved", "infeasible", "limit") if s in statuses)
+    where = f"{workers} local process(es)" if chosen_executor == "process" else f"dask at {scheduler}"
+    unsolved = drawn.infeasible + drawn.limit
+    out.print(f"{len(rows)} instances ({counts}) in {time.perf_counter() - began:.1f} s on {escape(where)}"
+              + (f"; the {unsolved} without a solution are marked in the figure" if unsolved else ""),
+              soft_wrap=True)
+    out.print(f"wrote {escape(str(csv_path))}", soft_wrap=True)
+    out.print(f"wrote {escape(str(png_path))}", soft_wrap=True)
+
+
+def _bench_table(swept: str, rows: Sequence[dict[str, Any]]) -> Table:
+    """Makespan per (method, n) and swept value: the numbers behind panel (a)."""
+
+    def num(x: Any) -> float:
+        try:
+            return float(x)
+        except (TypeError, ValueError):
+            return math.nan
+
+    values = sorted({str(r.get(swept)) for r in rows}, key=num)
+    series = sorted({(str(r.get("method")), str(r.get("n"))) for r in rows}, key=lambda k: (num(k[1]), k[0]))
+    table = Table()
+    table.add_column("method")
+    table.add_column("n", justify="right")
+    for v in values:
+        table.add_column(escape(v), justify="right")
+    cells = {(str(r.get("method")), str(r.get("n")), str(r.get(swept))): r for r in rows}
+    style = {"infeasible": "[red]infeasible[/]", "limit": "[yellow]limit[/]"}
+    for method, n in series:
+        line = []
+        for v in values:
+            row = cells.get((method, n, v))
+            if row is None:
+                line.append("")
+            elif row.get("status") == "solved":
+                line.append(_num(row.get("makespan"), ".2f"))
+            else:
+                line.append(style.get(str(row.get("status")), escape(str(row.get("status")))))
+        table.add_row(escape(method), escape(n), *line)
+    return table
+
+
+_NOISE_SIGMAS = ",".join(f"{0.1 * k:.1f}" for k in range(1, 10))
+_THRESHOLDS = "1e-4,1e-3,1e-2,1e-1"
+
+
+@bench_app.command("noise")
+@_handle_errors
+def bench_noise_cmd(
+    n: NsOpt = "2,4,6",
+    methods: MethodsOpt = "prior,pcbs",
+    zones: BenchZonesOpt = ZonesChoice.paper,
+    cover: BenchCoverOpt = CoverChoice.safe,
+    time_limit: TimeLimitOpt = 60.0,
+    jobs: JobsOpt = None,
+    mc: McOpt = 0,
+    resume: ResumeOpt = False,
+    executor: ExecutorOpt = ExecutorChoice.process,
+    scheduler: SchedulerOpt = None,
+    out_dir: BenchOutOpt = Path("pvtplan-bench"),
+    sigmas: Annotated[str, typer.Option(help="Noise intensities to sweep, m/sqrt(s), separated by commas.")] = _NOISE_SIGMAS,
+    p_eps: Annotated[float, typer.Option("--p-eps", help="Per-instant conflict bound, fixed.")] = 0.01,
+) -> None:
+    """The paper's Fig. 7: sweep the noise sigma at a fixed p_eps; writes DIR/noise.csv and DIR/noise.png."""
+    _bench("noise", _numbers("--sigmas", sigmas, float), p_eps, n, methods, zones, cover, time_limit, jobs,
+           mc, resume, executor, scheduler, out_dir)
+
+
+@bench_app.command("threshold")
+@_handle_errors
+def bench_threshold_cmd(
+    n: NsOpt = "2,4,6",
+    methods: MethodsOpt = "prior,pcbs",
+    zones: BenchZonesOpt = ZonesChoice.paper,
+    cover: BenchCoverOpt = CoverChoice.safe,
+    time_limit: TimeLimitOpt = 60.0,
+    jobs: JobsOpt = None,
+    mc: McOpt = 0,
+    resume: ResumeOpt = False,
+    executor: ExecutorOpt = ExecutorChoice.process,
+    scheduler: SchedulerOpt = None,
+    out_dir: BenchOutOpt = Path("pvtplan-bench"),
+    p_eps_values: Annotated[str, typer.Option("--p-eps-values", help="Conflict bounds to sweep, in (0, 1), separated by commas.")] = _THRESHOLDS,
+    sigma: Annotated[float, typer.Option(help="Noise intensity, m/sqrt(s), fixed.")] = 0.3,
+) -> None:
+    """The paper's Fig. 8: sweep p_eps at a fixed sigma; writes DIR/threshold.csv and DIR/threshold.png."""
+    _bench("threshold", _numbers("--p-eps-values", p_eps_values, float), sigma, n, methods, zones, cover,
+           time_limit, jobs, mc, resume, executor, scheduler, out_dir)
 
 
 def main() -> None:

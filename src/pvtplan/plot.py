@@ -10,7 +10,8 @@ from __future__ import annotations
 import io
 import math
 import os
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -22,7 +23,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["induced_regions", "obstacle_covers", "plot_plan", "plot_profile"]
+__all__ = ["SweepFigure", "animate_plan", "induced_regions", "obstacle_covers", "plot_plan", "plot_profile",
+           "plot_sweep"]
 
 _DPI = 110
 _PANEL_W, _PANEL_H = 4.6, 3.4
@@ -238,3 +240,496 @@ def plot_profile(
     if robots and len(robots) <= _MAX_LEGEND_SOURCES * 2:
         ax.legend(fontsize=7, ncol=2)
     _save(fig, path)
+
+
+# --------------------------------------------------------------------------
+# Sweeps (the paper's Fig. 7 and Fig. 8)
+
+_SWEPT = {"sigma": "noise intensity sigma (m/sqrt(s))", "p_eps": "conflict threshold p_eps"}
+_SWEEP_PANEL_W, _SWEEP_PANEL_H = 5.0, 3.8
+_METHOD_STYLE = {"prior": ("--", "s", "PRIOR"), "pcbs": ("-", "o", "P-CBS")}
+
+
+@dataclass(frozen=True)
+class SweepFigure:
+    """What :func:`plot_sweep` drew: panels, one line per series, and the
+    markers in panel (a) for points without a solution (never dropped)."""
+
+    panels: int
+    series: int
+    infeasible: int
+    limit: int
+
+
+def _value(row: Mapping[str, Any], key: str) -> float | None:
+    """A number from a CSV string or a fresh value; empty, missing or NaN -> None."""
+    raw = row.get(key)
+    if raw is None or (isinstance(raw, str) and not raw.strip()):
+        return None
+    try:
+        x = float(raw)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+@dataclass
+class _Point:
+    x: float
+    status: str
+    makespan: float | None
+    compute: float | None
+    analytic: float | None
+    mc_freq: float | None
+    mc_ci_hi: float | None
+    mc_p_any: float | None
+    p_eps: float | None
+
+
+def _sweep_groups(
+    rows: Sequence[Mapping[str, Any]], swept: str
+) -> dict[tuple[str, int, str], list[_Point]]:
+    """Rows grouped into series by (method, n, other settings that vary), sorted by the swept value."""
+    varying = [k for k in ("zones", "cover", "p_eps" if swept == "sigma" else "sigma")
+               if len({str(r.get(k, "")) for r in rows}) > 1]
+    groups: dict[tuple[str, int, str], list[_Point]] = {}
+    for k, row in enumerate(rows):
+        x = _value(row, swept)
+        n = _value(row, "n")
+        if x is None or n is None:
+            raise InvalidInput(f"sweep row {k}: needs numeric 'n' and {swept!r}, got {dict(row)!r}")
+        extra = ", ".join(f"{key} {row.get(key)}" for key in varying)
+        key = (str(row.get("method", "?")), int(n), extra)
+        groups.setdefault(key, []).append(_Point(
+            x=x,
+            status=str(row.get("status", "")).strip() or "?",
+            makespan=_value(row, "makespan"),
+            compute=_value(row, "compute_time_s"),
+            analytic=_value(row, "analytic_worst"),
+            mc_freq=_value(row, "mc_worst_freq"),
+            mc_ci_hi=_value(row, "mc_worst_ci_hi"),
+            mc_p_any=_value(row, "mc_p_any"),
+            p_eps=_value(row, "p_eps"),
+        ))
+    for pts in groups.values():
+        pts.sort(key=lambda p: p.x)
+    return groups
+
+
+def _mark_unsolved(ax: Axes, xs: Sequence[float], where: str, marker: str, colour: Any) -> None:
+    """Markers pinned to the bottom (or top) edge of the axes at data x."""
+    if not xs:
+        return
+    y = 0.03 if where == "bottom" else 0.97
+    ax.plot(list(xs), [y] * len(xs), ls="none", marker=marker, ms=8, mew=2.0, color=colour,
+            transform=ax.get_xaxis_transform(), clip_on=False, zorder=6)
+
+
+def plot_sweep(
+    rows: Sequence[Mapping[str, Any]],
+    swept: str,
+    path: str | os.PathLike[str],
+    title: str | None = None,
+) -> SweepFigure:
+    """Write a PNG of a sweep laid out like the paper's Fig. 7 / Fig. 8.
+
+    rows: sweep rows (:data:`pvtplan.experiments.COLUMNS`), values as CSV
+        strings or numbers.
+    swept: ``"sigma"`` (noise sweep) or ``"p_eps"`` (threshold sweep; log x).
+    title: left out, one naming the swept value and the fixed one.
+
+    Panel (a) is the makespan, panel (b) the compute time (log y), one line
+    per (method, n): PRIOR dashed, P-CBS solid, one colour per n. Points
+    without a solution are marked: an ``x`` at the bottom of (a) for
+    ``infeasible``, a triangle at the top for ``limit``, and the same marker
+    over their compute time in (b). When rows carry Monte Carlo columns, panel
+    (c) shows the worst per-instant conflict frequency with its 95% upper
+    bound, the analytic worst, the whole-run probability of any conflict, and
+    the bound p_eps. Returns what was drawn (for tests and reports).
+    """
+    if swept not in _SWEPT:
+        raise InvalidInput(f"swept must be 'sigma' or 'p_eps', got {swept!r}")
+    if not rows:
+        raise InvalidInput("no sweep rows to plot")
+    groups = _sweep_groups(rows, swept)
+    has_mc = any(p.mc_freq is not None for pts in groups.values() for p in pts)
+    panels = 3 if has_mc else 2
+
+    from matplotlib import colormaps
+    from matplotlib.lines import Line2D
+
+    cmap = colormaps["tab10"]
+    ns = sorted({n for _, n, _ in groups})
+    colour_of = {n: cmap(k % 10) for k, n in enumerate(ns)}
+    fig = _new_figure(_SWEEP_PANEL_W * panels, _SWEEP_PANEL_H)
+    axes = fig.subplots(1, panels, squeeze=False)[0]
+    ax_m, ax_c = axes[0], axes[1]
+    log_x = swept == "p_eps"
+    counts = {"infeasible": 0, "limit": 0}
+
+    for (method, n, extra), pts in sorted(groups.items(), key=lambda kv: (kv[0][1], kv[0][0], kv[0][2])):
+        ls, marker, name = _METHOD_STYLE.get(method, (":", "d", method))
+        colour = colour_of[n]
+        label = f"{name}, n = {n}" + (f" ({extra})" if extra else "")
+        xs = [p.x for p in pts]
+        # NaN breaks the line where there is no makespan, as the paper's figures do
+        ax_m.plot(xs, [p.makespan if p.status == "solved" and p.makespan is not None else math.nan
+                       for p in pts], ls=ls, marker=marker, ms=4, color=colour, label=label)
+        ax_c.plot([p.x for p in pts if p.compute is not None],
+                  [max(p.compute, 1e-4) for p in pts if p.compute is not None],
+                  ls=ls, marker=marker, ms=4, color=colour, label=label)
+        for status, where, unsolved_marker in (("infeasible", "bottom", "x"), ("limit", "top", "^")):
+            bad = [p for p in pts if p.status == status]
+            counts[status] += len(bad)
+            _mark_unsolved(ax_m, [p.x for p in bad], where, unsolved_marker, colour)
+            timed = [p for p in bad if p.compute is not None]
+            if timed:
+                ax_c.plot([p.x for p in timed], [max(p.compute or 0.0, 1e-4) for p in timed], ls="none",
+                          marker=unsolved_marker, ms=8, mew=2.0, color=colour, zorder=6)
+        other = [p for p in pts if p.status not in ("solved", "infeasible", "limit")]
+        _mark_unsolved(ax_m, [p.x for p in other], "bottom", "X", colour)
+        counts["infeasible"] += len(other)
+
+    ax_m.set_ylabel("makespan (s)")
+    ax_c.set_ylabel("compute time (s)")
+    ax_c.set_yscale("log")
+    handles, labels = ax_m.get_legend_handles_labels()
+    for status, marker in (("infeasible", "x"), ("limit", "^")):
+        if counts[status]:
+            handles.append(Line2D([], [], ls="none", marker=marker, ms=8, mew=2.0, color="0.2"))
+            labels.append(f"{status} ({counts[status]})")
+    ax_m.legend(handles, labels, fontsize=7, loc="best")
+
+    if has_mc:
+        _mc_panel(axes[2], groups, swept, colour_of)
+    xs_all = sorted({p.x for pts in groups.values() for p in pts})
+    for k, ax in enumerate(axes):
+        ax.set_xlabel(_SWEPT[swept])
+        if log_x:
+            ax.set_xscale("log")
+        elif len(xs_all) <= 12:
+            ax.set_xticks(xs_all)
+        ax.grid(True, which="major", color="0.9", lw=0.6)
+        ax.set_title(f"({'abc'[k]})", fontsize=10, loc="left")
+    if title is None:
+        fixed = "p_eps" if swept == "sigma" else "sigma"
+        values = sorted({str(r.get(fixed, "")) for r in rows})
+        title = f"makespan and compute time against {swept} ({fixed} = {', '.join(values)})"
+    fig.suptitle(title, fontsize=11)
+    _save(fig, path)
+    # counted from what panel (a) really shows, so a marker that is not drawn is not counted
+    shown = {m: sum(len(line.get_xdata()) for line in ax_m.get_lines() if line.get_marker() == m)
+             for m in ("x", "X", "^")}
+    return SweepFigure(panels=panels, series=len(groups), infeasible=shown["x"] + shown["X"], limit=shown["^"])
+
+
+def _mc_panel(
+    ax: Axes, groups: Mapping[tuple[str, int, str], Sequence[_Point]], swept: str, colour_of: Mapping[int, Any]
+) -> None:
+    from matplotlib.lines import Line2D
+
+    keys = sorted(groups, key=lambda k: (k[1], k[0], k[2]))
+    log_x = swept == "p_eps"
+    span = _span(groups)
+    positive: list[float] = []
+    for g, key in enumerate(keys):
+        method, n, _ = key
+        ls, _, _ = _METHOD_STYLE.get(method, (":", "d", method))
+        colour = colour_of[n]
+        # a small sideways shift per series keeps the error bars apart
+        shift = 1.0 + 0.03 * (g - (len(keys) - 1) / 2)
+        pts = [p for p in groups[key] if p.mc_freq is not None]
+        if pts:
+            xs = [p.x * shift if log_x else p.x + 0.5 * (shift - 1.0) * span for p in pts]
+            freq = [p.mc_freq or 0.0 for p in pts]
+            upper = [max((p.mc_ci_hi if p.mc_ci_hi is not None else f) - f, 0.0) for p, f in zip(pts, freq)]
+            ax.errorbar(xs, freq, yerr=[[0.0] * len(freq), upper], ls=ls, marker="o", ms=4, color=colour,
+                        capsize=2, lw=0.8, elinewidth=0.8)
+            any_pts = [(x, p.mc_p_any) for x, p in zip(xs, pts) if p.mc_p_any is not None]
+            if any_pts:
+                ax.plot([x for x, _ in any_pts], [y for _, y in any_pts], ls="none", marker="^", ms=4.5,
+                        color=colour, mfc="none")
+            positive += [v for v in freq + [p.mc_ci_hi or 0.0 for p in pts] if v > 0]
+            positive += [y for _, y in any_pts if y is not None and y > 0]
+        solved = [p for p in groups[key] if p.analytic is not None]
+        if solved:
+            ax.plot([p.x for p in solved], [p.analytic or 0.0 for p in solved], ls="none", marker="D", ms=3.5,
+                    color=colour)
+            positive += [p.analytic for p in solved if p.analytic is not None and p.analytic > 0]
+
+    every = [p for pts in groups.values() for p in pts]
+    p_epss = sorted({p.p_eps for p in every if p.p_eps is not None})
+    positive += [p for p in p_epss if p > 0]
+    if swept == "p_eps":
+        xs = sorted({p.x for p in every})
+        ax.plot(xs, xs, color="tab:red", lw=1.2, ls="-.", zorder=1)
+    else:
+        for p_eps in p_epss:
+            ax.axhline(p_eps, color="tab:red", lw=1.2, ls="-.", zorder=1)
+    # symlog keeps zero frequencies (nothing observed) visible at 0 instead of dropping them
+    floor = 10.0 ** math.floor(math.log10(min(positive))) if positive else 1e-4
+    ax.set_yscale("symlog", linthresh=floor, linscale=0.5)
+    ax.set_ylim(0.0, 2.0 * max(positive, default=1.0))
+    ax.set_ylabel("conflict probability")
+    handles = [
+        Line2D([], [], color="0.2", marker="o", ms=4, label="MC worst per-instant freq. (95% upper bar)"),
+        Line2D([], [], color="0.2", marker="^", mfc="none", ms=4.5, ls="none", label="MC P(any conflict in run)"),
+        Line2D([], [], color="0.2", marker="D", ms=3.5, ls="none", label="analytic worst per-instant"),
+        Line2D([], [], color="tab:red", ls="-.", label="p_eps" if swept == "sigma" else "p = p_eps"),
+    ]
+    ax.legend(handles=handles, fontsize=6.5, loc="best")
+
+
+def _span(groups: Mapping[tuple[str, int, str], Sequence[_Point]]) -> float:
+    xs = [p.x for pts in groups.values() for p in pts]
+    return (max(xs) - min(xs)) or 1.0
+
+
+# --------------------------------------------------------------------------
+# Animation of a plan, top-down
+
+_ANIM_SIZE_IN, _ANIM_DPI = 6.0, 80
+_BAND_POINTS = 12
+
+
+@dataclass
+class _Mover:
+    """Everything one robot needs per frame, precomputed for all frames."""
+
+    robot: Robot
+    corners: np.ndarray[Any, Any]  # (frames, 4, 2) footprint
+    centre: np.ndarray[Any, Any]  # (frames, 2)
+    band: np.ndarray[Any, Any]  # (frames, _BAND_POINTS, 2) the +-2 sigma stretch
+    parked: np.ndarray[Any, Any]  # (frames,) bool: arrived, shown faded at the goal
+    model_p: np.ndarray[Any, Any]  # (frames,) position as the planner models it
+
+
+def _frame_times(t0: float, t1: float, fps: float, duration: float | None, max_frames: int) -> np.ndarray[Any, Any]:
+    if duration is None:
+        wanted = math.ceil(round((t1 - t0) * fps, 9)) + 1
+        if wanted <= max_frames:
+            return t0 + np.arange(wanted) / fps  # real time: one frame every 1/fps s of the plan
+        count = max_frames
+    else:
+        count = min(max_frames, math.ceil(round(duration * fps, 9)) + 1)
+    return np.linspace(t0, t1, count) if count > 1 else np.array([t1])
+
+
+def _mover(robot: Robot, traj: Trajectory | None, times: np.ndarray[Any, Any]) -> _Mover:
+    from .geometry import points_at
+
+    length = robot.path_length
+    if traj is None:
+        model_p = np.zeros_like(times)
+        parked = np.ones(times.shape, dtype=bool)
+    else:
+        model_p = traj.position(times)
+        parked = times >= traj.arrival_time
+    shown = np.clip(np.where(parked & (traj is not None), length, model_p), 0.0, length)
+    centre = points_at(robot.path, shown)
+    eps = 1e-3 * max(length, 1.0)
+    ahead = points_at(robot.path, shown + eps) - points_at(robot.path, shown - eps)
+    d = ahead / np.maximum(np.hypot(ahead[:, 0], ahead[:, 1]), 1e-12)[:, None]
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    hl, hw = robot.length / 2, robot.width / 2
+    corners = np.stack([centre + sl * hl * d + sw * hw * nrm
+                        for sl, sw in ((1, 1), (-1, 1), (-1, -1), (1, -1))], axis=1)
+    spread = 2.0 * robot.sigma * np.sqrt(np.maximum(times - robot.t_start, 0.0))
+    u = np.linspace(-1.0, 1.0, _BAND_POINTS)
+    band = points_at(robot.path, shown[:, None] + spread[:, None] * u[None, :])
+    return _Mover(robot, corners, centre, band, parked, model_p)
+
+
+def animate_plan(
+    scenario: Scenario,
+    plan: Plan,
+    path: str | os.PathLike[str],
+    fps: float = 10,
+    duration: float | None = None,
+    max_frames: int = 300,
+) -> int:
+    """Write an animation of ``plan`` seen from above; returns the frame count.
+
+    Shows each robot's path, its footprint (length x width, along the path
+    tangent) at its planned position, a translucent band over the path
+    stretch p +- 2 sigma sqrt(t - t_start) (where noise puts it 95% of the
+    time), the conflict zones of every pair (each as the stretch of each
+    robot's path its zone interval covers; red while both robots are inside
+    their intervals at that instant, planned positions), robot ids and a
+    clock. After its arrival a robot is drawn faded, parked at its goal.
+
+    path: ``.gif`` (Pillow) or ``.mp4`` (needs ``ffmpeg`` on PATH).
+    fps: frames per second of playback (and of plan time, see below).
+    duration: playback length in seconds; left out, the plan plays in real
+        time. Either way the count is capped at ``max_frames``
+        (ceil(seconds * fps) + 1 frames), the plan then playing faster.
+    """
+    import shutil
+
+    target = os.fspath(path)
+    suffix = os.path.splitext(target)[1].lower()
+    if suffix not in (".gif", ".mp4"):
+        raise InvalidInput(f"animation file must end in .gif or .mp4, got {target!r}")
+    if suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        raise InvalidInput(f"{target}: mp4 needs ffmpeg on PATH; write a .gif instead")
+    if not (math.isfinite(fps) and fps > 0):
+        raise InvalidInput(f"fps must be > 0, got {fps}")
+    if max_frames < 1:
+        raise InvalidInput(f"max_frames must be >= 1, got {max_frames}")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise InvalidInput(f"duration must be > 0 s, got {duration}")
+    makespan = plan.makespan
+    if makespan is None:
+        raise InvalidInput(f"plan {plan.scenario!r} is {plan.status} and has no trajectories to animate")
+
+    t0 = min(r.t_start for r in scenario.robots)
+    times = _frame_times(t0, max(makespan, t0), fps, duration, max_frames)
+    movers = [_mover(r, plan.trajectories.get(r.id), times) for r in scenario.robots]
+    blit = suffix == ".gif"
+    fig, update = _scene(scenario, plan, movers, times, fps, animated=blit)
+    if suffix == ".gif":
+        data = _render_gif(fig, update, len(times), fps)
+        atomic_write_bytes(target, data)
+    else:
+        _render_mp4(fig, update, len(times), fps, target)
+    return len(times)
+
+
+def _scene(
+    scenario: Scenario, plan: Plan, movers: Sequence[_Mover], times: np.ndarray[Any, Any], fps: float,
+    animated: bool,
+) -> tuple[Figure, Callable[[int], list[Any]]]:
+    """Build the figure once; ``update(k)`` moves its artists to frame k and returns them."""
+    from matplotlib import colormaps
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Polygon
+
+    from .geometry import points_at, scenario_zones
+    from .model import ZONE_MODELS
+
+    fig = Figure(figsize=(_ANIM_SIZE_IN, _ANIM_SIZE_IN), dpi=_ANIM_DPI)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.09, 0.07, 0.88, 0.86))
+    pts = np.concatenate([np.asarray(m.robot.path) for m in movers])
+    margin = 1.5 + max(max(m.robot.length, m.robot.width) for m in movers)
+    (x0, y0), (x1, y1) = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    half = max(x1 - x0, y1 - y0) / 2
+    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+    ax.set_xlim(cx - half, cx + half)
+    ax.set_ylim(cy - half, cy + half)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=7)
+    ax.set_xlabel("x (m)", fontsize=8)
+    ax.set_ylabel("y (m)", fontsize=8)
+    ax.set_title(f"{plan.scenario} — {plan.method} — makespan {plan.makespan or 0.0:.2f} s", fontsize=9)
+
+    cmap = colormaps["tab10" if len(movers) <= 10 else "tab20"]
+    colours = [cmap(k % cmap.N) for k in range(len(movers))]
+    for m, colour in zip(movers, colours):
+        xy = np.asarray(m.robot.path)
+        ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.8, alpha=0.6, zorder=1)
+        ax.plot([xy[-1, 0]], [xy[-1, 1]], marker="o", ms=3, color=colour, alpha=0.6, zorder=1)
+
+    model = plan.settings.get("zones")
+    zones = scenario_zones(scenario, model if model in ZONE_MODELS else None)
+    index = {m.robot.id: k for k, m in enumerate(movers)}
+    stretches: list[np.ndarray[Any, Any]] = []
+    state_parts: list[np.ndarray[Any, Any]] = []  # per stretch, (frames,) zone state
+    for (a, b), pair in zones.items():
+        ma, mb = movers[index[a]], movers[index[b]]
+        for z in pair:
+            (alo, ahi), (blo, bhi) = z.zone_a, z.zone_b
+            on = (ma.model_p >= alo) & (ma.model_p <= ahi) & (mb.model_p >= blo) & (mb.model_p <= bhi)
+            for mover, (lo, hi) in ((ma, z.zone_a), (mb, z.zone_b)):
+                stretches.append(points_at(mover.robot.path, np.linspace(lo, hi, 8)))
+                inside = (mover.model_p >= lo) & (mover.model_p <= hi)
+                # 0 free, 1 its robot inside, 2 both robots inside: a conflict at this instant
+                state_parts.append(np.where(on, 2, np.where(inside, 1, 0)))
+    state = np.array(state_parts, dtype=int).reshape(len(state_parts), len(times))
+    zone_rgba = ((1.0, 0.6, 0.2, 0.3), (1.0, 0.55, 0.0, 0.75), (0.85, 0.0, 0.0, 0.95))
+    per_metre = 72.0 * _ANIM_SIZE_IN * 0.88 / (2 * half)  # points per metre on the axes
+    width = min(m.robot.width for m in movers)
+    zone_lw = (max(2.0, 1.4 * width * per_metre),) * 2 + (max(3.0, 2.2 * width * per_metre),)
+    band_lw = max(4.0, 2.0 * width * per_metre)
+    zone_lines = LineCollection(stretches, colors=[zone_rgba[0]] * len(stretches), linewidths=zone_lw[0],
+                                zorder=2, capstyle="butt", animated=animated)
+    ax.add_collection(zone_lines)
+
+    bands, bodies, labels = [], [], []
+    for m, colour in zip(movers, colours):
+        (band,) = ax.plot([], [], color=colour, lw=band_lw, alpha=0.3, solid_capstyle="butt", zorder=3,
+                          animated=animated)
+        body = Polygon(m.corners[0], closed=True, facecolor=colour, edgecolor="black", lw=0.6, zorder=4,
+                       animated=animated)
+        ax.add_patch(body)
+        label = ax.text(0.0, 0.0, m.robot.id, fontsize=7, zorder=5, animated=animated,
+                        ha="left", va="bottom")
+        bands.append(band)
+        bodies.append(body)
+        labels.append(label)
+    clock = ax.text(0.02, 0.975, "", transform=ax.transAxes, fontsize=10, va="top", zorder=6,
+                    animated=animated, bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.85})
+    step = float(np.min(np.diff(times))) if len(times) > 1 else 1.0 / fps
+    # enough decimals that consecutive frames never show the same clock
+    digits = max(1, min(4, math.ceil(-math.log10(max(step, 1e-4)) - 1e-9)))
+    offset = np.array([0.6, 0.6]) + max(max(m.robot.length, m.robot.width) for m in movers) / 2
+    artists: list[Any] = [zone_lines, *bands, *bodies, *labels, clock]
+
+    def update(k: int) -> list[Any]:
+        zone_lines.set_colors([zone_rgba[z] for z in state[:, k]])
+        zone_lines.set_linewidth([zone_lw[z] for z in state[:, k]])
+        for m, band, body, label in zip(movers, bands, bodies, labels):
+            parked = bool(m.parked[k])
+            body.set_xy(m.corners[k])
+            body.set_alpha(0.3 if parked else 0.95)
+            if parked or m.robot.sigma == 0:
+                band.set_data([], [])
+            else:
+                band.set_data(m.band[k, :, 0], m.band[k, :, 1])
+            label.set_position(tuple(m.centre[k] + offset))
+            label.set_alpha(0.4 if parked else 1.0)
+        clock.set_text(f"t = {times[k]:.{digits}f} s")
+        return artists
+
+    return fig, update
+
+
+def _render_gif(fig: Figure, update: Callable[[int], list[Any]], frames: int, fps: float) -> bytes:
+    from PIL import Image
+
+    canvas = fig.canvas
+    canvas.draw()  # the static scene once; animated artists are drawn per frame over it
+    background = canvas.copy_from_bbox(fig.bbox)  # type: ignore[attr-defined]
+    ax = fig.axes[0]
+    images = []
+    for k in range(frames):
+        canvas.restore_region(background)  # type: ignore[attr-defined]
+        for artist in update(k):
+            ax.draw_artist(artist)
+        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3])  # type: ignore[attr-defined]
+        # a palette per frame: a zone turning red later still gets its own colour
+        images.append(rgb.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE))
+    buf = io.BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
+                   duration=1000.0 / fps, loop=0, disposal=1)
+    return buf.getvalue()
+
+
+def _render_mp4(fig: Figure, update: Callable[[int], list[Any]], frames: int, fps: float, target: str) -> None:
+    import tempfile
+
+    from matplotlib.animation import FFMpegWriter
+
+    # ffmpeg takes fractional rates; the stub says int
+    writer = FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])  # type: ignore[arg-type]
+    directory = os.path.dirname(os.path.abspath(target))
+    with tempfile.TemporaryDirectory(dir=directory) as tmp:
+        scratch = os.path.join(tmp, "animation.mp4")
+        with writer.saving(fig, scratch, dpi=_ANIM_DPI):
+            for k in range(frames):
+                update(k)
+                writer.grab_frame()
+        with open(scratch, "rb") as fh:
+            atomic_write_bytes(target, fh.read())
