@@ -257,7 +257,7 @@ def instances(draw: st.DrawFn) -> dict[str, object]:
         return round(draw(st.floats(lo, hi, allow_nan=False)), 2)
 
     v_max = f(1.0, 3.5)
-    v_min = f(0.05, 0.4) * v_max if draw(st.integers(0, 5)) == 0 else 0.0
+    v_min = round(f(0.05, 0.4) * v_max, 2) if draw(st.integers(0, 5)) == 0 else 0.0
     lim = Limits(v_min, v_max, -f(0.8, 3.0), f(0.8, 2.5))
     length = f(5.0, 40.0)
     boxes = []

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal, Sequence
+from typing import Any, Literal, NamedTuple, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -106,10 +106,9 @@ class Box:
         return self.t_lo >= self.t_hi or self.p_lo >= self.p_hi
 
 
-@dataclass(frozen=True)
-class Segment:
+class Segment(NamedTuple):
     """A piece of constant acceleration: from time t at position p with speed v,
-    accelerate at a for dt seconds."""
+    accelerate at a for dt seconds. (A named tuple: planners make millions.)"""
 
     t: float
     p: float
@@ -144,12 +143,19 @@ class Trajectory:
     def __post_init__(self) -> None:
         if not self.segments:
             raise InvalidInput("a trajectory needs at least one segment")
-        object.__setattr__(self, "segments", tuple(self.segments))
-        segs = self.segments
-        object.__setattr__(self, "_t0", np.array([s.t for s in segs], dtype=float))
-        object.__setattr__(self, "_p0", np.array([s.p for s in segs], dtype=float))
-        object.__setattr__(self, "_v0", np.array([s.v for s in segs], dtype=float))
-        object.__setattr__(self, "_a", np.array([s.a for s in segs], dtype=float))
+        if not isinstance(self.segments, tuple):
+            object.__setattr__(self, "segments", tuple(self.segments))
+
+    def _arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        # built on first evaluation only: planners make many trajectories that
+        # are never evaluated, and building arrays costs more than planning a
+        # free motion
+        cached = self.__dict__.get("_cols")
+        if cached is None:
+            cols = np.array([(s.t, s.p, s.v, s.a) for s in self.segments], dtype=float).T
+            cached = (cols[0], cols[1], cols[2], cols[3])
+            object.__setattr__(self, "_cols", cached)
+        return cached
 
     @property
     def t_start(self) -> float:
@@ -178,12 +184,12 @@ class Trajectory:
     def at(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Position, velocity and acceleration at time(s) t (vectorised)."""
         tt = np.asarray(t, dtype=float)
-        t0: NDArray[np.float64] = self._t0  # type: ignore[attr-defined]
+        t0, p0, v0s, acc = self._arrays()
         idx = np.clip(np.searchsorted(t0, tt, side="right") - 1, 0, len(t0) - 1)
         dt = tt - t0[idx]
-        v0 = self._v0[idx]  # type: ignore[attr-defined]
-        a = self._a[idx]  # type: ignore[attr-defined]
-        p = self._p0[idx] + v0 * dt + 0.5 * a * dt * dt  # type: ignore[attr-defined]
+        v0 = v0s[idx]
+        a = acc[idx]
+        p = p0[idx] + v0 * dt + 0.5 * a * dt * dt
         v = v0 + a * dt
         before = tt < self.t_start
         after = tt > self.arrival_time
