@@ -53,6 +53,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Callable, NamedTuple, ParamSpec, Sequence, TypeVar
 
@@ -71,6 +72,8 @@ __all__ = [
     "induced_region_cover",
     "obstacle_cover",
     "obstacle_forbidden",
+    "clear_cache",
+    "pair_conflict",
     "pair_peak",
     "prob_inside",
     "region_half_width",
@@ -102,6 +105,10 @@ _ROOT_WIDTH = 1e-5
 #: true largest half-width (m, relative).
 _WIDTH_ATOL = 1e-6
 _WIDTH_RTOL = 1e-4
+#: Pieces of the first partition of a search (fewer numpy levels after it).
+_INITIAL_PIECES = 48
+#: Stand-in for an infinite elapsed time in a run-in or run-out (s).
+_FAR = 1e150
 #: Samples of the window used by the ``paper`` cover of a known obstacle.
 PAPER_SAMPLES = 32
 
@@ -153,14 +160,18 @@ def prob_inside(q: ArrayLike, s: ArrayLike, a: ArrayLike, b: ArrayLike) -> Array
 
 def _prob(q: Array, s: Array, a: float, b: float) -> Array:
     """prob_inside for 1-D float arrays of one shape and scalar a < b (no checks)."""
-    u = (a - q) / s
-    v = (b - q) / s
-    right = u > 0.0
-    p: Array = np.where(right, ndtr(-u) - ndtr(-v), ndtr(v) - ndtr(u))
-    det = ~(s > 0.0)
-    if det.any():
-        p[det] = ((a < q[det]) & (q[det] < b)).astype(float)
-    p[np.isnan(p)] = 0.0
+    c = 0.5 * (a + b)
+    return _prob_d(np.abs(q - c), s, 0.5 * (b - a))
+
+
+def _prob_d(d: Array, s: Array, half: float) -> Array:
+    """P for planned positions at distance d >= 0 from the centre of a zone of
+    half-length ``half``: Phi((half - d)/s) - Phi(-(half + d)/s), both terms
+    lower tails when the zone lies beyond the position, so tiny values keep
+    their relative accuracy. s = 0 gives the open indicator d < half (the
+    0/0 at d = half is a NaN, which fmax turns into 0), as do s = inf or an
+    infinite d (0)."""
+    p: Array = np.fmax(ndtr((half - d) / s) - ndtr((-half - d) / s), 0.0)
     return p
 
 
@@ -251,22 +262,29 @@ def _prob_upper(p_lo: Array, p_hi: Array, s_lo: Array, s_hi: Array, a: float, b:
     c = 0.5 * (a + b)
     half = 0.5 * (b - a)
     d = np.maximum(np.maximum(c - p_hi, p_lo - c), 0.0)
-    outside = d > half
-    s_star = np.sqrt(d * (b - a) / np.log((d + half) / (d - half)))
-    s_star = np.where(outside & np.isfinite(s_star), s_star, 0.0)
-    s_use = np.minimum(np.maximum(s_star, s_lo), s_hi)
-    # P is discontinuous at s = 0 on the zone's edge (the open indicator gives
-    # 0, the limit s -> 0+ gives 1/2): the supremum over s in (0, s_hi] is the
-    # limit, so use a tiny positive s whenever the range has any.
-    s_use[(s_use <= 0.0) & (s_hi > 0.0)] = 1e-300
-    return _prob(c + d, s_use, a, b)
+    return _prob_d(d, _s_peak(d, s_lo, s_hi, half), half)
+
+
+def _s_peak(d: Array, s_lo: Array, s_hi: Array, half: float) -> Array:
+    """The s in [s_lo, s_hi] where P at distance d from the centre is largest:
+    P falls with s inside the zone (d < half) and rises then falls outside,
+    peaking at s*^2 = d L / ln((d + L/2) / (d - L/2)) (NaN inside: fmax/fmin
+    skip it). P is discontinuous at s = 0 on the zone's edge (the open
+    indicator gives 0, the limit s -> 0+ gives 1/2): the supremum over
+    (0, s_hi] is the limit, so a tiny positive s is used whenever the range
+    has any."""
+    s_star = np.sqrt(d * (2.0 * half) / np.log((d + half) / (d - half)))
+    s_use = np.fmin(np.fmax(s_star, s_lo), s_hi)
+    out: Array = np.maximum(s_use, np.minimum(s_hi, 1e-300))
+    return out
 
 
 def _prob_lower(p_lo: Array, p_hi: Array, s_lo: Array, s_hi: Array, a: float, b: float) -> Array:
     """Smallest P over the same rectangle (P is quasi-concave in s)."""
     c = 0.5 * (a + b)
-    far = c + np.maximum(np.abs(p_lo - c), np.abs(p_hi - c))
-    return np.minimum(_prob(far, s_lo, a, b), _prob(far, s_hi, a, b))
+    half = 0.5 * (b - a)
+    far = np.maximum(np.abs(p_lo - c), np.abs(p_hi - c))
+    return np.minimum(_prob_d(far, s_lo, half), _prob_d(far, s_hi, half))
 
 
 def _half_width_upper(s_lo: Array, s_hi: Array, r: Array, length: float) -> Array:
@@ -303,47 +321,90 @@ def _half_width_upper(s_lo: Array, s_hi: Array, r: Array, length: float) -> Arra
 # --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
 class _Term:
-    """One robot's probability of being in its zone, as a function of time."""
+    """One robot's probability of being in its zone, as a function of time.
 
-    tr: Trajectory
-    sigma: float
-    t0: float
-    a: float
-    b: float
+    Built once per (trajectory, sigma, zone, t0) and memoised (see _make_term):
+    the segment arrays, the occupancy, the breakpoints and the active windows
+    per level are kept with it.
+    """
+
+    __slots__ = (
+        "tr", "sigma", "t0", "a", "b", "_bounds", "_ref", "_p", "_v", "_acc", "_cap_lo", "_cap_hi",
+        "_occ", "_bps", "_windows", "_reach", "_table",
+    )
+
+    def __init__(self, tr: Trajectory, sigma: float, t0: float, a: float, b: float) -> None:
+        self.tr = tr
+        self.sigma = sigma
+        self.t0 = t0
+        self.a = a
+        self.b = b
+        segs = tr.segments
+        # One lookup table for the segments and both extensions: index 0 is the
+        # run-in before the start, the last the run-out after the arrival. The
+        # elapsed time in a piece is clipped to the piece, so zero speeds never
+        # meet infinite times (no 0 * inf); an infinite time runs out to
+        # +-1e150 m, as good as infinite for every probability.
+        vs, ve = tr.v_start, tr.v_arrival
+        self._bounds = np.array([g.t for g in segs] + [tr.arrival_time])
+        self._ref = np.array([tr.t_start] + [g.t for g in segs] + [tr.arrival_time])
+        self._p = np.array([0.0] + [g.p for g in segs] + [tr.path_length])
+        self._v = np.array([vs if vs > 0.0 else 0.0] + [g.v for g in segs] + [ve if ve > 0.0 else 0.0])
+        self._acc = np.array([0.0] + [g.a for g in segs] + [0.0])
+        self._cap_lo = np.array([-_FAR if vs > 0.0 else 0.0] + [0.0] * len(segs) + [0.0])
+        self._cap_hi = np.array([0.0] + [g.dt for g in segs] + [_FAR if ve > 0.0 else 0.0])
+        self._table = np.vstack((self._ref, self._cap_lo, self._cap_hi, self._p, self._v, 0.5 * self._acc))
+        self._occ = (_first_reach(tr, a, strict=True), _first_reach(tr, b, strict=False))
+        bps = [g.t for g in segs] + [tr.arrival_time, t0]
+        bps.extend(x for x in self._occ if math.isfinite(x))
+        self._bps = bps
+        self._windows: dict[float, list[Interval]] = {}
+        self._reach: dict[tuple[float, bool], float] = {}
 
     @property
     def deterministic(self) -> bool:
         return self.sigma == 0.0
 
-    def __post_init__(self) -> None:
-        segs = self.tr.segments
-        object.__setattr__(self, "_ts", np.array([g.t for g in segs]))
-        object.__setattr__(self, "_ps", np.array([g.p for g in segs]))
-        object.__setattr__(self, "_vs", np.array([g.v for g in segs]))
-        object.__setattr__(self, "_as", np.array([g.a for g in segs]))
-
     def position(self, t: Array) -> Array:
         """Planned position at times t (1-D), as Trajectory.at, also at t = +-inf."""
-        ts: Array = self._ts  # type: ignore[attr-defined]
-        idx = np.searchsorted(ts, t, side="right") - 1
-        np.maximum(idx, 0, out=idx)
-        dt = t - ts[idx]
-        p: Array = self._ps[idx] + dt * (self._vs[idx] + 0.5 * self._as[idx] * dt)  # type: ignore[attr-defined]
-        tr = self.tr
-        before = t < tr.t_start
-        if before.any():
-            vs = tr.v_start
-            p[before] = vs * (t[before] - tr.t_start) if vs > 0.0 else 0.0
-        after = t > tr.arrival_time
-        if after.any():
-            ve = tr.v_arrival
-            p[after] = tr.path_length + (ve * (t[after] - tr.arrival_time) if ve > 0.0 else 0.0)
+        co = self._table.take(self._bounds.searchsorted(t, "right"), axis=1)
+        dt = np.minimum(np.maximum(t - co[0], co[1]), co[2])
+        p: Array = co[3] + dt * (co[4] + co[5] * dt)
         return p
 
+    def eval(self, t: Array) -> tuple[Array, Array]:
+        """Planned position and drift std at times t (1-D)."""
+        return self.position(t), self.std(t)
+
+    def velocity(self, t: Array) -> Array:
+        """Planned speed at times t (1-D), 0 where the position is held."""
+        co = self._table.take(self._bounds.searchsorted(t, "right"), axis=1)
+        dt = np.minimum(np.maximum(t - co[0], co[1]), co[2])
+        v: Array = co[4] + 2.0 * co[5] * dt
+        return v
+
+    def prob_and_slope(self, t: Array) -> tuple[Array, Array]:
+        """P(t) and dP/dt at finite times t > t0 (1-D; noisy terms only)."""
+        co = self._table.take(self._bounds.searchsorted(t, "right"), axis=1)
+        dt = np.minimum(np.maximum(t - co[0], co[1]), co[2])
+        q = co[3] + dt * (co[4] + co[5] * dt)
+        dq = co[4] + 2.0 * co[5] * dt
+        s = self.std(t)
+        ds = (0.5 * self.sigma * self.sigma) / s
+        u = (self.a - q) / s
+        w = (self.b - q) / s
+        p = _prob(q, s, self.a, self.b)
+        phi_u = np.exp(-0.5 * u * u)
+        phi_w = np.exp(-0.5 * w * w)
+        slope: Array = (dq * (phi_u - phi_w) + ds * (u * phi_u - w * phi_w)) / (s * math.sqrt(2.0 * math.pi))
+        return p, slope
+
     def std(self, t: Array) -> Array:
-        return drift_std(self.sigma, t, self.t0)
+        if self.sigma == 0.0:
+            return np.zeros(t.shape)
+        out: Array = self.sigma * np.sqrt(np.maximum(t - self.t0, 0.0))
+        return out
 
     def prob(self, t: ArrayLike) -> Array:
         tt = np.asarray(t, dtype=float)
@@ -352,12 +413,57 @@ class _Term:
 
     def occupancy(self) -> Interval:
         """The open time interval (possibly empty or unbounded) of a < p(t) < b."""
-        return (_first_reach(self.tr, self.a, strict=True), _first_reach(self.tr, self.b, strict=False))
+        return self._occ
 
     def breakpoints(self) -> list[float]:
-        ts = [s.t for s in self.tr.segments] + [self.tr.arrival_time, self.t0]
-        ts.extend(x for x in self.occupancy() if math.isfinite(x))
-        return ts
+        return self._bps
+
+    def reach(self, x: float, strict: bool) -> float:
+        key = (x, strict)
+        hit = self._reach.get(key)
+        if hit is None:
+            hit = self._reach[key] = _first_reach(self.tr, x, strict)
+        return hit
+
+    def proximity(self, level: float) -> Interval:
+        """A time interval [lo, hi] within [t0, inf) outside which P(t) <= level
+        for every t >= t0 (closed form, conservative; empty when lo >= hi).
+
+        P > level needs the planned position within k s(t) of the zone, k =
+        Phi^-1(1 - level) (P <= Phi((q - a)/s) and <= Phi((b - q)/s)), and
+        s(t) < L / (level sqrt(2 pi)) (P <= L / (s sqrt(2 pi))). With S an
+        upper bound of s over the candidate times, q(t) < b + k S bounds the
+        last time (iterated, each step only shrinks it) and q(t) > a - k S the
+        first; q is non-decreasing, so both are first-reach times.
+        """
+        sigma, t0 = self.sigma, self.t0
+        k = max(float(-ndtri(level)), 0.0)
+        length = self.b - self.a
+        t_hi = t0 + (length / (level * sigma * math.sqrt(2.0 * math.pi))) ** 2
+        for _ in range(8):
+            s_hi = sigma * math.sqrt(max(t_hi - t0, 0.0))
+            t_new = _first_reach(self.tr, self.b + k * s_hi, strict=False)
+            if not t_new < t_hi:
+                break
+            done = t_hi - t_new <= 1e-3 * (t_hi - t0)
+            t_hi = t_new
+            if done:
+                break
+        s_hi = sigma * math.sqrt(max(t_hi - t0, 0.0))
+        t_lo = max(t0, _first_reach(self.tr, self.a - k * s_hi, strict=True))
+        return (t_lo, t_hi)
+
+
+#: Memo of built terms, keyed by the trajectory's identity and the term's
+#: numbers; each entry holds its trajectory, so an id is never reused while
+#: its entry lives (trajectories are immutable). Least recently used first.
+_TERMS: OrderedDict[tuple[int, float, float, float, float], _Term] = OrderedDict()
+_TERMS_MAX = 1024
+
+
+def clear_cache() -> None:
+    """Forget the memoised per-trajectory terms (benchmarks, tests)."""
+    _TERMS.clear()
 
 
 def _make_term(tr: Trajectory, sigma: float, zone: Interval, t0: float | None = None, who: str = "") -> _Term:
@@ -366,8 +472,18 @@ def _make_term(tr: Trajectory, sigma: float, zone: Interval, t0: float | None = 
     a, b = float(zone[0]), float(zone[1])
     if not (math.isfinite(a) and math.isfinite(b) and a < b):
         raise InvalidInput(f"{who}zone must be a finite interval with a < b, got {zone!r}")
+    t_0 = tr.t_start if t0 is None else float(t0)
+    key = (id(tr), float(sigma), a, b, t_0)
+    hit = _TERMS.get(key)
+    if hit is not None and hit.tr is tr:
+        _TERMS.move_to_end(key)
+        return hit
     _check_monotone(tr, who)
-    return _Term(tr, float(sigma), tr.t_start if t0 is None else float(t0), a, b)
+    term = _Term(tr, float(sigma), t_0, a, b)
+    _TERMS[key] = term
+    if len(_TERMS) > _TERMS_MAX:
+        _TERMS.popitem(last=False)
+    return term
 
 
 def _check_monotone(tr: Trajectory, who: str) -> None:
@@ -543,6 +659,107 @@ def _partition(points: Sequence[float], lo: float, hi: float) -> tuple[Array, Ar
     return np.array(pts), np.array(pts[1:] + [math.inf])
 
 
+def _dense_partition(points: Sequence[float], lo: float, hi: float, n: int, t_ref: float) -> tuple[Array, Array]:
+    """About n consecutive intervals covering [lo, hi] (hi may be inf), with
+    the finite points inside as ends: cut evenly, or geometrically about
+    t_ref when the range spans more than a factor 4 in elapsed time (4 pieces
+    per factor e, at most n); an infinite end gets one piece to itself."""
+    inner = [p for p in points if lo < p < hi and math.isfinite(p)]
+    top = hi if math.isfinite(hi) else max([lo, *inner])
+    e_lo, e_hi = lo - t_ref, top - t_ref
+    if e_lo > 0.0 and e_hi > 4.0 * e_lo:
+        m = int(min(n, max(2.0, 4.0 * math.log(e_hi / e_lo))))
+        grid = t_ref + np.geomspace(e_lo, e_hi, m + 1)
+        grid[0], grid[-1] = lo, top
+    else:
+        grid = np.linspace(lo, top, n + 1) if top > lo else np.array([lo])
+    pts = np.unique(np.concatenate((grid, np.array(inner))))
+    if not math.isfinite(hi):
+        pts = np.append(pts, hi)
+    return pts[:-1], pts[1:]
+
+
+def _term_level_set(ti: _Term, w_lo: float, w_hi: float, level: float) -> list[Interval]:
+    """{t in [w_lo, w_hi] : P(t) > level} for a noisy term (w_hi finite), as
+    merged intervals with each end on its outer side (a cover of the set).
+
+    Same decisions as _level_set, reached in about one pass: the window is
+    cut into _INITIAL_PIECES pieces; in each piece whose ends straddle the
+    level the crossing is located by Newton steps (vectorised), and ends are
+    added at r +- d 1.5^k (d ~ 4e-14 relative) out to the piece's ends.
+    Every piece is then classified by its bounds over the (position, s)
+    rectangle (wholly above, wholly below); a piece narrower than the root
+    width whose end values straddle the level holds the crossing (taken on
+    its outer side; the piece at the Newton root is already ~1e-13 wide); any
+    other undecided piece goes on to _level_set. The Newton root only places
+    the cuts: a poor one costs time, never correctness."""
+    a, b, t0 = ti.a, ti.b, ti.t0
+    lo, hi = _dense_partition(ti.breakpoints(), w_lo, w_hi, _INITIAL_PIECES, t0)
+    pts = np.append(lo, hi[-1])
+    vals = ti.prob(pts)
+    above = vals > level
+    k = np.flatnonzero(above[:-1] != above[1:])
+    if k.size:
+        k_lo, k_hi = pts[k], pts[k + 1]
+        f_lo, f_hi = vals[k] - level, vals[k + 1] - level
+        r = k_hi - f_hi * (k_hi - k_lo) / (f_hi - f_lo)
+        r = np.where((r > k_lo) & (r < k_hi), r, 0.5 * (k_lo + k_hi))
+        for _ in range(6):
+            p, dp = ti.prob_and_slope(r)
+            step = (p - level) / dp
+            r = np.minimum(np.maximum(r - step, k_lo), k_hi)
+            if np.all(np.abs(step) <= 1e-13 * (1.0 + np.abs(r))):
+                break
+        r[~np.isfinite(r)] = 0.5 * (k_lo + k_hi)[~np.isfinite(r)]
+        d0 = 4e-14 * (1.0 + np.abs(r))
+        n_g = int(np.ceil(math.log(max(float(np.max((k_hi - k_lo) / d0)), 2.0)) / math.log(1.5))) + 1
+        off = d0[:, None] * 1.5 ** np.arange(n_g, dtype=float)[None, :]
+        new = np.hstack((r[:, None] - off, r[:, None] + off))
+        new = new[(new > k_lo[:, None]) & (new < k_hi[:, None])]
+        pts = np.unique(np.concatenate((pts, new)))
+    q, s = ti.eval(pts)
+    v = _prob(q, s, a, b)
+    p_lo, p_hi = pts[:-1], pts[1:]
+    ub = _prob_upper(q[:-1], q[1:], s[:-1], s[1:], a, b)
+    lb = _prob_lower(q[:-1], q[1:], s[:-1], s[1:], a, b)
+    inside = lb > level
+    und = (ub > level) & ~inside
+    v_up = v > level
+    width = p_hi - p_lo
+    narrow = und & (v_up[:-1] != v_up[1:]) & (width <= _ROOT_WIDTH * (1.0 + np.abs(p_lo - t0)))
+    rest = und & ~narrow
+    found_lo = [p_lo[inside]]
+    found_hi = [p_hi[inside]]
+
+    def feat(t: Array) -> Array:
+        return np.vstack(ti.eval(t))
+
+    def value(x: Array) -> Array:
+        return _prob(x[0], x[1], a, b)
+
+    if narrow.any():
+        rl, rh = p_lo[narrow], p_hi[narrow]
+        entering = v_up[1:][narrow]
+        if np.all(width[narrow] <= 1e-13 * (1.0 + np.abs(rl))):
+            b_lo, b_hi = rl, rh
+        else:
+            b_lo, b_hi = _bracket_roots(feat, value, level, rl, rh)
+        found_lo.append(np.where(entering, b_lo, rl))
+        found_hi.append(np.where(entering, rh, b_hi))
+    if rest.any():
+
+        def upper(x_lo: Array, x_hi: Array) -> Array:
+            return _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
+
+        def lower(x_lo: Array, x_hi: Array) -> Array:
+            return _prob_lower(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
+
+        for w in _level_set(feat, value, upper, lower, p_lo[rest], p_hi[rest], level, t0):
+            found_lo.append(np.array([w[0]]))
+            found_hi.append(np.array([w[1]]))
+    return _merge(np.concatenate(found_lo), np.concatenate(found_hi))
+
+
 def _level_set(
     feat: Features,
     value: Values,
@@ -657,21 +874,18 @@ def _bracket_roots(feat: Features, value: Values, level: float, lo: Array, hi: A
 
 
 def _merge(lo: Array, hi: Array) -> list[Interval]:
-    """Union of intervals, touching ones joined."""
+    """Union of intervals, touching ones joined (vectorised)."""
     if lo.size == 0:
         return []
     order = np.argsort(lo, kind="stable")
-    out: list[Interval] = []
-    cur_lo, cur_hi = float(lo[order[0]]), float(hi[order[0]])
-    for k in order[1:]:
-        a, b = float(lo[k]), float(hi[k])
-        if a <= cur_hi:
-            cur_hi = max(cur_hi, b)
-        else:
-            out.append((cur_lo, cur_hi))
-            cur_lo, cur_hi = a, b
-    out.append((cur_lo, cur_hi))
-    return out
+    lo, hi = lo[order], hi[order]
+    reach = np.maximum.accumulate(hi)
+    start = np.empty(lo.size, dtype=bool)
+    start[0] = True
+    start[1:] = lo[1:] > reach[:-1]
+    first = np.flatnonzero(start)
+    last = np.append(first[1:] - 1, lo.size - 1)
+    return [(float(a), float(b)) for a, b in zip(lo[first], reach[last])]
 
 
 # --------------------------------------------------------------------------
@@ -947,28 +1161,21 @@ def active_windows(tr_i: Trajectory, sigma_i: float, zone_i: Interval, p_eps: fl
 
 
 def _windows(ti: _Term, p_eps: float) -> list[Interval]:
+    hit = ti._windows.get(p_eps)
+    if hit is None:
+        hit = ti._windows[p_eps] = _compute_windows(ti, p_eps)
+    return list(hit)
+
+
+def _compute_windows(ti: _Term, p_eps: float) -> list[Interval]:
     o_lo, o_hi = ti.occupancy()
     if ti.deterministic:
         return [(o_lo, o_hi)] if o_lo < o_hi else []
     pre: list[Interval] = []
     if o_lo < min(o_hi, ti.t0):
         pre = [(o_lo, min(o_hi, ti.t0))]
-    lo, hi = _partition(ti.breakpoints(), ti.t0, math.inf)
-    a, b = ti.a, ti.b
-
-    def feat(t: Array) -> Array:
-        return np.vstack((ti.position(t), ti.std(t)))
-
-    def value(x: Array) -> Array:
-        return _prob(x[0], x[1], a, b)
-
-    def upper(x_lo: Array, x_hi: Array) -> Array:
-        return _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
-
-    def lower(x_lo: Array, x_hi: Array) -> Array:
-        return _prob_lower(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
-
-    post = _level_set(feat, value, upper, lower, lo, hi, p_eps, ti.t0)
+    w_lo, w_hi = ti.proximity(p_eps)
+    post = _term_level_set(ti, w_lo, w_hi, p_eps) if w_lo < w_hi else []
     allw = pre + post
     return _merge(np.array([w[0] for w in allw]), np.array([w[1] for w in allw]))
 
