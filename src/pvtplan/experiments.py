@@ -15,7 +15,7 @@ import logging
 import math
 import os
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Sequence
 
@@ -167,8 +167,7 @@ def write_rows(path: Path, rows: Iterable[dict[str, Any]], order: Sequence[tuple
     """Write ``rows`` atomically, in the order of the instance keys ``order``."""
     from .io import atomic_write_text
 
-    rank = {k: i for i, k in enumerate(order)}
-    ordered = sorted(rows, key=lambda r: rank.get(_row_key(r), len(rank)))
+    ordered = _in_order(rows, order)
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(COLUMNS), extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
@@ -248,8 +247,10 @@ def run_sweep(
         if progress:
             progress(len(rows), total, row)
     write_rows(path, rows, order)
-    return rows
+    return _in_order(rows, order)
 
 
-def instance_fields() -> list[str]:
-    return list(asdict(Instance(1, 0.0, 0.01, "prior")).keys())
+def _in_order(rows: Iterable[dict[str, Any]], order: Sequence[tuple[str, ...]]) -> list[dict[str, Any]]:
+    rank = {k: i for i, k in enumerate(order)}
+    return sorted(rows, key=lambda r: rank.get(_row_key(r), len(rank)))
+
