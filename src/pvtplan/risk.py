@@ -50,6 +50,7 @@ DESIGN.md section 1); the functions raise InvalidInput otherwise.
 
 from __future__ import annotations
 
+import bisect
 import functools
 import logging
 import math
@@ -106,7 +107,12 @@ _ROOT_WIDTH = 1e-5
 _WIDTH_ATOL = 1e-6
 _WIDTH_RTOL = 1e-4
 #: Pieces of the first partition of a search (fewer numpy levels after it).
-_INITIAL_PIECES = 48
+_INITIAL_PIECES = 32
+#: A pair's peak is first searched where both probabilities exceed this
+#: (closed-form windows); only a peak below it needs the search over all t.
+_PEAK_FLOOR = 1e-30
+#: Pieces per split in the peak search.
+_PEAK_PARTS = 64
 #: Stand-in for an infinite elapsed time in a run-in or run-out (s).
 _FAR = 1e150
 #: Samples of the window used by the ``paper`` cover of a known obstacle.
@@ -164,7 +170,7 @@ def _prob(q: Array, s: Array, a: float, b: float) -> Array:
     return _prob_d(np.abs(q - c), s, 0.5 * (b - a))
 
 
-def _prob_d(d: Array, s: Array, half: float) -> Array:
+def _prob_d(d: Array, s: Array, half: float | Array) -> Array:
     """P for planned positions at distance d >= 0 from the centre of a zone of
     half-length ``half``: Phi((half - d)/s) - Phi(-(half + d)/s), both terms
     lower tails when the zone lies beyond the position, so tiny values keep
@@ -265,7 +271,7 @@ def _prob_upper(p_lo: Array, p_hi: Array, s_lo: Array, s_hi: Array, a: float, b:
     return _prob_d(d, _s_peak(d, s_lo, s_hi, half), half)
 
 
-def _s_peak(d: Array, s_lo: Array, s_hi: Array, half: float) -> Array:
+def _s_peak(d: Array, s_lo: Array, s_hi: Array, half: float | Array) -> Array:
     """The s in [s_lo, s_hi] where P at distance d from the centre is largest:
     P falls with s inside the zone (d < half) and rises then falls outside,
     peaking at s*^2 = d L / ln((d + L/2) / (d - L/2)) (NaN inside: fmax/fmin
@@ -331,7 +337,7 @@ class _Term:
 
     __slots__ = (
         "tr", "sigma", "t0", "a", "b", "_bounds", "_ref", "_p", "_v", "_acc", "_cap_lo", "_cap_hi",
-        "_occ", "_bps", "_windows", "_reach", "_table",
+        "_occ", "_bps", "_windows", "_reach", "_table", "_prox", "_ends", "_sorted",
     )
 
     def __init__(self, tr: Trajectory, sigma: float, t0: float, a: float, b: float) -> None:
@@ -355,12 +361,15 @@ class _Term:
         self._cap_lo = np.array([-_FAR if vs > 0.0 else 0.0] + [0.0] * len(segs) + [0.0])
         self._cap_hi = np.array([0.0] + [g.dt for g in segs] + [_FAR if ve > 0.0 else 0.0])
         self._table = np.vstack((self._ref, self._cap_lo, self._cap_hi, self._p, self._v, 0.5 * self._acc))
-        self._occ = (_first_reach(tr, a, strict=True), _first_reach(tr, b, strict=False))
+        self._ends = [g.p_end for g in segs]
+        self._sorted = all(self._ends[i] <= self._ends[i + 1] for i in range(len(segs) - 1))
+        self._occ = (self._first_reach(a, strict=True), self._first_reach(b, strict=False))
         bps = [g.t for g in segs] + [tr.arrival_time, t0]
         bps.extend(x for x in self._occ if math.isfinite(x))
         self._bps = bps
         self._windows: dict[float, list[Interval]] = {}
         self._reach: dict[tuple[float, bool], float] = {}
+        self._prox: dict[float, Interval] = {}
 
     @property
     def deterministic(self) -> bool:
@@ -376,6 +385,14 @@ class _Term:
     def eval(self, t: Array) -> tuple[Array, Array]:
         """Planned position and drift std at times t (1-D)."""
         return self.position(t), self.std(t)
+
+    def kinematics(self, t: Array) -> tuple[Array, Array, Array, Array]:
+        """Planned position, drift std, speed and acceleration at times t (1-D)."""
+        co = self._table.take(self._bounds.searchsorted(t, "right"), axis=1)
+        dt = np.minimum(np.maximum(t - co[0], co[1]), co[2])
+        q = co[3] + dt * (co[4] + co[5] * dt)
+        v = co[4] + 2.0 * co[5] * dt
+        return q, self.std(t), v, 2.0 * co[5]
 
     def velocity(self, t: Array) -> Array:
         """Planned speed at times t (1-D), 0 where the position is held."""
@@ -418,11 +435,52 @@ class _Term:
     def breakpoints(self) -> list[float]:
         return self._bps
 
+    def _first_reach(self, x: float, strict: bool) -> float:
+        """_first_reach(self.tr, x, strict), finding the segment by bisection
+        when the segment ends are sorted (they are unless a speed is a hair
+        below 0)."""
+        if not self._sorted:
+            return _first_reach(self.tr, x, strict)
+        tr = self.tr
+        vs = tr.v_start
+        if vs > 0.0:
+            if x < 0.0:
+                return tr.t_start + x / vs
+        elif (0.0 > x) if strict else (0.0 >= x):
+            return -math.inf
+        ends = self._ends
+        k = bisect.bisect_right(ends, x) if strict else bisect.bisect_left(ends, x)
+        if k < len(ends):
+            seg = tr.segments[k]
+            if seg.dt > 0.0:
+                if (seg.p > x) if strict else (seg.p >= x):
+                    return seg.t
+                dx = x - seg.p
+                disc = math.sqrt(max(seg.v * seg.v + 2.0 * seg.a * dx, 0.0))
+                den = seg.v + disc
+                tau = 2.0 * dx / den if den > 0.0 else 0.0
+                return seg.t + min(max(tau, 0.0), seg.dt)
+            return seg.t
+        ve = tr.v_arrival
+        if ve > 0.0:
+            return tr.arrival_time + max(x - tr.path_length, 0.0) / ve
+        return math.inf
+
+    def cover_window(self, level: float) -> Interval:
+        """An interval outside which P(t) <= level at every t (noisy terms):
+        the hull of the occupancy before t0 (s = 0 there) and proximity()."""
+        o_lo, o_hi = self._occ
+        p_lo, p_hi = self.proximity(level)
+        pre = o_lo < min(o_hi, self.t0)
+        if p_lo < p_hi:
+            return (min(o_lo, p_lo), p_hi) if pre else (p_lo, p_hi)
+        return (o_lo, min(o_hi, self.t0)) if pre else (math.inf, -math.inf)
+
     def reach(self, x: float, strict: bool) -> float:
         key = (x, strict)
         hit = self._reach.get(key)
         if hit is None:
-            hit = self._reach[key] = _first_reach(self.tr, x, strict)
+            hit = self._reach[key] = self._first_reach(x, strict)
         return hit
 
     def proximity(self, level: float) -> Interval:
@@ -436,21 +494,27 @@ class _Term:
         last time (iterated, each step only shrinks it) and q(t) > a - k S the
         first; q is non-decreasing, so both are first-reach times.
         """
+        hit = self._prox.get(level)
+        if hit is None:
+            hit = self._prox[level] = self._proximity(level)
+        return hit
+
+    def _proximity(self, level: float) -> Interval:
         sigma, t0 = self.sigma, self.t0
         k = max(float(-ndtri(level)), 0.0)
         length = self.b - self.a
         t_hi = t0 + (length / (level * sigma * math.sqrt(2.0 * math.pi))) ** 2
         for _ in range(8):
             s_hi = sigma * math.sqrt(max(t_hi - t0, 0.0))
-            t_new = _first_reach(self.tr, self.b + k * s_hi, strict=False)
+            t_new = self._first_reach(self.b + k * s_hi, strict=False)
             if not t_new < t_hi:
                 break
-            done = t_hi - t_new <= 1e-3 * (t_hi - t0)
+            done = t_hi - t_new <= 2e-2 * (t_hi - t0)
             t_hi = t_new
             if done:
                 break
         s_hi = sigma * math.sqrt(max(t_hi - t0, 0.0))
-        t_lo = max(t0, _first_reach(self.tr, self.a - k * s_hi, strict=True))
+        t_lo = max(t0, self._first_reach(self.a - k * s_hi, strict=True))
         return (t_lo, t_hi)
 
 
@@ -575,6 +639,15 @@ def _split(
     return c_lo, c_hi, cx_lo, cx_hi, new_t, x_new
 
 
+_A = TypeVar("_A", bound=np.ndarray)
+
+
+def _rep(x: _A, k: int) -> _A:
+    """x repeated k times end to end (np.tile for 1-D, without its overhead)."""
+    out: _A = np.concatenate((x,) * k) if k > 1 else x  # type: ignore[assignment]
+    return out
+
+
 def _update_best(best: Array, best_t: Array, t: Array, v: Array, g: NDArray[np.int64]) -> None:
     if t.size == 0:
         return
@@ -611,6 +684,9 @@ def _maximise(
     atol: float,
     rtol: float,
     t_ref: float,
+    floor: float = -math.inf,
+    parts: int = 0,
+    refine: Bounds | None = None,
 ) -> _MaxResult:
     """Maximise value(feat(t)) over the union of intervals of each group.
 
@@ -618,31 +694,51 @@ def _maximise(
     Ends when every live interval's bound is within max(atol, rtol * best) of
     its group's best; ``bound`` is then a certified upper bound of the
     supremum (the largest bound of a discarded interval, or the best).
+    floor: intervals whose bound is <= floor are dropped too, and while a
+    group's best is <= floor only those (a search for values above floor:
+    a best <= floor at the end certifies sup <= floor).
+    parts: pieces per split (0: _MAX_PARTS).
+    refine: a second (costlier) upper bound, applied only to the intervals
+    the first one keeps; the smaller of the two is used.
     """
+    parts = parts or _MAX_PARTS
     best = np.full(n_groups, -np.inf)
     best_t = np.full(n_groups, np.nan)
     bound = np.full(n_groups, -np.inf)
     keep0 = hi > lo
     lo, hi, group = lo[keep0], hi[keep0], group[keep0]
-    x_lo = feat(lo)
-    x_hi = feat(hi)
-    fin_hi = np.isfinite(hi)
-    _update_best(best, best_t, lo, value(x_lo), group)
-    _update_best(best, best_t, hi[fin_hi], value(x_hi[:, fin_hi]), group[fin_hi])
+    if lo.size > 1 and n_groups == 1 and np.all(lo[1:] == hi[:-1]) and math.isfinite(float(hi[-1])):
+        # a contiguous partition: features and values once per point
+        pts = np.append(lo, hi[-1])
+        x_pts = feat(pts)
+        x_lo, x_hi = x_pts[:, :-1], x_pts[:, 1:]
+        _update_best(best, best_t, pts, value(x_pts), np.zeros(pts.size, dtype=np.int64))
+    else:
+        x_lo = feat(lo)
+        x_hi = feat(hi)
+        fin_hi = np.isfinite(hi)
+        _update_best(best, best_t, lo, value(x_lo), group)
+        _update_best(best, best_t, hi[fin_hi], value(x_hi[:, fin_hi]), group[fin_hi])
     ub = upper(x_lo, x_hi)
     for _ in range(_MAX_LEVELS):
         ref = best[group]
         thr = ref + np.maximum(atol, rtol * np.abs(ref))
+        if floor > -math.inf:
+            thr = np.where(ref > floor, thr, floor)
         tiny = np.isfinite(hi) & (hi - lo <= _T_EPS * (1.0 + np.abs(lo)))
         keep = (ub > thr) & ~tiny
+        if refine is not None and keep.any():
+            idx = np.flatnonzero(keep)
+            ub[idx] = np.fmin(ub[idx], refine(x_lo[:, idx], x_hi[:, idx]))
+            keep = (ub > thr) & ~tiny
         if not np.all(keep):
             np.maximum.at(bound, group[~keep], ub[~keep])
         if not np.any(keep):
             break
         lo, hi, group, x_lo, x_hi = lo[keep], hi[keep], group[keep], x_lo[:, keep], x_hi[:, keep]
-        lo, hi, x_lo, x_hi, new_t, x_new = _split(lo, hi, x_lo, x_hi, feat, t_ref, _MAX_PARTS)
-        _update_best(best, best_t, new_t, value(x_new), np.tile(group, _MAX_PARTS - 1))
-        group = np.tile(group, _MAX_PARTS)
+        lo, hi, x_lo, x_hi, new_t, x_new = _split(lo, hi, x_lo, x_hi, feat, t_ref, parts)
+        _update_best(best, best_t, new_t, value(x_new), _rep(group, parts - 1))
+        group = _rep(group, parts)
         ub = upper(x_lo, x_hi)
     else:
         log.warning("branch and bound stopped at %d levels with %d live intervals", _MAX_LEVELS, lo.size)
@@ -1016,35 +1112,171 @@ class Peak(NamedTuple):
     p: float
 
 
+#: Rows per term in the product search's features: position, s, speed,
+#: acceleration (row 0 is the time itself).
+_ROWS = 4
+
+
 def _pair_features(terms: Sequence[_Term]) -> Features:
     def feat(t: Array) -> Array:
-        rows: list[Array] = []
+        rows: list[Array] = [t]
         for term in terms:
-            rows.append(term.position(t))
-            rows.append(term.std(t))
-        return np.vstack(rows) if rows else np.zeros((0, t.size))
+            rows.extend(term.kinematics(t))
+        return np.vstack(rows)
 
     return feat
 
 
+def _stacker(terms: Sequence[_Term]) -> Callable[[Array], tuple[Array, Array, Array, Array]]:
+    """A function giving the terms' feature rows side by side, (_ROWS, K n),
+    with each column's zone centre, half-length and t0 (one numpy pass for
+    all terms); the constant columns are kept per n."""
+    nt = len(terms)
+    consts: dict[int, tuple[Array, Array, Array]] = {}
+    cen = np.array([0.5 * (t.a + t.b) for t in terms])
+    hal = np.array([0.5 * (t.b - t.a) for t in terms])
+    t0s = np.array([t.t0 for t in terms])
+
+    def stack(x: Array) -> tuple[Array, Array, Array, Array]:
+        n = x.shape[1]
+        hit = consts.get(n)
+        if hit is None:
+            hit = consts[n] = (np.repeat(cen, n), np.repeat(hal, n), np.repeat(t0s, n))
+        if nt == 1:
+            xs = x[1 : 1 + _ROWS]
+        else:
+            xs = np.concatenate([x[1 + _ROWS * k : 1 + _ROWS * (k + 1)] for k in range(nt)], axis=1)
+        return xs, hit[0], hit[1], hit[2]
+
+    return stack
+
+
 def _product_value(terms: Sequence[_Term]) -> Values:
+    nt = len(terms)
+    stack = _stacker(terms)
+
     def value(x: Array) -> Array:
-        out = np.ones(x.shape[1])
-        for k, term in enumerate(terms):
-            out = out * _prob(x[2 * k], x[2 * k + 1], term.a, term.b)
+        xs, cs, hs, _ = stack(x)
+        p = _prob_d(np.abs(xs[0] - cs), xs[1], hs)
+        out: Array = p.reshape(nt, -1).prod(axis=0)
         return out
 
     return value
 
 
 def _product_upper(terms: Sequence[_Term]) -> Bounds:
+    """Bound of the product over [t_lo, t_hi]: the product of the terms'
+    rectangle bounds (its excess over the values shrinks like the width)."""
+    nt = len(terms)
+    stack = _stacker(terms)
+
     def upper(x_lo: Array, x_hi: Array) -> Array:
-        out = np.ones(x_lo.shape[1])
-        for k, term in enumerate(terms):
-            out = out * _prob_upper(x_lo[2 * k], x_hi[2 * k], x_lo[2 * k + 1], x_hi[2 * k + 1], term.a, term.b)
+        xl, cs, hs, _ = stack(x_lo)
+        xh = stack(x_hi)[0]
+        d = np.maximum(np.maximum(cs - xh[0], xl[0] - cs), 0.0)
+        out: Array = _prob_d(d, _s_peak(d, xl[1], xh[1], hs), hs).reshape(nt, -1).prod(axis=0)
         return out
 
     return upper
+
+
+def _product_refine(terms: Sequence[_Term]) -> Bounds | None:
+    """A second-order bound of the product over [t_lo, t_hi] in log space
+    (see _quadratic_upper), when every term is noisy: its excess over the
+    values shrinks like the square of the width, so the search near a peak
+    ends after a level or two."""
+    if any(term.deterministic for term in terms):
+        return None
+    nt = len(terms)
+    stack = _stacker(terms)
+
+    def refine(x_lo: Array, x_hi: Array) -> Array:
+        xl, cs, hs, t0s = stack(x_lo)
+        xh = stack(x_hi)[0]
+        return _quadratic_upper(nt, _rep(x_lo[0], nt), _rep(x_hi[0], nt), xl, xh, cs, hs, t0s)
+
+    return refine
+
+
+def _quadratic_upper(nt: int, t1: Array, t2: Array, xl: Array, xh: Array, cs: Array, hs: Array, t0s: Array) -> Array:
+    """exp of the largest value over [t1, t2] of the chord of g = sum log P
+    plus K/2 (t - t1)(t2 - t), where g'' >= -K there: an upper bound of the
+    product (g minus that parabola is convex, so below its chord). NaN where
+    it does not apply (a zero value at an end, an unbounded interval, s = 0).
+    Arguments are stacked as by _stack."""
+    n = t1.size // nt
+    g_ends = np.log(_prob_d(np.abs(np.concatenate((xl[0], xh[0])) - _rep(cs, 2)), np.concatenate((xl[1], xh[1])), _rep(hs, 2)))
+    g = g_ends.reshape(2, nt, n).sum(axis=1)
+    g1, g2 = g[0], g[1]
+    curv = _log_curvature_lower(cs - hs, cs + hs, t0s, t1, t2, xl, xh).reshape(nt, n).sum(axis=0)
+    t1, t2 = t1[:n], t2[:n]
+    w = t2 - t1
+    kk = np.maximum(-curv, 0.0)
+    m = (g2 - g1) / w
+    tc = np.minimum(np.maximum(0.5 * w + m / kk, 0.0), w)
+    top = np.where(kk > 0.0, g1 + m * tc + 0.5 * kk * tc * (w - tc), np.maximum(g1, g2))
+    out: Array = np.exp(top) * (1.0 + 1e-9)
+    out[~(np.isfinite(top) & np.isfinite(w))] = np.nan
+    return out
+
+
+def _trunc_mean(u: Array, w: Array) -> Array:
+    """Mean of a standard normal truncated to [u, w] (NaN where it underflows)."""
+    den = np.where(u > 0.0, ndtr(-u) - ndtr(-w), ndtr(w) - ndtr(u))
+    num = (np.exp(-0.5 * u * u) - np.exp(-0.5 * w * w)) * (1.0 / math.sqrt(2.0 * math.pi))
+    out: Array = num / den
+    return out
+
+
+def _log_curvature_lower(a: Array, b: Array, t0: Array, t1: Array, t2: Array, xl: Array, xh: Array) -> Array:
+    """A lower bound of d^2/dt^2 log P(t) over [t1, t2] (one segment of the
+    trajectory; -inf or NaN where none is available).
+
+    log P = log int_a^b exp(l_x(t)) dx with l_x = -(x - q)^2 / (2 s^2) - log s,
+    so (log P)'' = E[l_x''] + Var(l_x') >= E[l_x''], the expectation under
+    the normal truncated to the zone; with z = (x - q) / s, s = sigma sqrt(tau),
+    tau = t - t0, v = q', A = q'':
+
+        E[l''] = -v^2/s^2 + E[z] (A/s - 2 v/(tau s)) - E[z^2]/tau^2 + 1/(2 tau^2).
+
+    Over the interval z ranges within [u, w] = [(a - q)/s, (b - q)/s]; E[z]
+    rises with both ends (so its range is the truncated means at the lowest
+    and highest corners); E[z^2] <= 1 when u < 0 < w, <= u^2 + 2 when u >= 0
+    (z truncated to [u, inf) has E z^2 = 1 + u phi/Q < u^2 + 2, Birnbaum's
+    bound on the Mills ratio), symmetrically for w <= 0, and always <=
+    max(u^2, w^2); each term is bounded by interval arithmetic.
+    """
+    q_lo, q_hi = xl[0], xh[0]
+    s_lo, s_hi = xl[1], xh[1]
+    v_lo = np.maximum(np.minimum(xl[2], xh[2]), 0.0)
+    v_hi = np.maximum(np.maximum(xl[2], xh[2]), 0.0)
+    acc_lo = np.minimum(xl[3], xh[3])
+    acc_hi = np.maximum(xl[3], xh[3])
+    tau_lo = t1 - t0
+    tau_hi = t2 - t0
+    u_min = np.minimum((a - q_hi) / s_lo, (a - q_hi) / s_hi)
+    u_max = np.maximum((a - q_lo) / s_lo, (a - q_lo) / s_hi)
+    w_min = np.minimum((b - q_hi) / s_lo, (b - q_hi) / s_hi)
+    w_max = np.maximum((b - q_lo) / s_lo, (b - q_lo) / s_hi)
+    ez_lo = np.fmax(_trunc_mean(u_min, w_min), u_min)
+    ez_hi = np.fmin(_trunc_mean(u_max, w_max), w_max)
+    ez2 = np.minimum(
+        np.maximum(u_min * u_min, w_max * w_max),
+        np.maximum(
+            np.maximum(np.where(u_max > 0.0, u_max * u_max + 2.0, 1.0), np.where(w_min < 0.0, w_min * w_min + 2.0, 1.0)),
+            1.0,
+        ),
+    )
+    inv_lo, inv_hi = 1.0 / s_hi, 1.0 / s_lo
+    # A/s over A in [acc_lo, acc_hi], 1/s in [inv_lo, inv_hi] (> 0): linear in A
+    as_lo = np.minimum(acc_lo * inv_lo, acc_lo * inv_hi)
+    as_hi = np.maximum(acc_hi * inv_lo, acc_hi * inv_hi)
+    c_lo = as_lo - 2.0 * v_hi * inv_hi / tau_lo
+    c_hi = as_hi - 2.0 * v_lo * inv_lo / tau_hi
+    t2_lo = np.minimum(np.minimum(ez_lo * c_lo, ez_lo * c_hi), np.minimum(ez_hi * c_lo, ez_hi * c_hi))
+    out: Array = -(v_hi * inv_hi) ** 2 + t2_lo - ez2 / (tau_lo * tau_lo) + 0.5 / (tau_hi * tau_hi)
+    out[~((tau_lo > 0.0) & (s_lo > 0.0))] = -np.inf
+    return out
 
 
 def _finite_point(lo: float, hi: float) -> float:
@@ -1057,8 +1289,11 @@ def _finite_point(lo: float, hi: float) -> float:
     return 0.0
 
 
-def _peak_of(terms: Sequence[_Term], atol: float, rtol: float) -> Peak:
-    """Supremum over all t of the product of the terms' probabilities."""
+def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | None = None) -> Peak | None:
+    """Supremum over all t of the product of the terms' probabilities.
+
+    With a level: None when the supremum is certified <= level, else the
+    peak as without one (its p > level)."""
     det_lo, det_hi = -math.inf, math.inf
     for term in terms:
         if term.deterministic:
@@ -1067,7 +1302,7 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float) -> Peak:
     stoch = [term for term in terms if not term.deterministic]
     t_any = terms[0].tr.t_start
     if det_lo >= det_hi:
-        return Peak(t_any, 0.0)
+        return None if level is not None else Peak(t_any, 0.0)
     # Before every noisy robot has started, all are deterministic: the
     # product is 1 exactly on the common occupancy, and 1 is the maximum.
     t_det = min((term.t0 for term in stoch), default=math.inf)
@@ -1078,13 +1313,58 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float) -> Peak:
     if lo_all < hi_all:
         return Peak(_finite_point(lo_all, hi_all), 1.0)
     if not stoch:
-        return Peak(t_any, 0.0)
+        return None if level is not None else Peak(t_any, 0.0)
     d_lo = max(det_lo, t_det)
     if d_lo >= det_hi:
-        return Peak(t_any, 0.0)
+        return None if level is not None else Peak(t_any, 0.0)
     points: list[float] = []
     for term in terms:
         points.extend(term.breakpoints())
+    # The product exceeds ell only where every factor does: search there
+    # first. Without a level, ell is half the best of a few samples taken
+    # where the product can exceed _PEAK_FLOOR (so the peak, >= that best,
+    # lies in the window at ell and nothing outside it matters).
+
+    def window(lvl: float) -> Interval:
+        w_lo, w_hi = d_lo, det_hi
+        for term in stoch:
+            c_lo, c_hi = term.cover_window(lvl)
+            w_lo, w_hi = max(w_lo, c_lo), min(w_hi, c_hi)
+        return w_lo, w_hi
+
+    if level is None:
+        ell = _PEAK_FLOOR
+        s_lo, s_hi = window(ell)
+        if s_lo < s_hi and math.isfinite(s_hi):
+            ts = np.linspace(s_lo, s_hi, _INITIAL_PIECES + 1)
+            p_s = float(np.max(_product_value(terms)(_pair_features(terms)(ts))))
+            if p_s > 2.0 * ell:
+                ell = 0.5 * p_s
+    else:
+        ell = level
+    w_lo, w_hi = window(ell)
+    if w_lo < w_hi:
+        lo, hi = _dense_partition(points, w_lo, w_hi, _INITIAL_PIECES, t_det)
+        res = _maximise(
+            _pair_features(terms),
+            _product_value(terms),
+            _product_upper(terms),
+            lo,
+            hi,
+            np.zeros(lo.size, dtype=np.int64),
+            1,
+            atol=atol,
+            rtol=rtol,
+            t_ref=t_det,
+            floor=ell,
+            parts=_PEAK_PARTS,
+            refine=_product_refine(terms),
+        )
+        t_best, p_best = float(res.t[0]), float(res.best[0])
+        if p_best > ell and math.isfinite(t_best):
+            return Peak(t_best, p_best)
+    if level is not None:
+        return None
     lo, hi = _partition(points, d_lo, det_hi)
     res = _maximise(
         _pair_features(terms),
@@ -1097,6 +1377,8 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float) -> Peak:
         atol=atol,
         rtol=rtol,
         t_ref=t_det,
+        parts=_PEAK_PARTS,
+        refine=_product_refine(terms),
     )
     t_best = float(res.t[0])
     p_best = float(res.best[0])
@@ -1105,21 +1387,20 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float) -> Peak:
     return _polish(terms, t_best, p_best, lo)
 
 
+_POLISH_OFFSETS = np.concatenate((-(2.0 ** (-0.25 * np.arange(100.0))), 2.0 ** (-0.25 * np.arange(100.0))))
+
+
 def _polish(terms: Sequence[_Term], t_best: float, p_best: float, lo: Array) -> Peak:
-    """Refine the branch and bound's best sample with a few zooming grids
-    (vectorised); the value returned is always attained at the time returned."""
-    value = _product_value(terms)
-    feat = _pair_features(terms)
-    t_c, p_c = t_best, p_best
-    width = 1e-3 * (1.0 + abs(t_best))
-    for _ in range(6):
-        ts = t_c + width * np.linspace(-1.0, 1.0, 33)
-        vs = value(feat(ts))
-        k = int(np.argmax(vs))
-        if vs[k] > p_c:
-            t_c, p_c = float(ts[k]), float(vs[k])
-        width /= 12.0
-    return Peak(t_c, p_c)
+    """Refine the branch and bound's best sample by one vectorised look at
+    offsets +-w 2^(-k/4) about it (any nearby peak offset d then has a sample
+    within ~20% of d); the value returned is always attained at the time
+    returned."""
+    ts = t_best + (1e-3 * (1.0 + abs(t_best))) * _POLISH_OFFSETS
+    vs = _product_value(terms)(_pair_features(terms)(ts))
+    k = int(np.argmax(vs))
+    if vs[k] > p_best:
+        return Peak(float(ts[k]), float(vs[k]))
+    return Peak(t_best, p_best)
 
 
 @_quiet
@@ -1146,7 +1427,42 @@ def pair_peak(
     """
     ti = _make_term(tr_i, sigma_i, zone_i, who="robot i: ")
     tj = _make_term(tr_j, sigma_j, zone_j, who="robot j: ")
-    return _peak_of((ti, tj), atol, rtol)
+    peak = _peak_of((ti, tj), atol, rtol)
+    assert peak is not None
+    return peak
+
+
+@_quiet
+def pair_conflict(
+    tr_i: Trajectory,
+    sigma_i: float,
+    zone_i: Interval,
+    tr_j: Trajectory,
+    sigma_j: float,
+    zone_j: Interval,
+    level: float,
+    atol: float = 1e-12,
+    rtol: float = 1e-5,
+) -> Peak | None:
+    """Whether max_t P_i(t) * P_j(t) exceeds ``level``, for conflict detection.
+
+    Returns None when the supremum is certified <= level; otherwise the peak
+    as pair_peak gives it (p > level, an attained value; the true supremum is
+    at most p + max(atol, rtol * p)). level: in (0, 1).
+
+    The product exceeds level only where both factors do, so the search is
+    confined to the intersection of the two robots' closed-form windows at
+    level (see _Term.proximity); when they do not meet the answer is None at
+    once. Within it the branch and bound drops intervals whose bound is
+    <= level. Bounds converge as intervals shrink, but a supremum exactly at
+    level is only approached: intervals narrower than 1e-12 relative are
+    then judged by their sampled values.
+    """
+    if not (isinstance(level, (int, float)) and 0.0 < level < 1.0):
+        raise InvalidInput(f"level must be in (0, 1), got {level!r}")
+    ti = _make_term(tr_i, sigma_i, zone_i, who="robot i: ")
+    tj = _make_term(tr_j, sigma_j, zone_j, who="robot j: ")
+    return _peak_of((ti, tj), atol, rtol, float(level))
 
 
 @_quiet
@@ -1256,6 +1572,7 @@ def induced_region_cover(
 def _argmax_prob(ti: _Term) -> tuple[float, float]:
     """Where P_i peaks over all t, and the peak."""
     peak = _peak_of((ti,), atol=1e-15, rtol=1e-7)
+    assert peak is not None
     return peak.t, peak.p
 
 
@@ -1263,53 +1580,100 @@ def _max_half_width(
     ti: _Term, parts: list[Interval], p_eps: float, sigma_j: float, t0_j: float, length: float
 ) -> Array:
     """Certified upper bounds of max h(t) over each part of the active window
-    (0 where the region is empty throughout)."""
+    (0 where the region is empty throughout).
+
+    Searched in probability space, so no root of h is needed inside the
+    loop: h(t) > H exactly when P_i(t) P_j(c + H, s_j(t)) > p_eps (the region
+    at t is the interval (c - h, c + h) and P_j falls with the distance to
+    c). With H the best sampled h (widened by the tolerance), an interval
+    whose bound of P_i(t) P_j(c + H, t) over its (position, s_i, s_j) box is
+    <= p_eps has h <= H throughout and is dropped (P_j at distance H peaks
+    over an s range in closed form); the rest are split. A new point that
+    beats the level raises H (h there from Newton's method, an upper
+    estimate); dropping stays valid as H only grows. The answer is H: at
+    most max(_WIDTH_ATOL, _WIDTH_RTOL h) above the largest sampled h.
+    """
     half = 0.5 * length
-    a, b = ti.a, ti.b
-    floor = np.zeros(len(parts))
+    n = len(parts)
+    floor = np.zeros(n)
     los: list[Array] = []
     his: list[Array] = []
     grp: list[Array] = []
-    pts = [t0_j] + ti.breakpoints()
-    for g, (lo, hi) in enumerate(parts):
-        if lo < t0_j:
+    bps = [t0_j, *ti.breakpoints()]
+    for g, (p_lo, p_hi) in enumerate(parts):
+        if p_lo < t0_j:
             # Before j starts s_j = 0: inside the window h is exactly half.
             floor[g] = half
-            lo = t0_j
-        if lo < hi:
-            a_lo, a_hi = _partition(pts, lo, hi)
+            p_lo = t0_j
+        if p_lo < p_hi:
+            a_lo, a_hi = _dense_partition(bps, p_lo, p_hi, _INITIAL_PIECES, t0_j)
             los.append(a_lo)
             his.append(a_hi)
             grp.append(np.full(a_lo.size, g, dtype=np.int64))
     if not los:
         return floor
+    lo = np.concatenate(los)
+    hi = np.concatenate(his)
+    group: NDArray[np.int64] = np.concatenate(grp)
+    a, b = ti.a, ti.b
 
     def feat(t: Array) -> Array:
-        return np.vstack((ti.position(t), ti.std(t), drift_std(sigma_j, t, t0_j)))
+        q, s = ti.eval(t)
+        return np.vstack((q, s, drift_std(sigma_j, t, t0_j)))
 
-    def value(x: Array) -> Array:
+    def widths(x: Array) -> Array:
         p_i = _prob(x[0], x[1], a, b)
         r = np.where(p_i > 0.0, p_eps / p_i, np.inf)
         return _half_width(x[2], r, length)
 
-    def upper(x_lo: Array, x_hi: Array) -> Array:
-        ub_i = _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
-        r = np.where(ub_i > 0.0, p_eps / ub_i, np.inf)
-        return _half_width_upper(x_lo[2], x_hi[2], r, length)
+    best = np.zeros(n)
 
-    res = _maximise(
-        feat,
-        value,
-        upper,
-        np.concatenate(los),
-        np.concatenate(his),
-        np.concatenate(grp),
-        len(parts),
-        atol=_WIDTH_ATOL,
-        rtol=_WIDTH_RTOL,
-        t_ref=t0_j,
-    )
-    return np.maximum(np.maximum(res.bound, 0.0), floor)
+    def absorb(t: Array, x: Array, g: NDArray[np.int64]) -> None:
+        fin = np.isfinite(t)
+        if not fin.all():
+            x, g = x[:, fin], g[fin]
+        if g.size:
+            np.maximum.at(best, g, widths(x))
+
+    def level_h() -> Array:
+        out: Array = np.where(best > 0.0, best + np.maximum(_WIDTH_ATOL, _WIDTH_RTOL * best), 0.0)
+        return out
+
+    x_lo = feat(lo)
+    x_hi = feat(hi)
+    absorb(lo, x_lo, group)
+    absorb(hi, x_hi, group)
+    h_lvl = level_h()
+    extra = np.zeros(n)
+    for _ in range(_MAX_LEVELS):
+        ub_i = _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
+        d = h_lvl[group]
+        ub_j = _prob_d(d, _s_peak(d, x_lo[2], x_hi[2], half), half)
+        live = ub_i * ub_j > p_eps
+        tiny = np.isfinite(hi) & (hi - lo <= _T_EPS * (1.0 + np.abs(lo)))
+        stuck = live & tiny
+        if stuck.any():
+            # cannot be split further: take the rectangle bound of h there
+            r = np.where(ub_i[stuck] > 0.0, p_eps / ub_i[stuck], np.inf)
+            np.maximum.at(extra, group[stuck], _half_width_upper(x_lo[2, stuck], x_hi[2, stuck], r, length))
+            live &= ~tiny
+        if not live.any():
+            break
+        lo, hi, group, x_lo, x_hi = lo[live], hi[live], group[live], x_lo[:, live], x_hi[:, live]
+        lo, hi, x_lo, x_hi, new_t, x_new = _split(lo, hi, x_lo, x_hi, feat, t0_j, _MAX_PARTS)
+        g_new = _rep(group, _MAX_PARTS - 1)
+        group = _rep(group, _MAX_PARTS)
+        # only points beyond the current level can raise it
+        d = h_lvl[g_new]
+        beyond = _prob(x_new[0], x_new[1], a, b) * _prob_d(d, x_new[2], half) > p_eps
+        if beyond.any():
+            absorb(new_t[beyond], x_new[:, beyond], g_new[beyond])
+            h_lvl = level_h()
+    else:
+        log.warning("half-width search stopped at %d levels with %d live intervals", _MAX_LEVELS, lo.size)
+        r = p_eps / np.maximum(_prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b), 1e-300)
+        np.maximum.at(extra, group, _half_width_upper(x_lo[2], x_hi[2], r, length))
+    return np.maximum(np.maximum(h_lvl, extra), floor)
 
 
 @_quiet
