@@ -111,6 +111,8 @@ _INITIAL_PIECES = 32
 #: A pair's peak is first searched where both probabilities exceed this
 #: (closed-form windows); only a peak below it needs the search over all t.
 _PEAK_FLOOR = 1e-30
+#: Pieces per split in the half-width search.
+_WIDTH_PARTS = 16
 #: Pieces per split in the peak search.
 _PEAK_PARTS = 64
 #: Stand-in for an infinite elapsed time in a run-in or run-out (s).
@@ -699,7 +701,7 @@ def _maximise(
     a best <= floor at the end certifies sup <= floor).
     parts: pieces per split (0: _MAX_PARTS).
     refine: a second (costlier) upper bound, applied only to the intervals
-    the first one keeps; the smaller of the two is used.
+    the first one keeps, from the first split on; the smaller is used.
     """
     parts = parts or _MAX_PARTS
     best = np.full(n_groups, -np.inf)
@@ -720,14 +722,16 @@ def _maximise(
         _update_best(best, best_t, lo, value(x_lo), group)
         _update_best(best, best_t, hi[fin_hi], value(x_hi[:, fin_hi]), group[fin_hi])
     ub = upper(x_lo, x_hi)
-    for _ in range(_MAX_LEVELS):
+    for lvl in range(_MAX_LEVELS):
         ref = best[group]
         thr = ref + np.maximum(atol, rtol * np.abs(ref))
         if floor > -math.inf:
             thr = np.where(ref > floor, thr, floor)
         tiny = np.isfinite(hi) & (hi - lo <= _T_EPS * (1.0 + np.abs(lo)))
         keep = (ub > thr) & ~tiny
-        if refine is not None and keep.any():
+        if refine is not None and lvl > 0 and keep.any():
+            # (not on the first partition: its pieces are too wide for it to
+            # decide the intervals near a peak, where it matters)
             idx = np.flatnonzero(keep)
             ub[idx] = np.fmin(ub[idx], refine(x_lo[:, idx], x_hi[:, idx]))
             keep = (ub > thr) & ~tiny
@@ -1616,15 +1620,32 @@ def _max_half_width(
     hi = np.concatenate(his)
     group: NDArray[np.int64] = np.concatenate(grp)
     a, b = ti.a, ti.b
+    c_i, half_i = 0.5 * (a + b), 0.5 * (b - a)
+    t0_i = ti.t0
+    noisy_i = not ti.deterministic
 
     def feat(t: Array) -> Array:
-        q, s = ti.eval(t)
-        return np.vstack((q, s, drift_std(sigma_j, t, t0_j)))
+        # rows: q_i, s_i, v_i, A_i, s_j
+        return np.vstack((*ti.kinematics(t), drift_std(sigma_j, t, t0_j)))
 
     def widths(x: Array) -> Array:
         p_i = _prob(x[0], x[1], a, b)
         r = np.where(p_i > 0.0, p_eps / p_i, np.inf)
-        return _half_width(x[2], r, length)
+        return _half_width(x[4], r, length)
+
+    def quad(lo: Array, hi: Array, x_lo: Array, x_hi: Array, d: Array) -> Array:
+        # P_j at c + d is robot j standing at a fixed point: a second term
+        m = lo.size
+        zero = np.zeros(m)
+        at = half + d
+        xl = np.vstack((np.concatenate((x_lo[0], at)), np.concatenate((x_lo[1], x_lo[4])),
+                        np.concatenate((x_lo[2], zero)), np.concatenate((x_lo[3], zero))))
+        xh = np.vstack((np.concatenate((x_hi[0], at)), np.concatenate((x_hi[1], x_hi[4])),
+                        np.concatenate((x_hi[2], zero)), np.concatenate((x_hi[3], zero))))
+        cs = np.concatenate((np.full(m, c_i), np.full(m, half)))
+        hs = np.concatenate((np.full(m, half_i), np.full(m, half)))
+        t0s = np.concatenate((np.full(m, t0_i), np.full(m, t0_j)))
+        return _quadratic_upper(2, _rep(lo, 2), _rep(hi, 2), xl, xh, cs, hs, t0s)
 
     best = np.zeros(n)
 
@@ -1639,40 +1660,44 @@ def _max_half_width(
         out: Array = np.where(best > 0.0, best + np.maximum(_WIDTH_ATOL, _WIDTH_RTOL * best), 0.0)
         return out
 
-    x_lo = feat(lo)
-    x_hi = feat(hi)
-    absorb(lo, x_lo, group)
-    absorb(hi, x_hi, group)
+    m0 = lo.size
+    x_both = feat(np.concatenate((lo, hi)))
+    x_lo, x_hi = x_both[:, :m0], x_both[:, m0:]
+    absorb(np.concatenate((lo, hi)), x_both, _rep(group, 2))
     h_lvl = level_h()
     extra = np.zeros(n)
-    for _ in range(_MAX_LEVELS):
+    for lvl in range(_MAX_LEVELS):
         ub_i = _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
         d = h_lvl[group]
-        ub_j = _prob_d(d, _s_peak(d, x_lo[2], x_hi[2], half), half)
-        live = ub_i * ub_j > p_eps
+        ub = ub_i * _prob_d(d, _s_peak(d, x_lo[4], x_hi[4], half), half)
+        live = ub > p_eps
+        if noisy_i and lvl > 0 and live.any():
+            idx = np.flatnonzero(live)
+            ub[idx] = np.fmin(ub[idx], quad(lo[idx], hi[idx], x_lo[:, idx], x_hi[:, idx], d[idx]))
+            live = ub > p_eps
         tiny = np.isfinite(hi) & (hi - lo <= _T_EPS * (1.0 + np.abs(lo)))
         stuck = live & tiny
         if stuck.any():
             # cannot be split further: take the rectangle bound of h there
             r = np.where(ub_i[stuck] > 0.0, p_eps / ub_i[stuck], np.inf)
-            np.maximum.at(extra, group[stuck], _half_width_upper(x_lo[2, stuck], x_hi[2, stuck], r, length))
+            np.maximum.at(extra, group[stuck], _half_width_upper(x_lo[4, stuck], x_hi[4, stuck], r, length))
             live &= ~tiny
         if not live.any():
             break
         lo, hi, group, x_lo, x_hi = lo[live], hi[live], group[live], x_lo[:, live], x_hi[:, live]
-        lo, hi, x_lo, x_hi, new_t, x_new = _split(lo, hi, x_lo, x_hi, feat, t0_j, _MAX_PARTS)
-        g_new = _rep(group, _MAX_PARTS - 1)
-        group = _rep(group, _MAX_PARTS)
+        lo, hi, x_lo, x_hi, new_t, x_new = _split(lo, hi, x_lo, x_hi, feat, t0_j, _WIDTH_PARTS)
+        g_new = _rep(group, _WIDTH_PARTS - 1)
+        group = _rep(group, _WIDTH_PARTS)
         # only points beyond the current level can raise it
         d = h_lvl[g_new]
-        beyond = _prob(x_new[0], x_new[1], a, b) * _prob_d(d, x_new[2], half) > p_eps
+        beyond = _prob(x_new[0], x_new[1], a, b) * _prob_d(d, x_new[4], half) > p_eps
         if beyond.any():
             absorb(new_t[beyond], x_new[:, beyond], g_new[beyond])
             h_lvl = level_h()
     else:
         log.warning("half-width search stopped at %d levels with %d live intervals", _MAX_LEVELS, lo.size)
         r = p_eps / np.maximum(_prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b), 1e-300)
-        np.maximum.at(extra, group, _half_width_upper(x_lo[2], x_hi[2], r, length))
+        np.maximum.at(extra, group, _half_width_upper(x_lo[4], x_hi[4], r, length))
     return np.maximum(np.maximum(h_lvl, extra), floor)
 
 

@@ -1,0 +1,121 @@
+"""Per-call cost of the risk primitives the coordinator calls.
+
+Run by hand:  .venv/bin/python benchmarks/bench_risk.py [--n 6] [--sigmas 0.1,0.5] [--repeat 3]
+
+Setting: grid(n, sigma, zones='paper') planned with method 'independent'
+(every robot alone), its conflict zones from geometry.scenario_zones. For
+each (pair, zone) one call of pair_peak and pair_conflict (level p_eps), and
+induced_region_cover both ways (cover 'safe'); active_windows for each
+(robot, zone) at p_eps. Each call is timed alone (perf_counter) after one
+warm-up pass; the per-trajectory memo of risk.py is cleared before every call
+unless --warm, so the figures are cold-cache costs. Each call's time is the
+fastest of --repeat runs (the machine is shared; this drops other processes'
+interference); printed are the median, p95 and max over calls, ms, and the
+targets.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import statistics
+import time
+from typing import Callable
+
+from pvtplan import risk
+from pvtplan.coordinate import plan
+from pvtplan.geometry import scenario_zones
+from pvtplan.scenarios import grid
+
+TARGETS_MS = {
+    "pair_peak": 0.4,
+    "pair_conflict": 0.4,
+    "induced_region_cover": 0.8,
+    "active_windows": 0.3,
+}
+
+
+def _calls(n: int, sigma: float, p_eps: float) -> dict[str, list[Callable[[], object]]]:
+    sc = grid(n, sigma=sigma, p_eps=p_eps, zones="paper")
+    trs = plan(sc, "independent").trajectories
+    zmap = scenario_zones(sc)
+    rob = {r.id: r for r in sc.robots}
+    out: dict[str, list[Callable[[], object]]] = {k: [] for k in TARGETS_MS}
+    seen: set[tuple[str, tuple[float, float]]] = set()
+    for zones in zmap.values():
+        for z in zones:
+            ta, tb = trs[z.a], trs[z.b]
+            ra, rb = rob[z.a], rob[z.b]
+            out["pair_peak"].append(
+                lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_peak(ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b)
+            )
+            if hasattr(risk, "pair_conflict"):
+                out["pair_conflict"].append(
+                    lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_conflict(  # type: ignore[attr-defined]
+                        ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, p_eps
+                    )
+                )
+            for (me, mz), (ot, oz, otr) in (((rb, z.zone_b), (ra, z.zone_a, ta)), ((ra, z.zone_a), (rb, z.zone_b, tb))):
+                out["induced_region_cover"].append(
+                    lambda otr=otr, ot=ot, oz=oz, me=me, mz=mz: risk.induced_region_cover(
+                        otr, ot.sigma, oz, mz, me.sigma, me.t_start, p_eps, cover="safe"
+                    )
+                )
+                if (ot.id, oz) not in seen:
+                    seen.add((ot.id, oz))
+                    out["active_windows"].append(
+                        lambda otr=otr, ot=ot, oz=oz: risk.active_windows(otr, ot.sigma, oz, p_eps)
+                    )
+    return out
+
+
+def _clear() -> None:
+    clear = getattr(risk, "clear_cache", None)
+    if clear is not None:
+        clear()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--n", type=int, default=6)
+    ap.add_argument("--sigmas", default="0.1,0.5")
+    ap.add_argument("--p-eps", type=float, default=0.01)
+    ap.add_argument("--repeat", type=int, default=5, help="timed passes over all calls (each call: the fastest)")
+    ap.add_argument("--warm", action="store_true", help="keep risk's per-trajectory memo between calls")
+    args = ap.parse_args()
+    print(f"# bench_risk  python {platform.python_version()}  {time.strftime('%Y-%m-%d')}  "
+          f"grid({args.n}) zones=paper p_eps={args.p_eps} cover=safe  {'warm' if args.warm else 'cold'} memo")
+    print(f"{'sigma':>5} {'function':>22} {'calls':>6} {'median_ms':>10} {'p95_ms':>8} {'max_ms':>8} "
+          f"{'target_ms':>10} {'ok':>3}")
+    ok_all = True
+    for sigma in (float(x) for x in args.sigmas.split(",")):
+        calls = _calls(args.n, sigma, args.p_eps)
+        for name, fns in calls.items():
+            if not fns:
+                continue
+            for f in fns:  # warm-up (imports, first-call overheads)
+                _clear()
+                f()
+            per_call = [math.inf] * len(fns)
+            for _ in range(args.repeat):
+                for k, f in enumerate(fns):
+                    if not args.warm:
+                        _clear()
+                    t = time.perf_counter()
+                    f()
+                    per_call[k] = min(per_call[k], time.perf_counter() - t)
+            times = sorted(per_call)
+            med = statistics.median(times) * 1e3
+            p95 = times[min(len(times) - 1, int(0.95 * len(times)))] * 1e3
+            target = TARGETS_MS[name]
+            ok = med <= target and p95 <= 3.0 * med
+            ok_all &= ok
+            print(f"{sigma:>5} {name:>22} {len(fns):>6} {med:>10.3f} {p95:>8.3f} {times[-1] * 1e3:>8.3f} "
+                  f"{target:>10.2f} {'yes' if ok else 'NO':>3}", flush=True)
+    print("# targets: median <= target_ms and p95 <= 3 x median")
+    return 0 if ok_all else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
