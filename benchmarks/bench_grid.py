@@ -36,6 +36,9 @@ def main() -> int:
     zones = args.zones.split(",")
     print(f"# bench_grid  python {platform.python_version()}  {time.strftime('%Y-%m-%d')}  "
           f"p_eps={args.p_eps} cover={args.cover} time_limit={args.time_limit}s")
+    # first calls pay for imports and caches; keep them out of the table
+    for method in ("prior", "pcbs"):
+        plan(grid(2, sigma=0.1, zones="paper"), method)
     print(f"{'robots':>6} {'sigma':>5} {'zones':>9} {'method':>6} {'time_s':>8} {'makespan':>9} "
           f"{'sum_arr':>9} {'nodes':>6} {'status':>10}")
     for n in ns:
