@@ -110,7 +110,7 @@ _WIDTH_RTOL = 1e-4
 _INITIAL_PIECES = 32
 #: A pair's peak is first searched where both probabilities exceed this
 #: (closed-form windows); only a peak below it needs the search over all t.
-_PEAK_FLOOR = 1e-30
+_PEAK_FLOOR = 1e-100
 #: Pieces per split in the half-width search.
 _WIDTH_PARTS = 16
 #: Pieces per split in the peak search.
@@ -1116,104 +1116,84 @@ class Peak(NamedTuple):
     p: float
 
 
-#: Rows per term in the product search's features: position, s, speed,
-#: acceleration (row 0 is the time itself).
-_ROWS = 4
+#: Quantities per term in the product search's features: position, s,
+#: speed, acceleration, probability (row 0 is the time itself).
+_ROWS = 5
 
 
-def _pair_features(terms: Sequence[_Term]) -> Features:
-    def feat(t: Array) -> Array:
-        rows: list[Array] = [t]
-        for term in terms:
-            rows.extend(term.kinematics(t))
+class _Product:
+    """The product of the terms' probabilities, for the branch and bound.
+
+    Features: row 0 the time, then each quantity's rows for all terms
+    together (positions, stds, speeds, accelerations, probabilities), so one
+    reshape lays the terms side by side and every bound is one numpy pass
+    for all terms. value() multiplies the stored probabilities, exactly as
+    zone_probability(...) * zone_probability(...) would."""
+
+    def __init__(self, terms: Sequence[_Term]) -> None:
+        self.terms = tuple(terms)
+        self.nt = len(terms)
+        self.noisy = all(not term.deterministic for term in terms)
+        self._cen = np.array([0.5 * (t.a + t.b) for t in terms])
+        self._hal = np.array([0.5 * (t.b - t.a) for t in terms])
+        self._t0 = np.array([t.t0 for t in terms])
+        self._consts: dict[int, tuple[Array, Array, Array]] = {}
+
+    def consts(self, n: int) -> tuple[Array, Array, Array]:
+        hit = self._consts.get(n)
+        if hit is None:
+            hit = self._consts[n] = (np.repeat(self._cen, n), np.repeat(self._hal, n), np.repeat(self._t0, n))
+        return hit
+
+    def feat(self, t: Array) -> Array:
+        kin = [term.kinematics(t) for term in self.terms]
+        q = np.concatenate([kk[0] for kk in kin]) if self.nt > 1 else kin[0][0]
+        s = np.concatenate([kk[1] for kk in kin]) if self.nt > 1 else kin[0][1]
+        cs, hs, _ = self.consts(t.size)
+        p = _prob_d(np.abs(q - cs), s, hs)
+        rows = [t, *(kk[r] for r in range(4) for kk in kin), *p.reshape(self.nt, -1)]
         return np.vstack(rows)
 
-    return feat
-
-
-def _stacker(terms: Sequence[_Term]) -> Callable[[Array], tuple[Array, Array, Array, Array]]:
-    """A function giving the terms' feature rows side by side, (_ROWS, K n),
-    with each column's zone centre, half-length and t0 (one numpy pass for
-    all terms); the constant columns are kept per n."""
-    nt = len(terms)
-    consts: dict[int, tuple[Array, Array, Array]] = {}
-    cen = np.array([0.5 * (t.a + t.b) for t in terms])
-    hal = np.array([0.5 * (t.b - t.a) for t in terms])
-    t0s = np.array([t.t0 for t in terms])
-
-    def stack(x: Array) -> tuple[Array, Array, Array, Array]:
-        n = x.shape[1]
-        hit = consts.get(n)
-        if hit is None:
-            hit = consts[n] = (np.repeat(cen, n), np.repeat(hal, n), np.repeat(t0s, n))
-        if nt == 1:
-            xs = x[1 : 1 + _ROWS]
-        else:
-            xs = np.concatenate([x[1 + _ROWS * k : 1 + _ROWS * (k + 1)] for k in range(nt)], axis=1)
-        return xs, hit[0], hit[1], hit[2]
-
-    return stack
-
-
-def _product_value(terms: Sequence[_Term]) -> Values:
-    nt = len(terms)
-    stack = _stacker(terms)
-
-    def value(x: Array) -> Array:
-        xs, cs, hs, _ = stack(x)
-        p = _prob_d(np.abs(xs[0] - cs), xs[1], hs)
-        out: Array = p.reshape(nt, -1).prod(axis=0)
+    def value(self, x: Array) -> Array:
+        out: Array = x[1 + 4 * self.nt :].prod(axis=0)
         return out
 
-    return value
-
-
-def _product_upper(terms: Sequence[_Term]) -> Bounds:
-    """Bound of the product over [t_lo, t_hi]: the product of the terms'
-    rectangle bounds (its excess over the values shrinks like the width)."""
-    nt = len(terms)
-    stack = _stacker(terms)
-
-    def upper(x_lo: Array, x_hi: Array) -> Array:
-        xl, cs, hs, _ = stack(x_lo)
-        xh = stack(x_hi)[0]
+    def upper(self, x_lo: Array, x_hi: Array) -> Array:
+        """The product of the terms' rectangle bounds (its excess over the
+        values shrinks like the width)."""
+        nt, n = self.nt, x_lo.shape[1]
+        cs, hs, _ = self.consts(n)
+        xl = x_lo[1 : 1 + 2 * nt].reshape(2, nt * n)
+        xh = x_hi[1 : 1 + 2 * nt].reshape(2, nt * n)
         d = np.maximum(np.maximum(cs - xh[0], xl[0] - cs), 0.0)
-        out: Array = _prob_d(d, _s_peak(d, xl[1], xh[1], hs), hs).reshape(nt, -1).prod(axis=0)
+        out: Array = _prob_d(d, _s_peak(d, xl[1], xh[1], hs), hs).reshape(nt, n).prod(axis=0)
         return out
 
-    return upper
+    def refine(self, x_lo: Array, x_hi: Array) -> Array:
+        """A second-order bound in log space (see _quadratic_upper), when
+        every term is noisy (else NaN): its excess over the values shrinks
+        like the square of the width, so the search near a peak ends after a
+        level or two."""
+        nt, n = self.nt, x_lo.shape[1]
+        if not self.noisy:
+            return np.full(n, np.nan)
+        cs, hs, t0s = self.consts(n)
+        xl = x_lo[1:].reshape(_ROWS, nt * n)
+        xh = x_hi[1:].reshape(_ROWS, nt * n)
+        t1 = _rep(x_lo[0], nt)
+        t2 = _rep(x_hi[0], nt)
+        curv = _log_curvature_lower(cs - hs, cs + hs, t0s, t1, t2, xl, xh).reshape(nt, n).sum(axis=0)
+        g = np.log(np.concatenate((xl[4], xh[4]))).reshape(2, nt, n).sum(axis=1)
+        return _quadratic_upper(x_lo[0], x_hi[0], g[0], g[1], curv)
 
 
-def _product_refine(terms: Sequence[_Term]) -> Bounds | None:
-    """A second-order bound of the product over [t_lo, t_hi] in log space
-    (see _quadratic_upper), when every term is noisy: its excess over the
-    values shrinks like the square of the width, so the search near a peak
-    ends after a level or two."""
-    if any(term.deterministic for term in terms):
-        return None
-    nt = len(terms)
-    stack = _stacker(terms)
-
-    def refine(x_lo: Array, x_hi: Array) -> Array:
-        xl, cs, hs, t0s = stack(x_lo)
-        xh = stack(x_hi)[0]
-        return _quadratic_upper(nt, _rep(x_lo[0], nt), _rep(x_hi[0], nt), xl, xh, cs, hs, t0s)
-
-    return refine
-
-
-def _quadratic_upper(nt: int, t1: Array, t2: Array, xl: Array, xh: Array, cs: Array, hs: Array, t0s: Array) -> Array:
-    """exp of the largest value over [t1, t2] of the chord of g = sum log P
-    plus K/2 (t - t1)(t2 - t), where g'' >= -K there: an upper bound of the
-    product (g minus that parabola is convex, so below its chord). NaN where
-    it does not apply (a zero value at an end, an unbounded interval, s = 0).
-    Arguments are stacked as by _stack."""
-    n = t1.size // nt
-    g_ends = np.log(_prob_d(np.abs(np.concatenate((xl[0], xh[0])) - _rep(cs, 2)), np.concatenate((xl[1], xh[1])), _rep(hs, 2)))
-    g = g_ends.reshape(2, nt, n).sum(axis=1)
-    g1, g2 = g[0], g[1]
-    curv = _log_curvature_lower(cs - hs, cs + hs, t0s, t1, t2, xl, xh).reshape(nt, n).sum(axis=0)
-    t1, t2 = t1[:n], t2[:n]
+def _quadratic_upper(t1: Array, t2: Array, g1: Array, g2: Array, curv: Array) -> Array:
+    """exp of the largest value over [t1, t2] of the chord of g (g1, g2 its
+    values at the ends) plus K/2 (t - t1)(t2 - t), where g'' >= curv = -K
+    there: an upper bound of exp(g) (g minus that parabola is convex, so
+    below its chord). g is a sum of log P; NaN where the bound does not
+    apply (a zero value at an end, an unbounded interval, no curvature
+    bound)."""
     w = t2 - t1
     kk = np.maximum(-curv, 0.0)
     m = (g2 - g1) / w
@@ -1262,8 +1242,10 @@ def _log_curvature_lower(a: Array, b: Array, t0: Array, t1: Array, t2: Array, xl
     u_max = np.maximum((a - q_lo) / s_lo, (a - q_lo) / s_hi)
     w_min = np.minimum((b - q_hi) / s_lo, (b - q_hi) / s_hi)
     w_max = np.maximum((b - q_lo) / s_lo, (b - q_lo) / s_hi)
-    ez_lo = np.fmax(_trunc_mean(u_min, w_min), u_min)
-    ez_hi = np.fmin(_trunc_mean(u_max, w_max), w_max)
+    m = u_min.size
+    tm = _trunc_mean(np.concatenate((u_min, u_max)), np.concatenate((w_min, w_max)))
+    ez_lo = np.fmax(tm[:m], u_min)
+    ez_hi = np.fmin(tm[m:], w_max)
     ez2 = np.minimum(
         np.maximum(u_min * u_min, w_max * w_max),
         np.maximum(
@@ -1324,6 +1306,7 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | No
     points: list[float] = []
     for term in terms:
         points.extend(term.breakpoints())
+    prod = _Product(terms)
     # The product exceeds ell only where every factor does: search there
     # first. Without a level, ell is half the best of a few samples taken
     # where the product can exceed _PEAK_FLOOR (so the peak, >= that best,
@@ -1341,7 +1324,7 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | No
         s_lo, s_hi = window(ell)
         if s_lo < s_hi and math.isfinite(s_hi):
             ts = np.linspace(s_lo, s_hi, _INITIAL_PIECES + 1)
-            p_s = float(np.max(_product_value(terms)(_pair_features(terms)(ts))))
+            p_s = float(np.max(prod.value(prod.feat(ts))))
             if p_s > 2.0 * ell:
                 ell = 0.5 * p_s
     else:
@@ -1350,9 +1333,9 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | No
     if w_lo < w_hi:
         lo, hi = _dense_partition(points, w_lo, w_hi, _INITIAL_PIECES, t_det)
         res = _maximise(
-            _pair_features(terms),
-            _product_value(terms),
-            _product_upper(terms),
+            prod.feat,
+            prod.value,
+            prod.upper,
             lo,
             hi,
             np.zeros(lo.size, dtype=np.int64),
@@ -1362,7 +1345,7 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | No
             t_ref=t_det,
             floor=ell,
             parts=_PEAK_PARTS,
-            refine=_product_refine(terms),
+            refine=prod.refine if prod.noisy else None,
         )
         t_best, p_best = float(res.t[0]), float(res.best[0])
         if p_best > ell and math.isfinite(t_best):
@@ -1371,9 +1354,9 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | No
         return None
     lo, hi = _partition(points, d_lo, det_hi)
     res = _maximise(
-        _pair_features(terms),
-        _product_value(terms),
-        _product_upper(terms),
+        prod.feat,
+        prod.value,
+        prod.upper,
         lo,
         hi,
         np.zeros(lo.size, dtype=np.int64),
@@ -1382,7 +1365,7 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | No
         rtol=rtol,
         t_ref=t_det,
         parts=_PEAK_PARTS,
-        refine=_product_refine(terms),
+        refine=prod.refine if prod.noisy else None,
     )
     t_best = float(res.t[0])
     p_best = float(res.best[0])
@@ -1400,7 +1383,8 @@ def _polish(terms: Sequence[_Term], t_best: float, p_best: float, lo: Array) -> 
     within ~20% of d); the value returned is always attained at the time
     returned."""
     ts = t_best + (1e-3 * (1.0 + abs(t_best))) * _POLISH_OFFSETS
-    vs = _product_value(terms)(_pair_features(terms)(ts))
+    prod = _Product(terms)
+    vs = prod.value(prod.feat(ts))
     k = int(np.argmax(vs))
     if vs[k] > p_best:
         return Peak(float(ts[k]), float(vs[k]))
@@ -1645,7 +1629,10 @@ def _max_half_width(
         cs = np.concatenate((np.full(m, c_i), np.full(m, half)))
         hs = np.concatenate((np.full(m, half_i), np.full(m, half)))
         t0s = np.concatenate((np.full(m, t0_i), np.full(m, t0_j)))
-        return _quadratic_upper(2, _rep(lo, 2), _rep(hi, 2), xl, xh, cs, hs, t0s)
+        curv = _log_curvature_lower(cs - hs, cs + hs, t0s, _rep(lo, 2), _rep(hi, 2), xl, xh).reshape(2, m).sum(axis=0)
+        ends = np.log(_prob_d(np.abs(np.concatenate((xl[0], xh[0])) - _rep(cs, 2)), np.concatenate((xl[1], xh[1])), _rep(hs, 2)))
+        g = ends.reshape(2, 2, m).sum(axis=1)
+        return _quadratic_upper(lo, hi, g[0], g[1], curv)
 
     best = np.zeros(n)
 
