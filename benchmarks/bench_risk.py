@@ -23,6 +23,8 @@ import statistics
 import time
 from typing import Callable
 
+import numpy as np
+
 from pvtplan import risk
 from pvtplan.coordinate import plan
 from pvtplan.geometry import scenario_zones
@@ -81,7 +83,7 @@ def main() -> int:
     ap.add_argument("--n", type=int, default=6)
     ap.add_argument("--sigmas", default="0.1,0.5")
     ap.add_argument("--p-eps", type=float, default=0.01)
-    ap.add_argument("--repeat", type=int, default=5, help="timed passes over all calls (each call: the fastest)")
+    ap.add_argument("--repeat", type=int, default=15, help="timed passes over all calls (each call: the fastest)")
     ap.add_argument("--warm", action="store_true", help="keep risk's per-trajectory memo between calls")
     args = ap.parse_args()
     print(f"# bench_risk  python {platform.python_version()}  {time.strftime('%Y-%m-%d')}  "
@@ -89,30 +91,39 @@ def main() -> int:
     print(f"{'sigma':>5} {'function':>22} {'calls':>6} {'median_ms':>10} {'p95_ms':>8} {'max_ms':>8} "
           f"{'target_ms':>10} {'ok':>3}")
     ok_all = True
-    for sigma in (float(x) for x in args.sigmas.split(",")):
-        calls = _calls(args.n, sigma, args.p_eps)
-        for name, fns in calls.items():
-            if not fns:
-                continue
-            for f in fns:  # warm-up (imports, first-call overheads)
-                _clear()
+    sigmas = [float(x) for x in args.sigmas.split(",")]
+    groups = [(sigma, name, fns) for sigma in sigmas for name, fns in _calls(args.n, sigma, args.p_eps).items() if fns]
+    for _, _, fns in groups:  # warm-up (imports, first-call overheads)
+        for f in fns:
+            _clear()
+            f()
+    # Passes are outermost, over every group, so each call's fastest run is
+    # drawn from the whole run (the machine's speed drifts over seconds).
+    best = [[math.inf] * len(fns) for _, _, fns in groups]
+    calib = math.inf
+    x = np.random.default_rng(0).random(100)
+    for _ in range(args.repeat):
+        t = time.perf_counter()
+        for _ in range(2000):
+            np.maximum(x, x)
+        calib = min(calib, (time.perf_counter() - t) / 2000)
+        for g, (_, _, fns) in enumerate(groups):
+            for k, f in enumerate(fns):
+                if not args.warm:
+                    _clear()
+                t = time.perf_counter()
                 f()
-            per_call = [math.inf] * len(fns)
-            for _ in range(args.repeat):
-                for k, f in enumerate(fns):
-                    if not args.warm:
-                        _clear()
-                    t = time.perf_counter()
-                    f()
-                    per_call[k] = min(per_call[k], time.perf_counter() - t)
-            times = sorted(per_call)
-            med = statistics.median(times) * 1e3
-            p95 = times[min(len(times) - 1, int(0.95 * len(times)))] * 1e3
-            target = TARGETS_MS[name]
-            ok = med <= target and p95 <= 3.0 * med
-            ok_all &= ok
-            print(f"{sigma:>5} {name:>22} {len(fns):>6} {med:>10.3f} {p95:>8.3f} {times[-1] * 1e3:>8.3f} "
-                  f"{target:>10.2f} {'yes' if ok else 'NO':>3}", flush=True)
+                best[g][k] = min(best[g][k], time.perf_counter() - t)
+    for g, (sigma, name, _) in enumerate(groups):
+        times = sorted(best[g])
+        med = statistics.median(times) * 1e3
+        p95 = times[min(len(times) - 1, int(0.95 * len(times)))] * 1e3
+        target = TARGETS_MS[name]
+        ok = med <= target and p95 <= 3.0 * med
+        ok_all &= ok
+        print(f"{sigma:>5} {name:>22} {len(times):>6} {med:>10.3f} {p95:>8.3f} {times[-1] * 1e3:>8.3f} "
+              f"{target:>10.2f} {'yes' if ok else 'NO':>3}", flush=True)
+    print(f"# one small numpy call (np.maximum, 100 floats) took {calib * 1e6:.2f} us at best")
     print("# targets: median <= target_ms and p95 <= 3 x median")
     return 0 if ok_all else 1
 

@@ -816,7 +816,7 @@ def _term_level_set(ti: _Term, w_lo: float, w_hi: float, level: float) -> list[I
         off = d0[:, None] * 1.5 ** np.arange(n_g, dtype=float)[None, :]
         new = np.hstack((r[:, None] - off, r[:, None] + off))
         new = new[(new > k_lo[:, None]) & (new < k_hi[:, None])]
-        pts = np.unique(np.concatenate((pts, new)))
+        pts = np.sort(np.concatenate((pts, new)))  # a repeated point only makes an empty piece
     q, s = ti.eval(pts)
     v = _prob(q, s, a, b)
     p_lo, p_hi = pts[:-1], pts[1:]
@@ -1480,6 +1480,8 @@ def _compute_windows(ti: _Term, p_eps: float) -> list[Interval]:
         pre = [(o_lo, min(o_hi, ti.t0))]
     w_lo, w_hi = ti.proximity(p_eps)
     post = _term_level_set(ti, w_lo, w_hi, p_eps) if w_lo < w_hi else []
+    if not pre:
+        return post
     allw = pre + post
     return _merge(np.array([w[0] for w in allw]), np.array([w[1] for w in allw]))
 
