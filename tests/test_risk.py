@@ -395,3 +395,188 @@ def test_invalid_input_is_rejected() -> None:
     backwards = Trajectory((Segment(0.0, 0.0, 1.0, -1.0, 3.0),))
     with pytest.raises(InvalidInput, match="non-decreasing"):
         risk.zone_probability(backwards, 0.1, (0.0, 1.0), 1.0)
+
+
+# --------------------------------------------------------------------------
+# Conflict detection and the search's building blocks
+# --------------------------------------------------------------------------
+
+
+def _random_pair(rng: np.random.Generator) -> tuple[Trajectory, float, tuple[float, float], Trajectory, float, tuple[float, float]]:
+    tr_i, tr_j = random_traj(rng), random_traj(rng)
+    li, lj = float(rng.uniform(1.0, 5.0)), float(rng.uniform(1.0, 5.0))
+    ai = float(rng.uniform(-1.0, tr_i.path_length + 1.0))
+    aj = float(rng.uniform(-1.0, tr_j.path_length + 1.0))
+    si = float(rng.choice([0.0, rng.uniform(0.02, 0.9)], p=[0.15, 0.85]))
+    sj = float(rng.choice([0.0, rng.uniform(0.02, 0.9)], p=[0.15, 0.85]))
+    return tr_i, si, (ai, ai + li), tr_j, sj, (aj, aj + lj)
+
+
+def _dense_product(tr_i: Trajectory, si: float, zi: tuple[float, float], tr_j: Trajectory, sj: float,
+                   zj: tuple[float, float]) -> float:
+    t_end = max(tr_i.arrival_time, tr_j.arrival_time)
+    ts = np.concatenate((np.linspace(-5.0, t_end + 20.0, 60001), np.geomspace(t_end + 20.0, 1e6, 4000)))
+    dense = risk.zone_probability(tr_i, si, zi, ts) * risk.zone_probability(tr_j, sj, zj, ts)
+    return float(dense.max())
+
+
+def test_pair_conflict_agrees_with_pair_peak() -> None:
+    rng = np.random.default_rng(11)
+    found = none = near = 0
+    for _ in range(120):
+        tr_i, si, zi, tr_j, sj, zj = _random_pair(rng)
+        pk = risk.pair_peak(tr_i, si, zi, tr_j, sj, zj)
+        tol = max(1e-12, 1e-5 * pk.p)
+        levels = [float(10 ** rng.uniform(-6.0, -0.5))]
+        if 1e-9 < pk.p < 0.999:
+            # just below and just above the peak: the hard cases
+            levels += [pk.p * (1.0 - 1e-3), pk.p * (1.0 + 1e-3), pk.p * 0.5, pk.p * 2.0]
+            near += 1
+        for level in levels:
+            if not 0.0 < level < 1.0:
+                continue
+            hit = risk.pair_conflict(tr_i, si, zi, tr_j, sj, zj, level)
+            if pk.p > level + tol:
+                assert hit is not None, (pk, level)
+            if hit is None:
+                none += 1
+                assert pk.p <= level + tol  # pair_peak says the supremum is <= pk.p + tol
+            else:
+                found += 1
+                assert hit.p > level
+                # the same peak, within the tolerance, and attained where it says
+                assert abs(hit.p - pk.p) <= max(1e-12, 1e-5 * max(hit.p, pk.p)) * 1.0001
+                attained = float(risk.zone_probability(tr_i, si, zi, hit.t) * risk.zone_probability(tr_j, sj, zj, hit.t))
+                assert attained == hit.p
+    assert found >= 40 and none >= 40 and near >= 20
+
+
+def test_pair_conflict_none_is_certified_by_brute_force() -> None:
+    rng = np.random.default_rng(12)
+    nones = 0
+    for _ in range(60):
+        tr_i, si, zi, tr_j, sj, zj = _random_pair(rng)
+        dense = _dense_product(tr_i, si, zi, tr_j, sj, zj)
+        for level in (float(10 ** rng.uniform(-6.0, -0.5)), dense * (1.0 + 1e-4), dense * 1.5):
+            if not 0.0 < level < 1.0:
+                continue
+            hit = risk.pair_conflict(tr_i, si, zi, tr_j, sj, zj, level)
+            if hit is None:
+                nones += 1
+                assert dense <= level  # no dense sample beats a certified level
+            else:
+                assert hit.p > level
+            if dense > level:
+                assert hit is not None and hit.p >= dense * (1.0 - 1e-5)
+    assert nones >= 40
+
+
+def test_pair_conflict_exits_early_and_checks_its_level() -> None:
+    tr_i = traj(0.0, 1.0, [(0.0, 10.0)])  # in (4, 6) during (4, 6)
+    tr_j = traj(0.0, 1.0, [(0.0, 40.0)])  # in (30, 32) during (30, 32)
+    assert risk.pair_conflict(tr_i, 0.1, (4.0, 6.0), tr_j, 0.1, (30.0, 32.0), 0.01) is None
+    hit = risk.pair_conflict(tr_i, 0.1, (4.0, 6.0), tr_j, 0.1, (4.0, 6.0), 0.01)
+    assert hit is not None and hit.p > 0.9
+    # deterministic: exactly the occupancy overlap
+    assert risk.pair_conflict(tr_i, 0.0, (4.0, 6.0), tr_j, 0.0, (30.0, 32.0), 0.5) is None
+    hit = risk.pair_conflict(tr_i, 0.0, (4.0, 6.0), tr_j, 0.0, (4.5, 6.5), 0.5)
+    assert hit is not None and hit.p == 1.0
+    for bad in (0.0, 1.0, -0.1, float("nan")):
+        with pytest.raises(InvalidInput, match="level"):
+            risk.pair_conflict(tr_i, 0.1, (4.0, 6.0), tr_j, 0.1, (4.0, 6.0), bad)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # internals, called without risk's errstate
+def test_proximity_windows_hold_every_time_above_the_level() -> None:
+    rng = np.random.default_rng(13)
+    for _ in range(200):
+        tr = random_traj(rng)
+        a = float(rng.uniform(-1.0, tr.path_length + 1.0))
+        zone = (a, a + float(rng.uniform(0.5, 5.0)))
+        sigma = float(rng.uniform(0.02, 0.9))
+        level = float(10 ** rng.uniform(-12.0, -0.3))
+        term = risk._make_term(tr, sigma, zone)
+        lo, hi = term.proximity(level)
+        t_end = tr.arrival_time
+        ts = np.concatenate((np.linspace(term.t0, t_end + 30.0, 4001), np.geomspace(t_end + 30.0, 1e7, 400)))
+        p = risk.zone_probability(tr, sigma, zone, ts)
+        outside = (ts < lo) | (ts > hi)
+        assert np.all(p[outside] <= level), (lo, hi)
+        w_lo, w_hi = term.cover_window(level)
+        pre = np.linspace(tr.t_start - 20.0, term.t0, 500)
+        p_pre = risk.zone_probability(tr, sigma, zone, pre)
+        assert np.all(p_pre[(pre < w_lo) | (pre > w_hi)] <= level)
+        assert np.all(p[(ts < w_lo) | (ts > w_hi)] <= level)
+
+
+def test_fast_first_reach_matches_the_reference() -> None:
+    rng = np.random.default_rng(14)
+    for _ in range(1500):
+        tr = random_traj(rng)
+        term = risk._make_term(tr, 0.3, (1.0, 2.0))
+        xs = [*rng.uniform(-3.0, tr.path_length + 3.0, 6), 0.0, tr.path_length, *(s.p for s in tr.segments)]
+        for x in xs:
+            for strict in (True, False):
+                assert term._first_reach(float(x), strict) == risk._first_reach(tr, float(x), strict)
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # internals, called without risk's errstate
+def test_log_curvature_bound_holds() -> None:
+    # (log P)'' along the trajectory never falls below the interval bound
+    # (checked by central differences inside each interval).
+    rng = np.random.default_rng(15)
+    checked = 0
+    for _ in range(150):
+        tr = random_traj(rng)
+        a = float(rng.uniform(-1.0, tr.path_length + 1.0))
+        zone = (a, a + float(rng.uniform(0.5, 5.0)))
+        sigma = float(rng.uniform(0.05, 0.9))
+        term = risk._make_term(tr, sigma, zone)
+        seg = tr.segments[int(rng.integers(len(tr.segments)))]
+        if seg.dt < 0.05 or seg.t_end <= term.t0 + 0.05:
+            continue
+        t_lo = max(seg.t, term.t0 + 0.02)
+        t1 = float(rng.uniform(t_lo, seg.t_end - 0.01))
+        t2 = float(min(seg.t_end, t1 + rng.uniform(1e-3, 1.0)))
+        xl = np.array(term.kinematics(np.array([t1])))
+        xh = np.array(term.kinematics(np.array([t2])))
+        bound = float(risk._log_curvature_lower(
+            np.array([zone[0]]), np.array([zone[1]]), np.array([term.t0]), np.array([t1]), np.array([t2]), xl, xh
+        )[0])
+        h = 1e-4 * (t2 - t1)
+        ts = np.linspace(t1 + h, t2 - h, 41)
+        lp = np.log(np.maximum(risk.zone_probability(tr, sigma, zone, np.concatenate((ts - h, ts, ts + h))), 1e-300))
+        lm, l0, lpl = lp[:41], lp[41:82], lp[82:]
+        ok = (lm > -600.0) & (lpl > -600.0)
+        second = (lpl - 2.0 * l0 + lm) / (h * h)
+        scale = 1e-6 * (1.0 + np.abs(l0)) / (h * h)  # rounding of the differences
+        assert np.all(second[ok] >= bound - scale[ok] - 1e-6 * abs(bound)), (bound, second.min())
+        checked += int(ok.sum())
+    assert checked > 2000
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # internals, called without risk's errstate
+def test_quadratic_upper_bounds_the_product_inside_intervals() -> None:
+    rng = np.random.default_rng(16)
+    for _ in range(80):
+        tr_i, _, zi, tr_j, _, zj = _random_pair(rng)
+        si, sj = float(rng.uniform(0.05, 0.9)), float(rng.uniform(0.05, 0.9))
+        ti, tj = risk._make_term(tr_i, si, zi), risk._make_term(tr_j, sj, zj)
+        prod = risk._Product((ti, tj))
+        t_lo = max(ti.t0, tj.t0) + 0.01
+        edges = np.sort(rng.uniform(t_lo, t_lo + 15.0, 30))
+        # keep intervals within one segment of each trajectory
+        cuts = np.array(sorted({*ti.breakpoints(), *tj.breakpoints()}))
+        lo, hi = edges[:-1], edges[1:]
+        same = np.searchsorted(cuts, lo, side="right") == np.searchsorted(cuts, hi, side="left")
+        lo, hi = lo[same], hi[same]
+        if lo.size == 0:
+            continue
+        ub = prod.refine(prod.feat(lo), prod.feat(hi))
+        rect = prod.upper(prod.feat(lo), prod.feat(hi))
+        for k in range(lo.size):
+            ts = np.linspace(lo[k], hi[k], 401)
+            f = prod.value(prod.feat(ts))
+            assert float(f.max()) <= float(rect[k]) * (1 + 1e-12) + 1e-300
+            if np.isfinite(ub[k]):
+                assert float(f.max()) <= float(ub[k]) * (1 + 1e-9) + 1e-300

@@ -502,19 +502,28 @@ class _Term:
         return hit
 
     def _proximity(self, level: float) -> Interval:
-        sigma, t0 = self.sigma, self.t0
+        sigma, t0, tr = self.sigma, self.t0, self.tr
         k = max(float(-ndtri(level)), 0.0)
         length = self.b - self.a
         t_hi = t0 + (length / (level * sigma * math.sqrt(2.0 * math.pi))) ** 2
-        for _ in range(8):
+        ve, ta = tr.v_arrival, tr.arrival_time
+        if ve > 0.0 and ta > t0:
+            # In the run-out q = L + ve (t - ta): with u = sqrt(t - t0),
+            # q - k s - b = ve u^2 - k sigma u + (L - b - ve (ta - t0)) is
+            # > 0 beyond its larger root (and everywhere when it has none).
+            c = tr.path_length - self.b - ve * (ta - t0)
+            disc = (k * sigma) ** 2 - 4.0 * ve * c
+            t_out = ta
+            if disc >= 0.0:
+                u = (k * sigma + math.sqrt(disc)) / (2.0 * ve)
+                t_out = max(ta, t0 + u * u)
+            t_hi = min(t_hi, t_out * (1.0 + 1e-12) + 1e-12)
+        for _ in range(2):
             s_hi = sigma * math.sqrt(max(t_hi - t0, 0.0))
             t_new = self._first_reach(self.b + k * s_hi, strict=False)
             if not t_new < t_hi:
                 break
-            done = t_hi - t_new <= 2e-2 * (t_hi - t0)
             t_hi = t_new
-            if done:
-                break
         s_hi = sigma * math.sqrt(max(t_hi - t0, 0.0))
         t_lo = max(t0, self._first_reach(self.a - k * s_hi, strict=True))
         return (t_lo, t_hi)
