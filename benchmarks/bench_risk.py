@@ -1,6 +1,6 @@
 """Per-call cost of the risk primitives the coordinator calls.
 
-Run by hand:  .venv/bin/python benchmarks/bench_risk.py [--n 6] [--sigmas 0.1,0.5] [--repeat 3]
+Run by hand:  .venv/bin/python benchmarks/bench_risk.py [--n 6] [--sigmas 0.1,0.5] [--repeat 15] [--warm] [--pcbs 10]
 
 Setting: grid(n, sigma, zones='paper') planned with method 'independent'
 (every robot alone), its conflict zones from geometry.scenario_zones. For
@@ -72,6 +72,40 @@ def _calls(n: int, sigma: float, p_eps: float) -> dict[str, list[Callable[[], ob
     return out
 
 
+def _pcbs(n: int, sigmas: list[float], p_eps: float) -> None:
+    """Whole P-CBS plans of grid(n): as the coordinator calls risk today
+    (pair_peak per pair and zone), and with its conflict test answered by
+    pair_conflict at the coordinator's limit p_eps (1 + REL_TOL) (swapped in
+    for this process only; a pair below the limit reads as peak 0)."""
+    from pvtplan.coordinate import domain
+
+    limit = p_eps * (1.0 + domain.REL_TOL)
+    original = risk.pair_peak
+
+    def via_conflict(tr_i, sigma_i, zone_i, tr_j, sigma_j, zone_j, atol=1e-12, rtol=1e-5):  # type: ignore[no-untyped-def]
+        hit = risk.pair_conflict(tr_i, sigma_i, zone_i, tr_j, sigma_j, zone_j, limit, atol=atol, rtol=rtol)
+        return hit if hit is not None else risk.Peak(tr_i.t_start, 0.0)
+
+    print(f"# P-CBS on grid({n}) = {2 * n} robots, zones=paper, p_eps={p_eps}")
+    print(f"{'sigma':>5} {'conflict test':>14} {'time_s':>7} {'conflicts_s':>11} {'constraints_s':>13} "
+          f"{'nodes':>6} {'makespan':>9}")
+    for sigma in sigmas:
+        for label, fn in (("pair_peak", original), ("pair_conflict", via_conflict)):
+            risk.pair_peak = fn
+            try:
+                _clear()
+                sc = grid(n, sigma=sigma, p_eps=p_eps, zones="paper")
+                t = time.perf_counter()
+                pl = plan(sc, "pcbs", time_limit=120)
+                dt = time.perf_counter() - t
+            finally:
+                risk.pair_peak = original
+            mk = f"{pl.makespan:9.3f}" if pl.makespan is not None else f"{'-':>9}"
+            print(f"{sigma:>5} {label:>14} {dt:>7.2f} {pl.stats.get('time_conflicts_s', 0.0):>11.2f} "
+                  f"{pl.stats.get('time_constraints_s', 0.0):>13.2f} {pl.stats.get('nodes_expanded', '-')!s:>6} {mk}",
+                  flush=True)
+
+
 def _clear() -> None:
     clear = getattr(risk, "clear_cache", None)
     if clear is not None:
@@ -85,6 +119,8 @@ def main() -> int:
     ap.add_argument("--p-eps", type=float, default=0.01)
     ap.add_argument("--repeat", type=int, default=15, help="timed passes over all calls (each call: the fastest)")
     ap.add_argument("--warm", action="store_true", help="keep risk's per-trajectory memo between calls")
+    ap.add_argument("--pcbs", type=int, default=0, metavar="N",
+                    help="also time whole P-CBS plans of grid(N) (N=10: 20 robots)")
     args = ap.parse_args()
     print(f"# bench_risk  python {platform.python_version()}  {time.strftime('%Y-%m-%d')}  "
           f"grid({args.n}) zones=paper p_eps={args.p_eps} cover=safe  {'warm' if args.warm else 'cold'} memo")
@@ -125,6 +161,8 @@ def main() -> int:
               f"{target:>10.2f} {'yes' if ok else 'NO':>3}", flush=True)
     print(f"# one small numpy call (np.maximum, 100 floats) took {calib * 1e6:.2f} us at best")
     print("# targets: median <= target_ms and p95 <= 3 x median")
+    if args.pcbs:
+        _pcbs(args.pcbs, sigmas, args.p_eps)
     return 0 if ok_all else 1
 
 

@@ -22,27 +22,55 @@ ends, and over such a (position, s) rectangle the largest and smallest P have
 closed forms (P falls with the distance to the zone centre; in s it falls, or
 rises then falls with its peak at s*^2 = d L / ln((d + L/2) / (d - L/2))).
 Intervals whose upper bound cannot beat the best value found are discarded,
-the rest are halved, so no peak can be stepped over. Infinite time ranges
+the rest are split, so no peak can be stepped over. Infinite time ranges
 (a robot that stops inside a zone stays there forever) are searched with
 intervals that reach to +inf, whose bounds use s -> inf and are split
 geometrically; P decays like 1 / s there, so the search ends.
 
+Making it fast without losing that (per-call numpy overhead dominates, so
+the aim is few vectorised passes):
+
+- Windows first. P > level needs the planned position within k s(t) of the
+  zone (k = Phi^-1(1 - level)) and s(t) < L / (level sqrt(2 pi)); with the
+  trajectory's first-reach times (and a closed form in the run-out) this
+  gives a time interval outside which P <= level (_Term.proximity). Every
+  search starts on such an interval, cut into ~32 pieces.
+- Products (pair peaks, conflicts, half-widths) are also bounded to second
+  order: (log P)'' >= E[l''] for the log-density l of the truncated normal,
+  bounded over an interval by interval arithmetic (_log_curvature_lower),
+  so log(product) lies below its chord plus K/2 (t - t1)(t2 - t). Its excess
+  shrinks like the width squared (the rectangle bound's like the width), so
+  a peak is settled about one split after the first partition.
+- Level sets place their cuts at Newton-located crossings, graded outward
+  (x1.5), so one pass of bound classification decides nearly every piece.
+- Half-widths are searched in probability space: h(t) > H exactly when
+  P_i(t) P_j(c + H, t) > p_eps, so only new candidates need a root of h.
+- Terms (trajectory, sigma, zone, t0) are memoised by trajectory identity,
+  with their windows per level; sigma = 0 stays closed form.
+All estimates (Newton roots, sample maxima) only place cuts or pick the
+window's level: every discarded interval is discarded by a certified bound.
+
 Box covers are conservative: every half-width used in a box is a certified
-upper bound of the true supremum (the branch and bound's bound, not its best
-sample), at most 1e-4 relative (+1e-6 m) above it, and every root of a window
-is bracketed to ~1e-13 relative and taken on its outer side. Half-widths come
-from Newton's method on the concave log P started above the root, so they
-never fall short either.
+upper bound of the true supremum (the largest sampled half-width widened by
+the tolerance, certified by the bound of every discarded interval), at most
+1e-4 relative (+1e-6 m) above it, and every root of a window is bracketed to
+~1e-13 relative and taken on its outer side. Half-widths come from Newton's
+method on the concave log P started above the root, so they never fall
+short either.
 
 Tolerances and limits. pair_peak returns an attained value; the true
-supremum is at most p + max(atol, rtol * p) (defaults 1e-12, 1e-5). Window
-roots are handed to the root finder once an undecided interval is 1e-5
-(relative to the elapsed time) wide and its ends differ in sign; a crossing
-that enters and leaves again inside such an interval would be missed, which
-needs P_i to wiggle across p_eps within that width. Speed (one core, numpy):
-sigma = 0 answers are closed form (~20 us); with noise a call takes a few ms
-(pair_peak median ~2-6 ms, induced_region_cover ~3-8 ms), dominated by numpy
-per-call overhead of ~25 vectorised levels.
+supremum is at most p + max(atol, rtol * p) (defaults 1e-12, 1e-5).
+pair_conflict(level) returns None only when the supremum is certified
+<= level (intervals narrower than 1e-12 relative, reached only when the
+supremum touches the level, are judged by their samples). A window crossing
+is accepted once an undecided interval no wider than 1e-5 (relative to the
+elapsed time) has ends of different sign; a crossing that enters and leaves
+again inside such an interval would be missed, which needs P_i to wiggle
+across p_eps within that width. Speed (one core, numpy; benchmarks/
+bench_risk.py, grid(6) trajectories, cold memo): pair_peak median ~0.36 ms
+(sigma 0.1) / ~0.55 ms (0.5), pair_conflict ~0.05-0.07 ms (~0.5 ms when
+it finds a conflict), induced_region_cover ~0.66 / 0.76 ms, active_windows
+~0.33 ms; sigma = 0 answers are closed form (~20 us).
 
 Trajectories must be non-decreasing in position (robots never reverse,
 DESIGN.md section 1); the functions raise InvalidInput otherwise.
@@ -494,7 +522,9 @@ class _Term:
         s(t) < L / (level sqrt(2 pi)) (P <= L / (s sqrt(2 pi))). With S an
         upper bound of s over the candidate times, q(t) < b + k S bounds the
         last time (iterated, each step only shrinks it) and q(t) > a - k S the
-        first; q is non-decreasing, so both are first-reach times.
+        first; q is non-decreasing, so both are first-reach times. In the
+        run-out (constant speed) q - k s - b is a quadratic in sqrt(t - t0),
+        so the last time there has a closed form. Memoised per level.
         """
         hit = self._prox.get(level)
         if hit is None:
