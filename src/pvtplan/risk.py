@@ -424,13 +424,6 @@ class _Term:
         v = co[4] + 2.0 * co[5] * dt
         return q, self.std(t), v, 2.0 * co[5]
 
-    def velocity(self, t: Array) -> Array:
-        """Planned speed at times t (1-D), 0 where the position is held."""
-        co = self._table.take(self._bounds.searchsorted(t, "right"), axis=1)
-        dt = np.minimum(np.maximum(t - co[0], co[1]), co[2])
-        v: Array = co[4] + 2.0 * co[5] * dt
-        return v
-
     def prob_and_slope(self, t: Array) -> tuple[Array, Array]:
         """P(t) and dP/dt at finite times t > t0 (1-D; noisy terms only)."""
         co = self._table.take(self._bounds.searchsorted(t, "right"), axis=1)
