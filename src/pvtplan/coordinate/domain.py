@@ -110,6 +110,7 @@ class RiskDomain:
             self._static[r.id] = tuple(boxes)
         # keyed by id(); each entry holds its trajectories so no id is reused
         self._peak_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float]]] = {}
+        self._conflict_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float] | None]] = {}
         self._region_cache: dict[tuple[str, str, int], tuple[Trajectory, tuple[Box, ...]]] = {}
 
     # -- single robot -------------------------------------------------------
@@ -153,19 +154,31 @@ class RiskDomain:
         self._peak_cache[key] = (ta, tb, result)
         return result
 
+    def _exceeds(self, zone: ConflictZone, ta: Trajectory, tb: Trajectory) -> tuple[float, float] | None:
+        from ..risk import pair_conflict
+
+        key = (id(zone), id(ta), id(tb))
+        hit = self._conflict_cache.get(key)
+        if hit is not None:
+            return hit[2]
+        ra, rb = self._robots[zone.a], self._robots[zone.b]
+        found = pair_conflict(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b,
+                              self.p_eps * (1.0 + REL_TOL))
+        result = None if found is None else (float(found[0]), float(found[1]))
+        self._conflict_cache[key] = (ta, tb, result)
+        return result
+
     def conflicts(self, solution: Mapping[str, Trajectory]) -> list[Conflict]:
         t0 = time.perf_counter()
         found: list[Conflict] = []
-        limit = self.p_eps * (1.0 + REL_TOL)
         for a, b in self.pairs:
             if a not in solution or b not in solution:
                 continue
             for zone in self._zones[(a, b)]:
                 self.counters.conflict_checks += 1
-                ta, tb = solution[zone.a], solution[zone.b]
-                t_peak, peak = self._peak(id(zone), zone, ta, tb)
-                if peak > limit:
-                    found.append(Conflict(zone.a, zone.b, zone, t_peak, peak))
+                hit = self._exceeds(zone, solution[zone.a], solution[zone.b])
+                if hit is not None:
+                    found.append(Conflict(zone.a, zone.b, zone, hit[0], hit[1]))
         found.sort(key=lambda c: (c.t, self._order[c.a], self._order[c.b]))
         self.counters.conflict_time_s += time.perf_counter() - t0
         return found
