@@ -580,3 +580,18 @@ def test_quadratic_upper_bounds_the_product_inside_intervals() -> None:
             assert float(f.max()) <= float(rect[k]) * (1 + 1e-12) + 1e-300
             if np.isfinite(ub[k]):
                 assert float(f.max()) <= float(ub[k]) * (1 + 1e-9) + 1e-300
+
+
+def test_touching_by_round_off_is_not_a_conflict() -> None:
+    # j is in (2, 3) during t in (2, 3); i enters its zone 4e-15 s before j
+    # leaves: an exact corner touch, as the planner makes, plus round-off.
+    tr = traj(0.0, 1.0, [(0.0, 10.0)])
+    zone_i = (3.0 - 4e-15, 10.0)
+    assert risk.pair_peak(tr, 0.0, zone_i, tr, 0.0, (2.0, 3.0)).p == 0.0
+    assert risk.pair_conflict(tr, 0.0, zone_i, tr, 0.0, (2.0, 3.0), 0.01) is None
+    # a real overlap of 1e-3 s is still a conflict
+    zone_i = (3.0 - 1e-3, 10.0)
+    assert risk.pair_peak(tr, 0.0, zone_i, tr, 0.0, (2.0, 3.0)).p == 1.0
+    assert risk.pair_conflict(tr, 0.0, zone_i, tr, 0.0, (2.0, 3.0), 0.01) is not None
+    # covers stay exact: i's window is its exact occupancy
+    assert risk.active_windows(tr, 0.0, zone_i, 0.01) == [(3.0 - 1e-3, 10.0)]

@@ -12,7 +12,10 @@ the path interval [a, b] while planned at q is
     P(q, t) = Phi((b - q) / s) - Phi((a - q) / s),
 
 and when s = 0 it is exactly the indicator of the open interval a < q < b, so
-sigma = 0 gives the deterministic answers exactly (no tolerance involved).
+sigma = 0 gives the deterministic answers exactly. One exception, for pair
+checks only (pair_peak, pair_conflict): a noiseless robot's zone is taken
+DET_TOL = 1e-6 m narrower on each side, so that trajectories touching a box
+corner, as optimal ones do, are not turned into conflicts by round-off.
 
 Reliability. Maxima over time and the set of times where a probability
 exceeds a level are found by branch and bound on time intervals, never by
@@ -564,12 +567,23 @@ def clear_cache() -> None:
     _TERMS.clear()
 
 
-def _make_term(tr: Trajectory, sigma: float, zone: Interval, t0: float | None = None, who: str = "") -> _Term:
+#: Spatial tolerance, m, of a noiseless robot's zone occupancy (see _make_term).
+DET_TOL = 1e-6
+
+
+def _make_term(tr: Trajectory, sigma: float, zone: Interval, t0: float | None = None, who: str = "",
+               det_tol: float = 0.0) -> _Term:
     if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma >= 0):
         raise InvalidInput(f"{who}sigma must be a finite number >= 0, got {sigma!r}")
     a, b = float(zone[0]), float(zone[1])
     if not (math.isfinite(a) and math.isfinite(b) and a < b):
         raise InvalidInput(f"{who}zone must be a finite interval with a < b, got {zone!r}")
+    if sigma == 0.0 and b - a > 2.0 * det_tol > 0.0:
+        # for pair checks a noiseless robot counts as inside only when det_tol
+        # past the edge: planners pass box corners exactly, and round-off of
+        # 1e-15 m must not turn a touch into a conflict (verify and simulate
+        # use the same rule); covers keep the exact zone
+        a, b = a + det_tol, b - det_tol
     t_0 = tr.t_start if t0 is None else float(t0)
     key = (id(tr), float(sigma), a, b, t_0)
     hit = _TERMS.get(key)
@@ -1445,8 +1459,8 @@ def pair_peak(
     and after the arrivals. With both sigmas 0 the answer is exactly 1 when
     the robots occupy their open zones at a common time, else exactly 0.
     """
-    ti = _make_term(tr_i, sigma_i, zone_i, who="robot i: ")
-    tj = _make_term(tr_j, sigma_j, zone_j, who="robot j: ")
+    ti = _make_term(tr_i, sigma_i, zone_i, who="robot i: ", det_tol=DET_TOL)
+    tj = _make_term(tr_j, sigma_j, zone_j, who="robot j: ", det_tol=DET_TOL)
     peak = _peak_of((ti, tj), atol, rtol)
     assert peak is not None
     return peak
@@ -1480,8 +1494,8 @@ def pair_conflict(
     """
     if not (isinstance(level, (int, float)) and 0.0 < level < 1.0):
         raise InvalidInput(f"level must be in (0, 1), got {level!r}")
-    ti = _make_term(tr_i, sigma_i, zone_i, who="robot i: ")
-    tj = _make_term(tr_j, sigma_j, zone_j, who="robot j: ")
+    ti = _make_term(tr_i, sigma_i, zone_i, who="robot i: ", det_tol=DET_TOL)
+    tj = _make_term(tr_j, sigma_j, zone_j, who="robot j: ", det_tol=DET_TOL)
     return _peak_of((ti, tj), atol, rtol, float(level))
 
 
