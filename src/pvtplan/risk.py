@@ -1365,6 +1365,14 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | No
             w_lo, w_hi = max(w_lo, c_lo), min(w_hi, c_hi)
         return w_lo, w_hi
 
+    def search(lo: Array, hi: Array, floor: float | None) -> _MaxResult:
+        return _maximise(
+            prod.feat, prod.value, prod.upper, lo, hi, np.zeros(lo.size, dtype=np.int64), 1,
+            atol=atol, rtol=rtol, t_ref=t_det,
+            floor=-math.inf if floor is None else floor,
+            parts=_PEAK_PARTS, refine=prod.refine if prod.noisy else None,
+        )
+
     if level is None:
         ell = _PEAK_FLOOR
         s_lo, s_hi = window(ell)
@@ -1378,41 +1386,14 @@ def _peak_of(terms: Sequence[_Term], atol: float, rtol: float, level: float | No
     w_lo, w_hi = window(ell)
     if w_lo < w_hi:
         lo, hi = _dense_partition(points, w_lo, w_hi, _INITIAL_PIECES, t_det)
-        res = _maximise(
-            prod.feat,
-            prod.value,
-            prod.upper,
-            lo,
-            hi,
-            np.zeros(lo.size, dtype=np.int64),
-            1,
-            atol=atol,
-            rtol=rtol,
-            t_ref=t_det,
-            floor=ell,
-            parts=_PEAK_PARTS,
-            refine=prod.refine if prod.noisy else None,
-        )
+        res = search(lo, hi, ell)
         t_best, p_best = float(res.t[0]), float(res.best[0])
         if p_best > ell and math.isfinite(t_best):
             return Peak(t_best, p_best)
     if level is not None:
         return None
     lo, hi = _partition(points, d_lo, det_hi)
-    res = _maximise(
-        prod.feat,
-        prod.value,
-        prod.upper,
-        lo,
-        hi,
-        np.zeros(lo.size, dtype=np.int64),
-        1,
-        atol=atol,
-        rtol=rtol,
-        t_ref=t_det,
-        parts=_PEAK_PARTS,
-        refine=prod.refine if prod.noisy else None,
-    )
+    res = search(lo, hi, None)
     t_best = float(res.t[0])
     p_best = float(res.best[0])
     if not math.isfinite(t_best) or p_best <= 0.0:
