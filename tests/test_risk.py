@@ -595,3 +595,27 @@ def test_touching_by_round_off_is_not_a_conflict() -> None:
     assert risk.pair_conflict(tr, 0.0, zone_i, tr, 0.0, (2.0, 3.0), 0.01) is not None
     # covers stay exact: i's window is its exact occupancy
     assert risk.active_windows(tr, 0.0, zone_i, 0.01) == [(3.0 - 1e-3, 10.0)]
+
+
+def test_exceed_window_contains_every_time_above_the_level() -> None:
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(200):
+        tr = random_traj(rng)
+        sigma = float(rng.choice([0.0, 0.05, 0.3, 0.9]))
+        a = float(rng.uniform(0.0, 15.0))
+        zone = (a, a + float(rng.uniform(0.5, 5.0)))
+        level = float(10 ** rng.uniform(-4, -1))
+        lo, hi = risk.exceed_window(tr, sigma, zone, level)
+        ts = np.linspace(tr.t_start - 2.0, tr.arrival_time + 40.0, 4001)
+        p = risk.zone_probability(tr, sigma, zone, ts)
+        if sigma == 0.0:
+            # the pair-check tolerance: a noiseless robot is inside only 1e-6 m past the edge
+            q = tr.position(ts)
+            p = ((q > zone[0] + 1e-6) & (q < zone[1] - 1e-6)).astype(float)
+        above = ts[p > level]
+        checked += above.size
+        assert np.all((above >= lo) & (above <= hi)), (sigma, zone, level, lo, hi, above.min(), above.max())
+    assert checked > 1000
+    with pytest.raises(InvalidInput, match="level"):
+        risk.exceed_window(tr, 0.1, (1.0, 2.0), 1.5)

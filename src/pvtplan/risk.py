@@ -1448,6 +1448,21 @@ def pair_peak(
 
 
 @_quiet
+@_quiet
+def exceed_window(tr: Trajectory, sigma: float, zone: Interval, level: float) -> Interval:
+    """A time interval outside which P(t) <= level for this robot and zone
+    (closed form, conservative; empty when lo >= hi). With the pair-check
+    tolerance of pair_conflict, so a pair whose windows at level do not meet
+    has no conflict at level: a cheap filter before pair_conflict."""
+    if not (isinstance(level, (int, float)) and 0.0 < level < 1.0):
+        raise InvalidInput(f"level must be in (0, 1), got {level!r}")
+    term = _make_term(tr, sigma, zone, det_tol=DET_TOL)
+    if term.deterministic:
+        return term.occupancy()
+    return term.cover_window(level)
+
+
+@_quiet
 def pair_conflict(
     tr_i: Trajectory,
     sigma_i: float,

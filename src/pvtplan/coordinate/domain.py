@@ -112,6 +112,7 @@ class RiskDomain:
         self._peak_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float]]] = {}
         self._conflict_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float] | None]] = {}
         self._region_cache: dict[tuple[str, str, int], tuple[Trajectory, tuple[Box, ...]]] = {}
+        self._window_cache: dict[tuple[int, str, int], tuple[Trajectory, tuple[float, float]]] = {}
 
     # -- single robot -------------------------------------------------------
     def static_boxes(self, rid: str) -> tuple[Box, ...]:
@@ -154,6 +155,18 @@ class RiskDomain:
         self._peak_cache[key] = (ta, tb, result)
         return result
 
+    def _window(self, zone: ConflictZone, rid: str, traj: Trajectory) -> tuple[float, float]:
+        """When ``rid`` moving along ``traj`` can be in its zone with probability
+        above p_eps (a conservative hull; per trajectory, shared by its pairs)."""
+        from ..risk import exceed_window
+
+        key = (id(zone), rid, id(traj))
+        hit = self._window_cache.get(key)
+        if hit is None:
+            w = exceed_window(traj, self._robots[rid].sigma, zone.zone_of(rid), self.p_eps)
+            hit = self._window_cache[key] = (traj, w)
+        return hit[1]
+
     def _exceeds(self, zone: ConflictZone, ta: Trajectory, tb: Trajectory) -> tuple[float, float] | None:
         from ..risk import pair_conflict
 
@@ -161,6 +174,11 @@ class RiskDomain:
         hit = self._conflict_cache.get(key)
         if hit is not None:
             return hit[2]
+        # the product exceeds p_eps only where both factors do
+        wa, wb = self._window(zone, zone.a, ta), self._window(zone, zone.b, tb)
+        if max(wa[0], wb[0]) >= min(wa[1], wb[1]):
+            self._conflict_cache[key] = (ta, tb, None)
+            return None
         ra, rb = self._robots[zone.a], self._robots[zone.b]
         found = pair_conflict(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b,
                               self.p_eps * (1.0 + REL_TOL))
