@@ -76,7 +76,7 @@ def test_tiny_sweep_figure(local: tuple[Path, list[dict[str, Any]]], tmp_path: P
     assert drawn.infeasible == drawn.limit == 0
     assert png_size(tmp_path / "noise.png") == (round(3 * PANEL_W * DPI), round(PANEL_H * DPI))
 
-    without_mc = [{**r, "mc_worst_freq": "", "mc_worst_ci_hi": "", "mc_p_any": ""} for r in rows]
+    without_mc = [{k: ("" if k.startswith("mc_") else v) for k, v in r.items()} for r in rows]
     assert plot_sweep(without_mc, "sigma", tmp_path / "plain.png").panels == 2
     assert png_size(tmp_path / "plain.png") == (round(2 * PANEL_W * DPI), round(PANEL_H * DPI))
 
@@ -134,8 +134,8 @@ def test_resume_ignores_rows_of_other_instances(local: tuple[Path, list[dict[str
 
 
 def unsolved(row: dict[str, str], status: str, **changes: str) -> dict[str, str]:
-    out = {**row, "status": status, "makespan": "", "sum_of_arrival_times": "", "analytic_worst": "",
-           "mc_samples": "", "mc_worst_freq": "", "mc_worst_ci_hi": "", "mc_p_any": "", "mc_fleet_p_any": "",
+    out = {**{k: ("" if k.startswith("mc_") else v) for k, v in row.items()},
+           "status": status, "makespan": "", "sum_of_arrival_times": "", "analytic_worst": "",
            "reason": f"{status} (test)"}
     out.update(changes)
     return out

@@ -30,6 +30,7 @@ COLUMNS: tuple[str, ...] = (
     "n", "robots", "sigma", "p_eps", "method", "zones", "cover", "status", "makespan",
     "sum_of_arrival_times", "compute_time_s", "nodes", "low_level_calls",
     "conflicts_remaining", "analytic_worst", "mc_samples", "mc_worst_freq", "mc_worst_ci_hi",
+    "mc_at_analytic_peak", "mc_at_analytic_peak_ci_lo", "mc_at_analytic_peak_ci_hi", "mc_violation",
     "mc_p_any", "mc_fleet_p_any", "reason",
 )
 #: columns that are measurements of the machine, not of the plan
@@ -103,11 +104,28 @@ def threshold_sweep(ns: Sequence[int] = (2, 4, 6), p_epss: Sequence[float] = THR
             for n in ns for p in p_epss for m in methods]
 
 
+_WARM = False
+
+
+def _warm_up() -> None:
+    """Plan a tiny scenario once per process, so that the first instance a
+    worker runs does not time imports and first-call caches."""
+    global _WARM
+    if not _WARM:
+        from .coordinate import plan
+        from .scenarios import grid
+
+        for method in ("prior", "pcbs"):
+            plan(grid(1, sigma=0.1), method)
+        _WARM = True
+
+
 def run_instance(inst: Instance) -> dict[str, Any]:
     """Plan one instance (and Monte Carlo it when ``inst.mc`` > 0); one CSV row."""
     from .coordinate import plan
     from .scenarios import grid
 
+    _warm_up()
     scenario = grid(inst.n, sigma=inst.sigma, p_eps=inst.p_eps,
                     zones=inst.zones, cover=inst.cover)  # type: ignore[arg-type]  # checked by _check
     result = plan(scenario, inst.method, time_limit=inst.time_limit)
@@ -124,7 +142,8 @@ def run_instance(inst: Instance) -> dict[str, Any]:
         "low_level_calls": stats.get("low_level_calls", ""),
         "conflicts_remaining": stats.get("conflicts_remaining", ""),
         "analytic_worst": "", "mc_samples": "", "mc_worst_freq": "", "mc_worst_ci_hi": "",
-        "mc_p_any": "", "mc_fleet_p_any": "",
+        "mc_at_analytic_peak": "", "mc_at_analytic_peak_ci_lo": "", "mc_at_analytic_peak_ci_hi": "",
+        "mc_violation": "", "mc_p_any": "", "mc_fleet_p_any": "",
         "reason": result.reason,
     }
     if result.solved:
@@ -137,14 +156,23 @@ def run_instance(inst: Instance) -> dict[str, Any]:
         from .simulate import simulate
 
         rep = simulate(scenario, result, samples=inst.mc, seed=inst.seed)
-        pairs = list(rep.pairs)
-        if pairs:
-            top = max(pairs, key=lambda r: r.peak_freq)
+        zones = [z for r in rep.pairs for z in r.zones]
+        if zones:
+            top = max(zones, key=lambda z: z.peak_freq)
             row["mc_worst_freq"] = f"{top.peak_freq:.6g}"
             row["mc_worst_ci_hi"] = f"{top.ci_hi:.6g}"
-            row["mc_p_any"] = f"{max(r.p_any for r in pairs):.6g}"
+            # the unbiased comparison with the analytic value: the frequency
+            # at the instant where the analytic probability peaks (the largest
+            # frequency over time is biased upwards by taking a maximum)
+            crit = max(zones, key=lambda z: z.analytic_peak)
+            row["mc_at_analytic_peak"] = f"{crit.freq_at_analytic_peak:.6g}"
+            row["mc_at_analytic_peak_ci_lo"] = f"{crit.ci_at_analytic_peak[0]:.6g}"
+            row["mc_at_analytic_peak_ci_hi"] = f"{crit.ci_at_analytic_peak[1]:.6g}"
+            row["mc_p_any"] = f"{max(r.p_any for r in rep.pairs):.6g}"
         else:
-            row["mc_worst_freq"] = row["mc_worst_ci_hi"] = row["mc_p_any"] = "0"
+            for col in ("mc_worst_freq", "mc_worst_ci_hi", "mc_at_analytic_peak", "mc_p_any"):
+                row[col] = "0"
+        row["mc_violation"] = str(bool(rep.violation)).lower()
         row["mc_samples"] = inst.mc
         row["mc_fleet_p_any"] = f"{rep.fleet_p_any:.6g}"
     return row

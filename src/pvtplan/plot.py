@@ -282,8 +282,17 @@ class _Point:
     analytic: float | None
     mc_freq: float | None
     mc_ci_hi: float | None
+    mc_ci_lo: float | None
     mc_p_any: float | None
     p_eps: float | None
+
+
+def _mc_estimate(row: Mapping[str, Any]) -> dict[str, float | None]:
+    at = _value(row, "mc_at_analytic_peak")
+    if at is not None:
+        return {"mc_freq": at, "mc_ci_lo": _value(row, "mc_at_analytic_peak_ci_lo"),
+                "mc_ci_hi": _value(row, "mc_at_analytic_peak_ci_hi")}
+    return {"mc_freq": _value(row, "mc_worst_freq"), "mc_ci_lo": None, "mc_ci_hi": _value(row, "mc_worst_ci_hi")}
 
 
 def _sweep_groups(
@@ -306,8 +315,9 @@ def _sweep_groups(
             makespan=_value(row, "makespan"),
             compute=_value(row, "compute_time_s"),
             analytic=_value(row, "analytic_worst"),
-            mc_freq=_value(row, "mc_worst_freq"),
-            mc_ci_hi=_value(row, "mc_worst_ci_hi"),
+            # the frequency at the analytic peak instant is the unbiased
+            # estimate of the analytic value; older CSVs only have the maximum
+            **_mc_estimate(row),
             mc_p_any=_value(row, "mc_p_any"),
             p_eps=_value(row, "p_eps"),
         ))
@@ -443,7 +453,8 @@ def _mc_panel(
             xs = [p.x * shift if log_x else p.x + 0.5 * (shift - 1.0) * span for p in pts]
             freq = [p.mc_freq or 0.0 for p in pts]
             upper = [max((p.mc_ci_hi if p.mc_ci_hi is not None else f) - f, 0.0) for p, f in zip(pts, freq)]
-            ax.errorbar(xs, freq, yerr=[[0.0] * len(freq), upper], ls=ls, marker="o", ms=4, color=colour,
+            lower = [max(f - (p.mc_ci_lo if p.mc_ci_lo is not None else f), 0.0) for p, f in zip(pts, freq)]
+            ax.errorbar(xs, freq, yerr=[lower, upper], ls=ls, marker="o", ms=4, color=colour,
                         capsize=2, lw=0.8, elinewidth=0.8)
             any_pts = [(x, p.mc_p_any) for x, p in zip(xs, pts) if p.mc_p_any is not None]
             if any_pts:
@@ -472,7 +483,7 @@ def _mc_panel(
     ax.set_ylim(0.0, 2.0 * max(positive, default=1.0))
     ax.set_ylabel("conflict probability")
     handles = [
-        Line2D([], [], color="0.2", marker="o", ms=4, label="MC worst per-instant freq. (95% upper bar)"),
+        Line2D([], [], color="0.2", marker="o", ms=4, label="MC freq. at the analytic peak (95% CI)"),
         Line2D([], [], color="0.2", marker="^", mfc="none", ms=4.5, ls="none", label="MC P(any conflict in run)"),
         Line2D([], [], color="0.2", marker="D", ms=3.5, ls="none", label="analytic worst per-instant"),
         Line2D([], [], color="tab:red", ls="-.", label="p_eps" if swept == "sigma" else "p = p_eps"),
