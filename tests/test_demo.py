@@ -14,12 +14,12 @@ from pvtplan.verify import verify_plan
 
 def test_demo_writes_a_complete_report(tmp_path: Path) -> None:
     said: list[str] = []
-    res = run_demo(tmp_path / "out", mc_samples=500, sweep_ns=(2,), sweep_sigmas=(0.1, 0.4), jobs=1,
-                   say=said.append)
+    res = run_demo(tmp_path / "out", mc_samples=500, sweep_ns=(2,), sweep_sigmas=(0.1, 0.4),
+                   sweep_p_eps=(0.01,), jobs=1, say=said.append)
     out = tmp_path / "out"
     page = res.report.read_text()
     assert res.report == out / "index.html"
-    for name in ("fig1-prior.png", "fig1-pcbs.png", "fig1-pcbs.gif", "sweep-noise.png"):
+    for name in ("fig1-prior.png", "fig1-pcbs.png", "fig1-pcbs.gif", "sweep-noise.png", "sweep-threshold.png"):
         assert (out / name).stat().st_size > 1000
         assert name in page
     with Image.open(out / "fig1-pcbs.gif") as gif:
@@ -38,4 +38,7 @@ def test_demo_writes_a_complete_report(tmp_path: Path) -> None:
     rows = list(csv.DictReader((out / "sweep-noise.csv").open()))
     assert len(rows) == 4 and {r["method"] for r in rows} == {"prior", "pcbs"}
     assert all(r["mc_samples"] == "1000" for r in rows if r["status"] == "solved")
+    rows = list(csv.DictReader((out / "sweep-threshold.csv").open()))
+    assert len(rows) == 2 and {r["p_eps"] for r in rows} == {"0.01"}
+    assert len(res.sweep_rows) == 6
     assert any("sweep" in s for s in said)

@@ -65,13 +65,14 @@ def run_demo(
     mc_samples: int = 4000,
     sweep_ns: Sequence[int] = (2, 4),
     sweep_sigmas: Sequence[float] = (0.1, 0.3, 0.5),
+    sweep_p_eps: Sequence[float] = (1e-3, 1e-2, 1e-1),
     jobs: int = 2,
     say: Say | None = None,
 ) -> DemoResult:
     """Run the whole demo into ``out_dir``; returns where the report is."""
     from . import plot
     from .coordinate import plan
-    from .experiments import noise_sweep, run_sweep
+    from .experiments import noise_sweep, run_sweep, threshold_sweep
     from .io import atomic_write_text, load_scenario, save_plan
     from .simulate import simulate
     from .verify import verify_plan
@@ -131,26 +132,35 @@ def run_demo(
             plot.plot_plan(sc, p, out / f"{path.stem}-pcbs.png", regions=plot.induced_regions(sc, p))
         result.rows.append(row)
 
-    note(f"sweep: n in {list(sweep_ns)}, sigma in {list(sweep_sigmas)}, both methods, {jobs} jobs")
-    inst = noise_sweep(ns=sweep_ns, sigmas=sweep_sigmas, mc=max(1000, mc_samples // 4), time_limit=30.0)
-    csv_path = out / "sweep-noise.csv"
-    result.sweep_rows = run_sweep(
-        inst, csv_path, jobs=jobs,
-        progress=lambda d, t, _r: note(f"sweep: {d}/{t} instances") if _r is not None else None,
-    )
-    plot.plot_sweep(result.sweep_rows, "sigma", out / "sweep-noise.png",
-                    title="makespan and compute time against sigma (p_eps = 0.01)")
+    mc_sweep = max(1000, mc_samples // 2)
+    sweeps = [
+        ("noise", "sigma", noise_sweep(ns=sweep_ns, sigmas=sweep_sigmas, mc=mc_sweep, time_limit=30.0),
+         f"sigma in {list(sweep_sigmas)}", "makespan and compute time against sigma (p_eps = 0.01)"),
+        ("threshold", "p_eps", threshold_sweep(ns=sweep_ns, p_epss=sweep_p_eps, mc=mc_sweep, time_limit=30.0),
+         f"p_eps in {list(sweep_p_eps)}", "makespan and compute time against p_eps (sigma = 0.3)"),
+    ]
+    for kind, swept, inst, what, title in sweeps:
+        note(f"sweep {kind}: n in {list(sweep_ns)}, {what}, both methods, {jobs} jobs")
+
+        def progress(done: int, total: int, row: dict[str, Any] | None, kind: str = kind) -> None:
+            if row is not None:
+                note(f"sweep {kind}: {done}/{total} instances")
+
+        rows = run_sweep(inst, out / f"sweep-{kind}.csv", jobs=jobs, progress=progress)
+        result.sweep_rows.extend(rows)
+        plot.plot_sweep(rows, swept, out / f"sweep-{kind}.png", title=title)
 
     result.seconds = time.perf_counter() - t_begin
     cols = ["scenario", "method", "status", "makespan_s", "sum_of_arrivals_s", "compute_s", "nodes",
             "verify", "analytic_worst", "mc_worst_freq", "mc_worst_ci_hi", "mc_fleet_p_any"]
-    sweep_cols = ["n", "robots", "sigma", "method", "status", "makespan", "compute_time_s",
-                  "nodes", "analytic_worst", "mc_worst_freq", "mc_p_any"]
+    sweep_cols = ["n", "robots", "sigma", "p_eps", "method", "status", "makespan", "compute_time_s",
+                  "nodes", "analytic_worst", "mc_at_analytic_peak", "mc_p_any", "mc_fleet_p_any"]
     imgs = []
     for name, cap in [("fig1-prior.png", "fig1, prioritized: each robot's path-time plane"),
                       ("fig1-pcbs.png", "fig1, P-CBS: each robot's path-time plane"),
                       ("fig1-pcbs.gif", "fig1, P-CBS: the robots crossing (band: +-2 sigma)"),
-                      ("sweep-noise.png", "small noise sweep (paper Fig. 7 layout)")]:
+                      ("sweep-noise.png", "small noise sweep (paper Fig. 7 layout)"),
+                      ("sweep-threshold.png", "small threshold sweep (paper Fig. 8 layout)")]:
         if (out / name).exists():
             imgs.append(f"<figure><img src='{name}' alt='{html.escape(cap)}'><figcaption>"
                         f"{html.escape(cap)}</figcaption></figure>")
@@ -175,7 +185,11 @@ Made in {result.seconds:.0f} s.</p>
 simulation and the upper end of its 95% interval; <i>mc_fleet_p_any</i>: how often any pair conflicted at
 any time during the whole motion (a different, larger quantity than the per-instant bound).</p>
 <h2>Sweep</h2>{_table(result.sweep_rows, sweep_cols)}
-<p>Raw rows: <a href="sweep-noise.csv">sweep-noise.csv</a>.</p>
+<p><i>analytic_worst</i> must not exceed <i>p_eps</i>; <i>mc_at_analytic_peak</i> is the simulated
+frequency at the instant of that peak (it should agree within sampling error); <i>mc_fleet_p_any</i> is the
+whole-run probability that any pair conflicts, which the per-instant bound does not limit.
+Raw rows: <a href="sweep-noise.csv">sweep-noise.csv</a>, <a href="sweep-threshold.csv">sweep-threshold.csv</a>.
+Full sweeps: <code>pvtplan bench noise</code> and <code>pvtplan bench threshold</code>.</p>
 <h2>Figures</h2>{''.join(imgs)}
 </body></html>
 """
