@@ -429,3 +429,32 @@ def test_atomic_write_missing_directory(tmp_path: Path) -> None:
 
 def test_invalid_input_is_base_class() -> None:
     assert issubclass(InvalidScenario, InvalidInput) and issubclass(InvalidPlan, InvalidInput)
+
+
+def test_yaml_exponents_without_a_dot_are_numbers(tmp_path: Path) -> None:
+    # PyYAML follows YAML 1.1, where 1e-3 is a string; people write p_eps that way
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "version: 1\nsafety: {p_eps: 1e-3}\nrobots:\n  - id: a\n    path: [[0, 0], [1e1, 0]]\n"
+        "obstacles:\n  - {robot: a, p: [2, 3], t: [0, 1E9]}\n"
+    )
+    sc = load_scenario(path)
+    assert sc.safety.p_eps == 1e-3
+    assert sc.robots[0].path_length == 10.0
+    assert sc.obstacles[0].t == (0.0, 1e9)
+
+
+@pytest.mark.parametrize(
+    "where,field,value",
+    [("robot", "arrival_time", 1.0), ("robot", "path_length", 30.0), ("robot", "t_start", 3.0),
+     ("top", "makespan", 5.0), ("top", "sum_of_arrival_times", 1.0)],
+)
+def test_plan_summary_fields_must_match_the_segments(where: str, field: str, value: float) -> None:
+    data = plan_to_dict(sample_plan())
+    plan_from_dict(copy.deepcopy(data))  # as written, it loads
+    if where == "robot":
+        data["robots"][0][field] = value
+    else:
+        data[field] = value
+    with pytest.raises(InvalidPlan, match=f"{field} .* disagrees"):
+        plan_from_dict(data, source="p.json")

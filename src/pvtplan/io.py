@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Annotated, Any, Literal, Mapping, Sequence
@@ -449,6 +450,18 @@ def _read_text(path: Path) -> str:
         raise InvalidInput(f"{path}: not a UTF-8 text file") from None
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML with YAML 1.2 floats: PyYAML follows YAML 1.1, where ``1e-3`` (no
+    dot) is a string, which is exactly how people write p_eps."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^[-+]?(?:[0-9][0-9_]*)?(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"""),
+    list("-+0123456789."),
+)
+
+
 def _parse(path: Path, text: str, error: type[InvalidInput]) -> Any:
     suffix = path.suffix.lower()
     if suffix == ".json":
@@ -457,7 +470,7 @@ def _parse(path: Path, text: str, error: type[InvalidInput]) -> Any:
         except json.JSONDecodeError as exc:
             raise error(f"{path}: not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})") from None
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
@@ -555,6 +568,11 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     }
 
 
+def _agrees(stated: float, actual: float) -> bool:
+    """A summary field of a plan file matches what its segments say."""
+    return abs(stated - actual) <= 1e-6 * max(1.0, abs(actual))
+
+
 def plan_from_dict(data: Any, source: str = "<dict>") -> Plan:
     """Validate a ``pvtplan.plan/1`` mapping and build the Plan (InvalidPlan on any problem)."""
 
@@ -580,6 +598,18 @@ def plan_from_dict(data: Any, source: str = "<dict>") -> Plan:
             )
         except InvalidInput as exc:
             raise fail(f"robot {rs.id!r}: {exc}") from None
+        tr = trajectories[rs.id]
+        for name, stated, actual in (("path_length", rs.path_length, tr.path_length),
+                                     ("t_start", rs.t_start, tr.t_start),
+                                     ("arrival_time", rs.arrival_time, tr.arrival_time)):
+            if stated is not None and not _agrees(stated, actual):
+                raise fail(f"robot {rs.id!r}: {name} {stated:g} disagrees with its segments ({actual:.6g})")
+    if trajectories:
+        arrivals = [tr.arrival_time for tr in trajectories.values()]
+        for name, stated, actual in (("makespan", spec.makespan, max(arrivals)),
+                                     ("sum_of_arrival_times", spec.sum_of_arrival_times, sum(arrivals))):
+            if stated is not None and not _agrees(stated, actual):
+                raise fail(f"{name} {stated:g} disagrees with the robots' segments ({actual:.6g})")
     return Plan(
         scenario=spec.scenario,
         method=spec.method,
