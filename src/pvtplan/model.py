@@ -146,14 +146,16 @@ class Trajectory:
         if not isinstance(self.segments, tuple):
             object.__setattr__(self, "segments", tuple(self.segments))
 
-    def _arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def _arrays(
+        self,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         # built on first evaluation only: planners make many trajectories that
         # are never evaluated, and building arrays costs more than planning a
         # free motion
         cached = self.__dict__.get("_cols")
         if cached is None:
-            cols = np.array([(s.t, s.p, s.v, s.a) for s in self.segments], dtype=float).T
-            cached = (cols[0], cols[1], cols[2], cols[3])
+            cols = np.array([(s.t, s.p, s.v, s.a, s.dt) for s in self.segments], dtype=float).T
+            cached = (cols[0], cols[1], cols[2], cols[3], cols[4])
             object.__setattr__(self, "_cols", cached)
         return cached
 
@@ -184,9 +186,11 @@ class Trajectory:
     def at(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Position, velocity and acceleration at time(s) t (vectorised)."""
         tt = np.asarray(t, dtype=float)
-        t0, p0, v0s, acc = self._arrays()
+        t0, p0, v0s, acc, dts = self._arrays()
         idx = np.clip(np.searchsorted(t0, tt, side="right") - 1, 0, len(t0) - 1)
-        dt = tt - t0[idx]
+        # clamped to the segment (exact inside it; outside, before/after below
+        # replace the value), so infinite times give no inf * 0
+        dt = np.minimum(np.maximum(tt - t0[idx], 0.0), dts[idx])
         v0 = v0s[idx]
         a = acc[idx]
         p = p0[idx] + v0 * dt + 0.5 * a * dt * dt
@@ -195,12 +199,13 @@ class Trajectory:
         after = tt > self.arrival_time
         if np.any(before):
             v_s = self.v_start
-            p = np.where(before, v_s * (tt - self.t_start), p)
+            # written so that t = -inf gives p = 0 (waiting) or -inf, never NaN
+            p = np.where(before, v_s * (tt - self.t_start) if v_s != 0.0 else 0.0, p)
             v = np.where(before, v_s, v)
             a = np.where(before, 0.0, a)
         if np.any(after):
             v_e = self.v_arrival
-            p = np.where(after, self.path_length + v_e * (tt - self.arrival_time), p)
+            p = np.where(after, self.path_length + (v_e * (tt - self.arrival_time) if v_e != 0.0 else 0.0), p)
             v = np.where(after, v_e, v)
             a = np.where(after, 0.0, a)
         return p, v, a
