@@ -122,7 +122,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(local: tuple[Path, list[d
     assert comparable(read_rows(target)[:2]) == comparable(kept)
 
 
-def test_resume_ignores_rows_of_other_instances(local: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
+def test_resume_keeps_rows_of_other_instances(local: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
     path, _ = local
     target = tmp_path / "noise.csv"
     target.write_bytes(path.read_bytes())
@@ -130,7 +130,13 @@ def test_resume_ignores_rows_of_other_instances(local: tuple[Path, list[dict[str
     calls: list[int] = []
     rows = run_sweep(subset, target, resume=True, progress=lambda d, t, r: calls.append(d))
     assert calls == [1] and len(rows) == 1
-    assert len(read_rows(target)) == 1
+    # the other settings' rows stay in the file: a resumed run with other
+    # options adds to it instead of erasing earlier work
+    assert comparable(read_rows(target)) == comparable(read_rows(path))
+    other = [Instance(i.n, i.sigma, i.p_eps, i.method, i.zones, "tight", i.time_limit, i.mc) for i in subset]
+    rows = run_sweep(other, target, resume=True)
+    assert len(rows) == 1 and rows[0]["cover"] == "tight"
+    assert len(read_rows(target)) == len(INSTANCES) + 1
 
 
 def unsolved(row: dict[str, str], status: str, **changes: str) -> dict[str, str]:

@@ -246,7 +246,8 @@ def run_sweep(
     jobs: worker processes for the local executor (1: in this process).
     executor: ``process`` (local cores) or ``dask`` (an existing cluster at
         ``scheduler``, an address or a ``distributed.Client``).
-    resume: keep the rows already in ``csv_path`` and skip their instances.
+    resume: keep the rows already in ``csv_path`` and skip their instances
+        (rows of instances not in this sweep are kept in the file too).
     progress: called as ``progress(done, total, row)`` (row None at the start).
     """
     if executor not in ("process", "dask"):
@@ -259,8 +260,12 @@ def run_sweep(
     order = [i.key() for i in instances]
     wanted = set(order)
     rows: list[dict[str, Any]] = []
+    # rows of other settings already in the file are kept when resuming, so a
+    # resumed run with different options adds to the file instead of erasing it
+    foreign: list[dict[str, Any]] = []
     if resume:
-        rows = [r for r in read_rows(path) if _row_key(r) in wanted]
+        for r in read_rows(path):
+            (rows if _row_key(r) in wanted else foreign).append(r)
     elif path.exists():
         log.info("overwriting %s", path)
     done_keys = {_row_key(r) for r in rows}
@@ -271,10 +276,10 @@ def run_sweep(
     results = _dask_results(todo, scheduler) if executor == "dask" else _local_results(todo, jobs)
     for row in results:
         rows.append(row)
-        write_rows(path, rows, order)
+        write_rows(path, rows + foreign, order)
         if progress:
             progress(len(rows), total, row)
-    write_rows(path, rows, order)
+    write_rows(path, rows + foreign, order)
     return _in_order(rows, order)
 
 
