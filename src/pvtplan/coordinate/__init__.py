@@ -14,6 +14,7 @@ import time
 from typing import Any, Sequence
 
 from ..errors import Infeasible, InvalidInput
+from ..geometry import scenario_zones
 from ..model import COVERS, ZONE_MODELS, Plan, Scenario, Trajectory
 from .cbs import pcbs
 from .domain import Conflict, RiskDomain, plan_all_independent
@@ -73,8 +74,6 @@ def plan(
     Never raises for an unsolvable scenario: the plan's ``status`` is
     ``infeasible`` or ``limit`` and ``reason`` says why.
     """
-    from ..geometry import scenario_zones
-
     if method not in METHODS:
         raise InvalidInput(f"method must be one of {METHODS}, got {method!r}")
     if time_limit is not None and not time_limit > 0:

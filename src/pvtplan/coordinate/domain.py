@@ -18,6 +18,8 @@ from typing import Mapping, Protocol, Sequence
 
 from ..errors import Infeasible
 from ..model import Box, ConflictZone, Scenario, Trajectory
+from ..risk import exceed_window, induced_region_cover, obstacle_cover, pair_conflict, pair_peak
+from ..single import plan_motion
 
 log = logging.getLogger(__name__)
 
@@ -79,8 +81,6 @@ class RiskDomain:
     """
 
     def __init__(self, scenario: Scenario, zones: Mapping[tuple[str, str], Sequence[ConflictZone]]) -> None:
-        from ..risk import obstacle_cover
-
         self.scenario = scenario
         self.ids = scenario.ids
         self.counters = Counters()
@@ -120,8 +120,6 @@ class RiskDomain:
         return self._static[rid]
 
     def plan_single(self, rid: str, constraints: Sequence[Box]) -> Trajectory:
-        from ..single import plan_motion
-
         r = self._robots[rid]
         t0 = time.perf_counter()
         self.counters.low_level_calls += 1
@@ -143,8 +141,6 @@ class RiskDomain:
         return self._zones.get((a, b), ())
 
     def _peak(self, zi: int, zone: ConflictZone, ta: Trajectory, tb: Trajectory) -> tuple[float, float]:
-        from ..risk import pair_peak
-
         key = (zi, id(ta), id(tb))
         hit = self._peak_cache.get(key)
         if hit is not None:
@@ -158,8 +154,6 @@ class RiskDomain:
     def _window(self, zone: ConflictZone, rid: str, traj: Trajectory) -> tuple[float, float]:
         """When ``rid`` moving along ``traj`` can be in its zone with probability
         above p_eps (a conservative hull; per trajectory, shared by its pairs)."""
-        from ..risk import exceed_window
-
         key = (id(zone), rid, id(traj))
         hit = self._window_cache.get(key)
         if hit is None:
@@ -168,8 +162,6 @@ class RiskDomain:
         return hit[1]
 
     def _exceeds(self, zone: ConflictZone, ta: Trajectory, tb: Trajectory) -> tuple[float, float] | None:
-        from ..risk import pair_conflict
-
         key = (id(zone), id(ta), id(tb))
         hit = self._conflict_cache.get(key)
         if hit is not None:
@@ -211,8 +203,6 @@ class RiskDomain:
         return worst
 
     def constraint(self, rid: str, other: str, other_traj: Trajectory) -> tuple[Box, ...]:
-        from ..risk import induced_region_cover
-
         key = (rid, other, id(other_traj))
         hit = self._region_cache.get(key)
         if hit is not None:
