@@ -51,8 +51,15 @@ def lane_file(tmp_path: Path) -> Path:
     return path
 
 
-def assert_one_line_error(result: Any, *parts: str) -> None:
-    assert result.exit_code == 2, (result.exit_code, result.output, result.stderr)
+def flat(text: str) -> str:
+    """Rich help/table text on one line: box borders dropped, whitespace collapsed."""
+    for ch in "│╭╮╰╯─┃━":
+        text = text.replace(ch, " ")
+    return " ".join(text.split())
+
+
+def assert_one_line_error(result: Any, *parts: str, code: int = 2) -> None:
+    assert result.exit_code == code, (result.exit_code, result.output, result.stderr)
     err = result.stderr.strip()
     assert err.startswith("pvtplan: error: "), err
     assert "\n" not in err and "Traceback" not in err
@@ -88,11 +95,40 @@ def test_bad_plan_file_exit_2(tmp_path: Path, lane_file: Path) -> None:
     assert_one_line_error(invoke("plot", lane_file, plan), str(plan), "format must be 'pvtplan.plan/1'")
 
 
-def test_plan_of_another_scenario_exit_2(tmp_path: Path, lane_file: Path) -> None:
+PLAN_COMMANDS = ["verify", "simulate", "plot", "animate"]
+
+
+@pytest.mark.parametrize("command", PLAN_COMMANDS)
+def test_plan_of_another_scenario_exit_2(tmp_path: Path, lane_file: Path, command: str) -> None:
     plan = tmp_path / "p.json"
     other = Plan("x", "pcbs", "solved", {"zz": lane_plan().trajectories["r1"]})
     save_plan(other, plan)
-    assert_one_line_error(invoke("plot", lane_file, plan), "robot 'zz' is not in scenario 'lane'")
+    result = invoke(command, lane_file, plan, "-o", tmp_path / "out.png") if command == "plot" else invoke(command, lane_file, plan)
+    assert_one_line_error(result, "robot 'zz' is not in scenario 'lane'",
+                          "the plan was made for scenario 'x', the scenario file is 'lane'")
+    assert "violation" not in result.output
+    assert not (tmp_path / "out.png").exists() and not (tmp_path / "p.gif").exists()
+
+
+@pytest.mark.parametrize("command", PLAN_COMMANDS)
+def test_solved_plan_missing_a_robot_exit_2(tmp_path: Path, command: str) -> None:
+    two = tmp_path / "two.yaml"
+    two.write_text(ONE_ROBOT + "  - id: r2\n    path: [[0, 5], [70, 5]]\n")
+    plan = tmp_path / "p.json"
+    save_plan(lane_plan(), plan)  # scenario 'lane', like two.yaml: no name in the message
+    result = invoke(command, two, plan)
+    assert_one_line_error(result, "solved plan has no trajectory for robot 'r2'")
+    assert "made for scenario" not in result.stderr
+
+
+def test_renamed_scenario_is_only_noted(tmp_path: Path, lane_file: Path) -> None:
+    renamed = tmp_path / "renamed.yaml"
+    renamed.write_text(ONE_ROBOT.replace("name: lane", "name: lane2"))
+    plan = tmp_path / "p.json"
+    save_plan(lane_plan(), plan)
+    result = invoke("plot", renamed, plan, "-o", tmp_path / "f.png")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert "note:" in result.stderr and "'lane'" in result.stderr and "'lane2'" in result.stderr
 
 
 @pytest.mark.parametrize(
@@ -129,11 +165,106 @@ def test_console_script(tmp_path: Path) -> None:
     assert bad.stderr.strip() == f"pvtplan: error: {path}: unknown field 'colour'"
 
 
+def test_version() -> None:
+    from pvtplan import __version__
+
+    result = invoke("--version")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert result.output.strip() == f"pvtplan {__version__}"
+
+
+def test_python_dash_m(tmp_path: Path) -> None:
+    from pvtplan import __version__
+
+    version = subprocess.run([sys.executable, "-m", "pvtplan", "--version"], capture_output=True, text=True)
+    assert version.returncode == 0, version.stderr
+    assert version.stdout.strip() == f"pvtplan {__version__}"
+    usage = subprocess.run([sys.executable, "-m", "pvtplan", "--help"], capture_output=True, text=True)
+    assert usage.returncode == 0 and "pvtplan" in usage.stdout and "plan" in usage.stdout
+    path = bad_scenario(tmp_path, BAD_CASES[0][1])
+    bad = subprocess.run([sys.executable, "-m", "pvtplan", "plan", str(path)], capture_output=True, text=True)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == f"pvtplan: error: {path}: unknown field 'colour'"
+
+
 def test_plan_help_describes_methods() -> None:
     result = invoke("plan", "--help")
     assert result.exit_code == 0
     for word in ("independent", "prior", "pcbs", "prioritized", "conflict-based"):
         assert word in result.output
+
+
+# ---------------------------------------------------------------- formatting
+
+
+def test_number_formatting() -> None:
+    from pvtplan import cli
+
+    assert cli._interval((1.5, 1.5)) == "1.500"
+    assert cli._interval((0.0, 0.75)) == "[0.000, 0.750]"
+    assert cli._interval(None) == "free"
+    assert cli._range(-10, 80) == "[-10.000, 80.000]"
+    assert cli._plural(1, "region") == "1 region" and cli._plural(2, "region") == "2 regions"
+    assert cli._plural(1, "node") == "1 node" and cli._plural(0, "node") == "0 nodes"
+    assert cli._plural(2, "local process", "local processes") == "2 local processes"
+    assert cli._g(-1.0) == "-1" and cli._g(0.05) == "0.05"
+
+
+def test_plan_table_start_speed() -> None:
+    from rich.console import Console
+
+    from pvtplan import cli
+    from pvtplan.model import Robot, Scenario
+
+    sc = Scenario(robots=(Robot("r1", ((0.0, 0.0), (70.0, 0.0)), v_start=(1.5, 1.5)),
+                          Robot("r2", ((0.0, 5.0), (70.0, 5.0)), v_start=(0.0, 0.75))), name="lane")
+    console = Console(width=120, record=True)
+    console.print(cli._plan_table(sc, Plan("lane", "pcbs", "infeasible")))
+    text = console.export_text()
+    assert "start speed (m/s)" in text
+    assert "1.500" in text and "(1.5, 1.5)" not in text
+    assert "[0.000, 0.750]" in text
+
+
+def summary(plan: Plan) -> str:
+    from rich.console import Console
+
+    from pvtplan import cli
+
+    console = Console(width=1000, record=True)
+    console.print(cli._plan_summary(plan))
+    return console.export_text()
+
+
+@pytest.mark.parametrize("status", ["infeasible", "limit"])
+def test_summary_without_makespan(status: str) -> None:
+    text = summary(Plan("lane", "pcbs", status, reason="horizon too short"))
+    assert f"no makespan ({status}: horizon too short)" in text
+    assert "makespan -" not in text and "sum of arrivals" not in text
+    assert "reason:" not in text  # said once, in the parentheses
+    assert "no makespan (infeasible)" in summary(Plan("lane", "pcbs", "infeasible"))
+
+
+def test_summary_solved_and_nodes() -> None:
+    plan = lane_plan()
+    plan.stats["nodes_expanded"] = 1
+    text = summary(plan)
+    assert "makespan 24.083 s" in text and "no makespan" not in text
+    assert "1 node expanded" in text
+    plan.stats["nodes_expanded"] = 4
+    assert "4 nodes expanded" in summary(plan)
+
+
+@pytest.mark.parametrize("remaining, words", [(1, "1 pair of robots exceeds"), (3, "3 pairs of robots exceed")])
+def test_summary_independent_not_coordinated(remaining: int, words: str) -> None:
+    plan = Plan("lane", "independent", "solved", lane_plan().trajectories,
+                stats={"conflicts_remaining": remaining}, settings={"p_eps": 0.01})
+    text = summary(plan)
+    assert "warning: the plan is not coordinated" in text
+    assert f"{words} p_eps = 0.01" in text
+    assert "pair(s)" not in text
+    assert "not coordinated" not in summary(Plan("lane", "independent", "solved", lane_plan().trajectories,
+                                                 stats={"conflicts_remaining": 0}))
 
 
 # ---------------------------------------------------------------- plot (no planner needed)
@@ -152,6 +283,70 @@ def test_plot_writes_png(tmp_path: Path, lane_file: Path) -> None:
 
 
 # ---------------------------------------------------------------- scenario grid
+
+
+def test_scenario_grid_help() -> None:
+    result = invoke("scenario", "grid", "--help")
+    assert result.exit_code == 0, result.output
+    text = flat(result.output)
+    for default in ("[default: 0.0]", "[default: 0.01]", "[default: geometric]", "[default: safe]",
+                    "lane k at 70 k / (n + 1) m"):
+        assert default in text, default
+    assert "paper's set-up" in text
+    assert "The paper's experiments used --zones paper" in text
+    assert "examples/fig1.yaml is --n 4 --sigma 0.1 --zones paper" in text
+
+
+@pytest.mark.skipif(not have("scenarios"), reason="scenarios.py not written yet")
+def test_scenario_grid_defaults_match_library() -> None:
+    import inspect
+
+    from pvtplan import cli
+    from pvtplan.scenarios import grid
+
+    params = inspect.signature(grid).parameters
+    assert params["sigma"].default == cli.GRID_SIGMA
+    assert params["p_eps"].default == cli.GRID_P_EPS
+    assert params["zones"].default == cli.GRID_ZONES.value
+    assert params["cover"].default == cli.GRID_COVER.value
+    assert params["side"].default == cli.GRID_SIDE
+    assert params["spacing"].default is None
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--n", "4", "--sigma", "-1"], "--sigma must be >= 0, got -1"),
+        (["--n", "4", "--sigma", "nan"], "--sigma must be >= 0, got nan"),
+        (["--n", "4", "--p-eps", "0"], "--p-eps must be in (0, 1), got 0"),
+        (["--n", "4", "--p-eps", "1"], "--p-eps must be in (0, 1), got 1"),
+        (["--n", "4", "--p-eps", "-0.5"], "--p-eps must be in (0, 1), got -0.5"),
+        (["--n", "0"], "--n must be >= 1, got 0"),
+        (["--n", "4", "--spacing", "0"], "--spacing must be > 0 m, got 0"),
+        (["--n", "4", "--spacing", "30"],
+         "--spacing 30 puts the lanes at [-10.000, 80.000] m, outside the 70 m square; with --n 4 it must be < 23.333 m"),
+        (["--n", "2", "--spacing", "70"], "--spacing 70 puts the lanes at [0.000, 70.000] m"),
+    ],
+    ids=["sigma", "sigma-nan", "p-eps-0", "p-eps-1", "p-eps-neg", "n0", "spacing-0", "spacing-wide", "spacing-edge"],
+)
+def test_scenario_grid_bad_options_exit_2(tmp_path: Path, args: list[str], expected: str) -> None:
+    out = tmp_path / "grid.yaml"
+    result = invoke("scenario", "grid", *args, "-o", out)
+    assert_one_line_error(result, expected)
+    assert "robot 'h1'" not in result.stderr
+    assert not out.exists()
+
+
+@pytest.mark.skipif(not have("scenarios"), reason="scenarios.py not written yet")
+def test_scenario_grid_spacing_inside(tmp_path: Path) -> None:
+    out = tmp_path / "grid.yaml"
+    result = invoke("scenario", "grid", "--n", "4", "--spacing", "23", "-o", out)
+    assert result.exit_code == 0, result.output + result.stderr
+    sc = load_scenario(out)
+    ys = sorted(r.path[0][1] for r in sc.robots if r.id.startswith("h"))
+    assert ys == pytest.approx([0.5, 23.5, 46.5, 69.5])
+    one = invoke("scenario", "grid", "--n", "1", "--spacing", "500", "-o", tmp_path / "one.yaml")
+    assert one.exit_code == 0 and "(2 robots)" in flat(one.output)
 
 
 @pytest.mark.skipif(not have("scenarios"), reason="scenarios.py not written yet")
@@ -207,6 +402,27 @@ def test_plan_infeasible_exit_1(tmp_path: Path) -> None:
     result = invoke("plan", path, "-o", out)
     assert result.exit_code == 1, result.output + result.stderr
     assert load_plan(out).status == "infeasible"
+    text = flat(result.output)
+    assert "no makespan (infeasible: " in text and "makespan - s" not in text
+
+
+CROSS = (
+    "version: 1\nname: cross\ndefaults: {sigma: 0.1}\nrobots:\n"
+    "  - {id: a, path: [[0, 0], [40, 0]]}\n  - {id: b, path: [[20, -20], [20, 20]]}\n"
+)
+
+
+@needs_planner
+def test_plan_independent_warns_not_coordinated(tmp_path: Path) -> None:
+    path = tmp_path / "cross.yaml"
+    path.write_text(CROSS)  # both reach the crossing at the same time when alone
+    out = tmp_path / "p.json"
+    result = invoke("plan", path, "--method", "independent", "-o", out)
+    assert result.exit_code == 0, result.output + result.stderr  # independent is documented not to resolve
+    assert load_plan(out).stats["conflicts_remaining"] == 1
+    assert "warning: the plan is not coordinated: 1 pair of robots exceeds p_eps = 0.01" in flat(result.output)
+    coordinated = invoke("plan", path, "-o", tmp_path / "q.json")
+    assert coordinated.exit_code == 0 and "not coordinated" not in coordinated.output
 
 
 @needs_planner
@@ -221,17 +437,14 @@ def test_verify(tmp_path: Path, lane_file: Path) -> None:
     out.write_text(json.dumps(data))
     bad = invoke("verify", lane_file, out)
     assert bad.exit_code == 1, bad.output + bad.stderr
-    assert "violation" in bad.output
+    assert "violation" in bad.output and "violation(s)" not in bad.output
 
 
 @needs_planner
 @pytest.mark.skipif(not have("simulate"), reason="simulate.py not written yet")
 def test_simulate(tmp_path: Path) -> None:
     path = tmp_path / "cross.yaml"
-    path.write_text(
-        "version: 1\nname: cross\ndefaults: {sigma: 0.1}\nrobots:\n"
-        "  - {id: a, path: [[0, 0], [40, 0]]}\n  - {id: b, path: [[20, -20], [20, 20]]}\n"
-    )
+    path.write_text(CROSS)
     out = tmp_path / "p.json"
     assert invoke("plan", path, "-o", out).exit_code == 0
     result = invoke("simulate", path, out, "--samples", "400", "--seed", "3", "--chunk", "200")
@@ -250,7 +463,7 @@ def test_demo_calls_run_demo(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) ->
         out = Path(kwargs["out_dir"])
         return demo.DemoResult(out, out / "index.html", rows=[
             {"scenario": "fig1", "method": "pcbs", "status": "solved", "makespan_s": 25.788, "compute_s": 0.2,
-             "verify": "ok", "mc_worst_freq": 0.00125},
+             "verify": "ok", "analytic_worst": 0.00987, "mc_worst_freq": 0.0125},
         ])
 
     monkeypatch.setattr(demo, "run_demo", fake_run_demo)
@@ -259,7 +472,16 @@ def test_demo_calls_run_demo(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) ->
     assert result.exit_code == 0, result.output + result.stderr
     assert [c["out_dir"] for c in calls] == ["pvtplan-demo"]
     assert "fig1: planning 8 robots with pcbs" in result.output
-    assert "25.788" in result.output and "0.00125" in result.output
+    assert "25.788" in result.output and "0.00987" in result.output and "0.0125" in result.output
+    text = flat(result.output)
+    assert "MC worst p" not in text and "…" not in result.output  # the table fits 80 columns
+    row = next(line for line in result.output.splitlines() if "25.788" in line)
+    assert row.index("0.00987") < row.index("0.0125")  # analytic first, then MC
+    lines = result.output.splitlines()
+    top = next(i for i, line in enumerate(lines) if "analytic" in line)
+    assert lines[top].split()[-3:] == ["analytic", "MC", "max"], lines[top]  # header: two lines a column
+    assert lines[top + 1].split()[-3:] == ["worst", "p", "freq"], lines[top + 1]
+    assert "biased upwards" in text
     assert "report: pvtplan-demo/index.html" in result.output
 
 
@@ -282,7 +504,8 @@ def test_animate_writes_gif(tmp_path: Path, lane_file: Path) -> None:
     result = invoke("animate", lane_file, plan, "--fps", "2", "--max-frames", "7")
     assert result.exit_code == 0, result.output + result.stderr
     target = tmp_path / "p.gif"
-    assert "wrote" in result.output and "7 frames" in result.output
+    assert "wrote" in result.output
+    assert "(7 frames, plays 3.5 s at 2 fps; rendered in " in flat(result.output)
     from PIL import Image
 
     with Image.open(target) as im:
@@ -300,12 +523,38 @@ def test_animate_mp4_without_ffmpeg_exit_2(tmp_path: Path, lane_file: Path, monk
     assert_one_line_error(invoke("animate", lane_file, plan, "-o", tmp_path / "a.avi"), ".gif or .mp4")
 
 
-def test_animate_unsolved_plan_exit_1(tmp_path: Path, lane_file: Path) -> None:
+@pytest.mark.parametrize("status", ["infeasible", "limit"])
+@pytest.mark.parametrize("command, verb", [("simulate", "simulate"), ("animate", "animate")])
+def test_run_plan_without_trajectories_exit_1(tmp_path: Path, lane_file: Path, command: str, verb: str,
+                                              status: str) -> None:
     plan = tmp_path / "p.json"
-    save_plan(Plan("lane", "pcbs", "infeasible", reason="test"), plan)
-    result = invoke("animate", lane_file, plan)
-    assert result.exit_code == 1
-    assert "no trajectories to animate" in result.stderr
+    save_plan(Plan("lane", "pcbs", status, reason="test"), plan)
+    result = invoke(command, lane_file, plan)
+    assert_one_line_error(result, f"nothing to {verb}: plan status is {status} (test)", code=1)
+    assert result.stderr.strip() == f"pvtplan: error: nothing to {verb}: plan status is {status} (test)"
+    assert not (tmp_path / "p.gif").exists()
+
+
+@pytest.mark.parametrize("status", ["infeasible", "limit"])
+def test_plot_plan_without_trajectories_draws_and_exit_1(tmp_path: Path, lane_file: Path, status: str) -> None:
+    plan = tmp_path / "p.json"
+    save_plan(Plan("lane", "pcbs", status, reason="test"), plan)
+    result = invoke("plot", lane_file, plan, "-o", tmp_path / "f.png")
+    assert result.exit_code == 1, result.output + result.stderr
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    text = flat(result.output)
+    assert "the plan has no trajectories" in text and f"plan status is {status} (test)" in text
+
+
+@pytest.mark.parametrize("status", ["infeasible", "limit"])
+def test_verify_plan_without_trajectories_exit_1(tmp_path: Path, lane_file: Path, status: str) -> None:
+    plan = tmp_path / "p.json"
+    save_plan(Plan("lane", "pcbs", status, reason="test"), plan)
+    result = invoke("verify", lane_file, plan)
+    assert result.exit_code == 1, result.output + result.stderr
+    text = flat(result.output)
+    assert f"plan status is {status} (test)" in text and "no trajectories to check" in text
+    assert "ok" not in text.split()
 
 
 # ---------------------------------------------------------------- bench

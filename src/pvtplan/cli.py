@@ -64,6 +64,24 @@ class ZonesChoice(str, Enum):
     paper = "paper"
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        typer.echo(f"pvtplan {__version__}")
+        raise typer.Exit(EXIT_OK)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_print_version, is_eager=True, help="Print the version and exit."),
+    ] = False,
+) -> None:
+    """Time-optimal, risk-bounded motion planning for robot fleets on fixed paths."""
+
+
 class Unavailable(Exception):
     """A part of pvtplan this command needs is not installed or not written yet."""
 
@@ -135,10 +153,59 @@ def _fmt(x: float | None, digits: int = 3) -> str:
     return "-" if x is None else f"{x:.{digits}f}"
 
 
+def _g(x: float) -> str:
+    """A number as the user typed it: -1 not -1.0, 0.05 not 0.050."""
+    return f"{x:g}"
+
+
+def _range(lo: float, hi: float, digits: int = 3) -> str:
+    """A closed range, ``[a, b]`` with 3 decimals."""
+    return f"[{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def _interval(iv: tuple[float, float] | None, digits: int = 3) -> str:
+    """A speed interval: a scalar one (v, v) as ``v``, else ``[a, b]``; None (free) as ``free``."""
+    if iv is None:
+        return "free"
+    lo, hi = iv
+    return _fmt(lo, digits) if lo == hi else _range(lo, hi, digits)
+
+
+def _plural(count: int, noun: str, plural: str | None = None) -> str:
+    """``1 region``, ``2 regions``; ``plural`` for irregular nouns."""
+    return f"{count} {noun if count == 1 else (plural or noun + 's')}"
+
+
+def _no_trajectories(plan: Plan) -> str:
+    """Why a plan has nothing to execute: its status and, when recorded, the reason."""
+    why = f" ({plan.reason})" if plan.reason else ""
+    return f"plan status is {plan.status}{why}"
+
+
+def _check_plan(scenario: Scenario, plan: Plan, source: Path) -> None:
+    """The shallow check every command that reads a plan does first (exit 2 on a mismatch).
+
+    When the plan was made for a scenario of another name, the message says
+    so; a renamed scenario whose robots still match passes, with a note.
+    """
+    other = plan.scenario != scenario.name
+    try:
+        check_plan_against(scenario, plan, source=str(source))
+    except InvalidPlan as exc:
+        if other:
+            raise InvalidPlan(f"{exc}; the plan was made for scenario {plan.scenario!r}, "
+                              f"the scenario file is {scenario.name!r}") from None
+        raise
+    if other:
+        typer.echo(f"pvtplan: note: {source} was made for scenario {plan.scenario!r}, "
+                   f"checking it against {scenario.name!r}", err=True)
+
+
 def _plan_table(scenario: Scenario, plan: Plan) -> Table:
     table = Table(title=escape(f"{plan.scenario} — {plan.method}"), title_justify="left")
     table.add_column("robot")
     table.add_column("start (s)", justify="right")
+    table.add_column("start speed (m/s)", justify="right")
     table.add_column("arrival (s)", justify="right")
     table.add_column("path length (m)", justify="right")
     for robot in scenario.robots:
@@ -146,6 +213,7 @@ def _plan_table(scenario: Scenario, plan: Plan) -> Table:
         table.add_row(
             escape(robot.id),
             _fmt(robot.t_start),
+            _interval(robot.v_start),
             _fmt(tr.arrival_time if tr is not None else None),
             _fmt(robot.path_length),
         )
@@ -154,17 +222,29 @@ def _plan_table(scenario: Scenario, plan: Plan) -> Table:
 
 def _plan_summary(plan: Plan) -> str:
     status = {"solved": "[green]solved[/]", "infeasible": "[red]infeasible[/]", "limit": "[yellow]limit[/]"}
-    line = (
-        f"status {status.get(plan.status, plan.status)}   makespan {_fmt(plan.makespan)} s   "
-        f"sum of arrivals {_fmt(plan.sum_of_arrival_times)} s   compute {plan.compute_time_s:.3f} s"
-    )
-    if plan.reason:
-        line += f"\nreason: {escape(plan.reason)}"
+    shown = status.get(plan.status, escape(plan.status))
+    nodes = plan.stats.get("nodes_expanded")
+    search = f"   {_plural(nodes, 'node')} expanded" if isinstance(nodes, int) and plan.method == "pcbs" else ""
+    compute = f"compute {plan.compute_time_s:.3f} s{search}"
+    if plan.makespan is None:
+        why = f": {escape(plan.reason)}" if plan.reason else ""
+        line = f"status {shown}   {compute}\nno makespan ({escape(plan.status)}{why})"
+    else:
+        line = (f"status {shown}   makespan {_fmt(plan.makespan)} s   "
+                f"sum of arrivals {_fmt(plan.sum_of_arrival_times)} s   {compute}")
+        if plan.reason:
+            line += f"\nreason: {escape(plan.reason)}"
     remaining = plan.stats.get("conflicts_remaining")
-    if isinstance(remaining, int) and remaining > 0:
-        line += f"\n[yellow]{remaining} pair(s) remain above p_eps[/]"
+    if isinstance(remaining, int) and not isinstance(remaining, bool) and remaining > 0:
+        p_eps = plan.settings.get("p_eps")
+        bound = f"p_eps = {_g(float(p_eps))}" if isinstance(p_eps, (int, float)) else "p_eps"
+        pairs, one = _plural(remaining, "pair"), remaining == 1
         if plan.method == "independent":
-            line += " (method independent does not resolve robot-robot conflicts)"
+            line += (f"\n[yellow]warning: the plan is not coordinated: {pairs} of robots "
+                     f"{'exceeds' if one else 'exceed'} {bound}[/] "
+                     "(method independent does not resolve robot-robot conflicts; use --method pcbs or prior)")
+        else:
+            line += f"\n[yellow]warning: {pairs} of robots {'remains' if one else 'remain'} above {bound}[/]"
     return line
 
 
@@ -259,10 +339,17 @@ def plan_cmd(
 def verify_cmd(scenario: ScenarioArg, plan: PlanArg) -> None:
     """Check PLAN against SCENARIO (limits, boundary conditions, obstacles, risk).
 
-    Prints every violation; exits 1 if there is any.
+    Prints every violation; exits 1 if there is any, or when the plan is
+    infeasible or hit a limit (it has no trajectories to check). A plan of
+    another scenario is bad input (exit 2).
     """
     sc = load_scenario(scenario)
     pl = load_plan(plan)
+    _check_plan(sc, pl, plan)
+    if not pl.trajectories:
+        _out().print(f"[red]not verified[/]: {escape(str(plan))}: {escape(_no_trajectories(pl))}; "
+                     "no trajectories to check", soft_wrap=True)
+        raise typer.Exit(EXIT_FAILED)
     verify_plan = _need("verify", "verify_plan")
     report = _call_library(verify_plan, sc, pl)
     violations = list(getattr(report, "violations", []))
@@ -274,7 +361,7 @@ def verify_cmd(scenario: ScenarioArg, plan: PlanArg) -> None:
     if ok and not violations:
         out.print(f"[green]ok[/]: {escape(str(plan))} satisfies {escape(str(scenario))}")
     else:
-        out.print(f"{len(violations)} violation(s)")
+        out.print(_plural(len(violations), "violation"))
         raise typer.Exit(EXIT_FAILED)
 
 
@@ -294,12 +381,16 @@ def plot_cmd(
         Path | None, typer.Option(help="Also write a speed-over-time figure to this PNG.", show_default=False)
     ] = None,
 ) -> None:
-    """Draw each robot's path-time plane: obstacles, their covers, the trajectory."""
+    """Draw each robot's path-time plane: obstacles, their covers, the trajectory.
+
+    A plan without trajectories (infeasible or limit) is still drawn, obstacles
+    and covers only, with a note; the exit code is then 1.
+    """
     from . import plot
 
     sc = load_scenario(scenario)
     pl = load_plan(plan)
-    check_plan_against(sc, pl, source=str(plan))
+    _check_plan(sc, pl, plan)
     if robot is not None and robot not in sc.ids:
         raise InvalidInput(f"--robot {robot!r} is not in the scenario (robots: {', '.join(sc.ids)})")
     target = output if output is not None else plan.with_name(plan.name.removesuffix(".json") + ".png")
@@ -312,6 +403,10 @@ def plot_cmd(
     if speed is not None:
         _call_library(plot.plot_profile, sc, pl, speed, robot=robot)
         out.print(f"wrote {escape(str(speed))}")
+    if not pl.trajectories:
+        out.print(f"[yellow]note[/]: the plan has no trajectories, drew obstacles and covers only: "
+                  f"{escape(_no_trajectories(pl))}", soft_wrap=True)
+        raise typer.Exit(EXIT_FAILED)
 
 
 def _field(row: Any, *names: str) -> Any:
@@ -369,13 +464,16 @@ def simulate_cmd(
 ) -> None:
     """Execute PLAN many times under the scenario's noise and report conflict frequencies.
 
-    Exits 1 when the simulation finds a pair above its bound.
+    Exits 1 when the simulation finds a pair above its bound, or when the plan
+    is infeasible or hit a limit (nothing to simulate).
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     sc = load_scenario(scenario)
     pl = load_plan(plan)
-    check_plan_against(sc, pl, source=str(plan))
+    _check_plan(sc, pl, plan)
+    if not pl.trajectories:
+        raise _fail(f"nothing to simulate: {_no_trajectories(pl)}", EXIT_FAILED)
     simulate = _need("simulate", "simulate")
     kwargs: dict[str, Any] = {"samples": samples, "seed": seed}
     params = inspect.signature(simulate).parameters
@@ -409,27 +507,70 @@ def simulate_cmd(
     out.print("[green]ok[/]: within the bound")
 
 
+# scenarios.grid's defaults, shown in --help (tests check they still match).
+GRID_SIDE = 70.0
+GRID_SIGMA = 0.0
+GRID_P_EPS = 0.01
+GRID_ZONES = ZonesChoice.geometric
+GRID_COVER = CoverChoice.safe
+
+
+def _check_grid_options(n: int, sigma: float, p_eps: float, spacing: float | None) -> None:
+    """Reject bad `scenario grid` options naming the flag, before the library sees them."""
+    if n < 1:
+        raise InvalidInput(f"--n must be >= 1, got {n}")
+    if not (math.isfinite(sigma) and sigma >= 0):
+        raise InvalidInput(f"--sigma must be >= 0, got {_g(sigma)}")
+    if not (math.isfinite(p_eps) and 0 < p_eps < 1):
+        raise InvalidInput(f"--p-eps must be in (0, 1), got {_g(p_eps)}")
+    if spacing is None:
+        return
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise InvalidInput(f"--spacing must be > 0 m, got {_g(spacing)}")
+    lane_positions = _need("scenarios", "lane_positions")
+    lanes: list[float] = _call_library(lane_positions, n, GRID_SIDE, spacing)
+    if min(lanes) <= 0 or max(lanes) >= GRID_SIDE:
+        widest = GRID_SIDE / (n - 1)  # n >= 2 here: one lane always sits at the centre
+        raise InvalidInput(
+            f"--spacing {_g(spacing)} puts the lanes at {_range(min(lanes), max(lanes))} m, outside the "
+            f"{_g(GRID_SIDE)} m square; with --n {n} it must be < {widest:.3f} m"
+        )
+
+
 @scenario_app.command("grid")
 @_handle_errors
 def scenario_grid_cmd(
-    n: Annotated[int, typer.Option("--n", min=1, help="Lanes per direction (n x n grid, 2n robots).", show_default=False)],
+    n: Annotated[int, typer.Option("--n", help="Lanes per direction (n x n grid, 2n robots), >= 1.", show_default=False)],
     output: Annotated[Path, typer.Option("-o", "--output", help="Scenario file to write (.yaml or .json).", show_default=False)],
-    sigma: Annotated[float | None, typer.Option(help="Velocity noise, m/sqrt(s).", show_default=False)] = None,
-    p_eps: Annotated[float | None, typer.Option("--p-eps", help="Per-instant conflict bound.", show_default=False)] = None,
-    zones: Annotated[ZonesChoice | None, typer.Option(help="Conflict zone model.", show_default=False)] = None,
-    cover: Annotated[CoverChoice | None, typer.Option(help="Cover of probabilistic regions.", show_default=False)] = None,
-    spacing: Annotated[float | None, typer.Option(help="Distance between lanes, m.", show_default=False)] = None,
+    sigma: Annotated[float, typer.Option(help="Velocity noise of every robot, m/sqrt(s), >= 0.")] = GRID_SIGMA,
+    p_eps: Annotated[float, typer.Option("--p-eps", help="Per-instant conflict bound, in (0, 1).")] = GRID_P_EPS,
+    zones: Annotated[ZonesChoice, typer.Option(help="Conflict zone model (the paper's experiments: paper).")] = GRID_ZONES,
+    cover: Annotated[CoverChoice, typer.Option(help="Cover of probabilistic regions.")] = GRID_COVER,
+    spacing: Annotated[
+        float | None,
+        typer.Option(help="Distance between neighbouring lanes, m, lanes centred in the 70 m square.",
+                     show_default="the paper's: lane k at 70 k / (n + 1) m"),
+    ] = None,
 ) -> None:
-    """Write the paper's grid scenario (perpendicular lanes crossing) to a file."""
+    """Write the paper's grid scenario (Section 5.1) to a file.
+
+    The paper's set-up: n horizontal lanes (robots h1..hn, left to right) and
+    n vertical ones (v1..vn, top to bottom) crossing in a 70 m square; the
+    k-th robot of each family starts at k/n * 3 m/s; footprint 2 m x 1 m,
+    v in [0, 3] m/s, a in [-3, 2] m/s^2.
+
+    The paper's experiments used --zones paper (the default here is
+    geometric, the scenario files' default); examples/fig1.yaml is
+    --n 4 --sigma 0.1 --zones paper.
+    """
+    _check_grid_options(n, sigma, p_eps, spacing)
     grid = _need("scenarios", "grid")
-    kwargs: dict[str, Any] = {}
-    for key, value in (("sigma", sigma), ("p_eps", p_eps), ("spacing", spacing),
-                       ("zones", zones.value if zones else None), ("cover", cover.value if cover else None)):
-        if value is not None:
-            kwargs[key] = value
+    kwargs: dict[str, Any] = {"sigma": sigma, "p_eps": p_eps, "zones": zones.value, "cover": cover.value}
+    if spacing is not None:
+        kwargs["spacing"] = spacing
     sc: Scenario = _call_library(grid, n, **kwargs)
     save_scenario(sc, output)
-    _out().print(f"wrote {escape(str(output))} ({len(sc.robots)} robots)")
+    _out().print(f"wrote {escape(str(output))} ({_plural(len(sc.robots), 'robot')})")
 
 
 # --------------------------------------------------------------------------
@@ -460,15 +601,21 @@ def demo_cmd(
     rows = list(getattr(result, "rows", []) or [])
     if rows:
         out.print(_rows_table("pvtplan demo", rows))
+        if any("mc_worst_freq" in row for row in rows):
+            out.print("[dim]analytic worst p: the largest per-instant conflict probability of any pair, from "
+                      "the plan; MC max freq: the largest simulated frequency over all instants, a maximum "
+                      "of many noisy estimates and so biased upwards (the report explains)[/]")
     report = getattr(result, "report", None)
     if report is not None:
         out.print(f"report: {escape(str(report))}")
 
 
 _DEMO_COLUMNS = {
-    "scenario": "scenario", "method": "method", "status": "status", "makespan_s": "makespan (s)",
-    "compute_s": "compute (s)", "verify": "verify", "mc_worst_freq": "MC worst p",
+    "scenario": "scenario", "method": "method", "status": "status", "makespan_s": "makespan\n(s)",
+    "compute_s": "compute\n(s)", "verify": "verify", "analytic_worst": "analytic\nworst p",
+    "mc_worst_freq": "MC max\nfreq",
 }
+_PROBABILITY_COLUMNS = ("analytic_worst", "mc_worst_freq")
 
 
 def _rows_table(title: str, rows: Sequence[dict[str, Any]]) -> Table:
@@ -479,13 +626,28 @@ def _rows_table(title: str, rows: Sequence[dict[str, Any]]) -> Table:
     columns = [c for c in _DEMO_COLUMNS if c in present] or present
     from rich import box
 
-    table = Table(title=escape(title), title_justify="left", box=box.SIMPLE_HEAD)
+    table = Table(title=escape(title), title_justify="left", box=box.SIMPLE_HEAD, show_edge=False,
+                  padding=0)
     for col in columns:
-        text = col in ("scenario", "method", "status", "verify")
-        table.add_column(escape(_DEMO_COLUMNS.get(col, col)), justify="left" if text else "right", no_wrap=text)
+        label = _DEMO_COLUMNS.get(col, col)
+        if col in ("scenario", "method", "status"):
+            table.add_column(escape(label), no_wrap=True)
+        elif col == "verify":  # the free text wraps first, the numbers never do
+            table.add_column(escape(label), min_width=len(label))
+        else:
+            table.add_column(escape(label), justify="right", no_wrap=True,
+                             min_width=max(len(part) for part in label.split("\n")))
     for row in rows:
-        table.add_row(*(escape(_cell(row.get(c))) for c in columns))
+        table.add_row(*(escape(_probability(row.get(c)) if c in _PROBABILITY_COLUMNS else _cell(row.get(c)))
+                        for c in columns))
     return table
+
+
+def _probability(x: Any) -> str:
+    """A probability to 3 significant digits (0.0125, not 0.013)."""
+    if x is None or x == "":
+        return "-"
+    return _num(x, ".3g")
 
 
 def _cell(x: Any) -> str:
@@ -518,6 +680,7 @@ def animate_cmd(
 
     Robots move along their paths with their +-2 sigma noise bands; a
     conflict zone turns red while both of its robots are inside it.
+    Exits 1 when the plan is infeasible or hit a limit (nothing to animate).
     """
     import time
 
@@ -525,13 +688,15 @@ def animate_cmd(
 
     sc = load_scenario(scenario)
     pl = load_plan(plan)
-    check_plan_against(sc, pl, source=str(plan))
+    _check_plan(sc, pl, plan)
     if not pl.trajectories:
-        raise _fail(f"{plan}: the plan is {pl.status} and has no trajectories to animate", EXIT_FAILED)
+        raise _fail(f"nothing to animate: {_no_trajectories(pl)}", EXIT_FAILED)
     target = output if output is not None else plan.with_name(plan.name.removesuffix(".json") + ".gif")
     began = time.perf_counter()
     frames = _call_library(plot.animate_plan, sc, pl, target, fps=fps, duration=duration, max_frames=max_frames)
-    _out().print(f"wrote {escape(str(target))} ({frames} frames, {time.perf_counter() - began:.1f} s)")
+    rendered = time.perf_counter() - began
+    _out().print(f"wrote {escape(str(target))} ({_plural(frames, 'frame')}, plays {frames / fps:.1f} s "
+                 f"at {_g(fps)} fps; rendered in {rendered:.1f} s)", soft_wrap=True)
 
 
 # --------------------------------------------------------------------------
@@ -667,9 +832,10 @@ def _bench(
     out.print(_bench_table(swept, rows))
     statuses = [str(r.get("status")) for r in rows]
     counts = ", ".join(f"{statuses.count(s)} {s}" for s in ("solved", "infeasible", "limit") if s in statuses)
-    where = f"{workers} local process(es)" if chosen_executor == "process" else f"dask at {scheduler}"
+    where = (_plural(workers, "local process", "local processes") if chosen_executor == "process"
+             else f"dask at {scheduler}")
     unsolved = drawn.infeasible + drawn.limit
-    out.print(f"{len(rows)} instances ({counts}) in {time.perf_counter() - began:.1f} s on {escape(where)}"
+    out.print(f"{_plural(len(rows), 'instance')} ({counts}) in {time.perf_counter() - began:.1f} s on {escape(where)}"
               + (f"; the {unsolved} without a solution are marked in the figure" if unsolved else ""),
               soft_wrap=True)
     out.print(f"wrote {escape(str(csv_path))}", soft_wrap=True)
@@ -757,8 +923,8 @@ def bench_threshold_cmd(
 
 
 def main() -> None:
-    """Console entry point (``pvtplan``)."""
-    app()
+    """Console entry point (``pvtplan``, and ``python -m pvtplan``)."""
+    app(prog_name="pvtplan")
 
 
 if __name__ == "__main__":
