@@ -40,6 +40,10 @@ def check_order(order: Sequence[str], ids: Sequence[str]) -> tuple[str, ...]:
     return order
 
 
+def _regions(n: int) -> str:
+    return "the 1 region" if n == 1 else f"the {n} regions"
+
+
 @dataclass
 class PrioritizedResult:
     status: str
@@ -70,8 +74,8 @@ def prioritized(domain: Domain, order: Sequence[str], deadline: float | None = N
             return PrioritizedResult(
                 "infeasible",
                 {},
-                f"robot {rid!r} (priority {k + 1} of {len(order)}) has no motion that avoids the "
-                f"{len(constraints)} regions of the robots before it: {exc.reason} "
+                f"robot {rid!r} (priority {k + 1} of {len(order)}) has no motion that avoids "
+                f"{_regions(len(constraints))} of the robots before it: {exc.reason} "
                 "(this order fails; another order or pcbs may still succeed)",
                 {"robots_planned": k, "failed_robot": rid},
             )
