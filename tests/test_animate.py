@@ -12,9 +12,10 @@ import pytest
 from PIL import Image, ImageSequence
 
 from pvtplan.errors import InvalidInput
+from pvtplan.geometry import points_at
 from pvtplan.io import scenario_from_dict
 from pvtplan.model import Plan, Segment, Trajectory
-from pvtplan.plot import animate_plan
+from pvtplan.plot import _label_positions, _mover, animate_plan
 from pvtplan.scenarios import grid
 
 # r1 drives along y = 0, r2 along x = 35; both reach the crossing (35, 0) at the same time
@@ -52,6 +53,12 @@ def red_pixels(frame: np.ndarray) -> int:
     return int(np.sum((r > 180) & (g < 60) & (b < 60)))
 
 
+def red_zones(frames: list[np.ndarray]) -> list[int]:
+    """Red pixels per frame beyond those every frame has (the legend's red swatch)."""
+    counts = [red_pixels(f) for f in frames]
+    return [c - min(counts) for c in counts]
+
+
 def test_gif_frame_count_and_frames(tmp_path: Path) -> None:
     target = tmp_path / "cross.gif"
     fps = 2
@@ -59,7 +66,7 @@ def test_gif_frame_count_and_frames(tmp_path: Path) -> None:
     assert count == math.ceil(MAKESPAN * fps) + 1 == 50
     frames = frames_of(target)
     assert len(frames) == count
-    assert frames[0].shape == (480, 480, 3)  # 6 in at 80 dpi
+    assert frames[0].shape == (630, 630, 3)  # 7 in at 90 dpi
     with Image.open(target) as im:
         assert im.info["duration"] == 1000 / fps and im.info["loop"] == 0
     for k in (0, count // 2, count - 1):
@@ -72,14 +79,20 @@ def test_conflict_zone_turns_red_while_both_robots_are_in(tmp_path: Path) -> Non
     target = tmp_path / "cross.gif"
     fps = 2
     animate_plan(SCENARIO, CLASH, target, fps=fps)
-    frames = frames_of(target)
-    clash = frames[round(AT_CROSSING * fps)]
-    assert red_pixels(clash) > 50, "both robots in the zone: it is drawn red"
-    assert red_pixels(frames[0]) == 0 and red_pixels(frames[-1]) == 0
+    red = red_zones(frames_of(target))
+    # the zone is p in [33.5, 36.5] on both paths (footprint 2 m x 1 m): both are in for t in [11.92, 12.92]
+    both_in = [k for k in range(len(red)) if 11.92 <= k / fps <= 12.92]
+    assert both_in == [24, 25]
+    assert min(red[k] for k in both_in) > 0 and max(red[k] for k in both_in) > 50, \
+        "both robots in the zone: it is drawn red (partly under the robots)"
+    assert all(red[k] == 0 for k in range(len(red)) if k not in both_in)
+    assert red[0] == 0 and red[-1] == 0
 
     apart = Plan("cross", "pcbs", "solved", {"r1": lane(), "r2": lane(t0=5.0)})
     animate_plan(SCENARIO, apart, target, fps=fps)
-    assert max(red_pixels(f) for f in frames_of(target)) == 0, "never both in: never red"
+    frames = frames_of(target)
+    assert max(red_zones(frames)) == 0, "never both in: never red"
+    assert 0 < red_pixels(frames[0]) < 400, "the legend explains red (a small swatch)"
 
 
 def test_frame_cap_and_duration(tmp_path: Path) -> None:
@@ -136,3 +149,69 @@ def test_eight_robots_render_fast(tmp_path: Path) -> None:
     seconds = time.perf_counter() - began
     assert count == math.ceil((MAKESPAN + 3.5) * 10) + 1
     assert seconds < 20, f"{count} frames took {seconds:.1f} s"
+
+
+def test_after_arrival_robots_move_on_as_planned() -> None:
+    """Past its goal a robot keeps its arrival speed along the extended last
+    segment; with arrival speed 0 it stays at its goal."""
+    robot = SCENARIO.robot("r1")
+    traj = lane()  # arrives at MAKESPAN with 3 m/s
+    times = np.array([0.0, AT_CROSSING, MAKESPAN, MAKESPAN + 2.0, MAKESPAN + 5.0])
+    m = _mover(robot, traj, times)
+    assert np.allclose(m.model_p, traj.position(times))
+    assert np.allclose(m.centre[-2:], [[76.0, 0.0], [85.0, 0.0]]), "goal (70, 0), then 3 m/s on along +x"
+    assert list(m.parked) == [False, False, True, True, True], "faded from its arrival on"
+    assert np.allclose(m.corners[-1].mean(axis=0), m.centre[-1])
+
+    stop = Trajectory((Segment(0.0, 0.0, 0.0, 2.0, 3.0), Segment(3.0, 9.0, 6.0, -3.0, 2.0)))  # ends at 15 m, 0 m/s
+    short = scenario_from_dict({"version": 1, "name": "stop",
+                                "robots": [{"id": "s", "path": [[0, 0], [10, 0], [10, 5]]}]}).robot("s")
+    m = _mover(short, stop, np.array([5.0, 9.0, 30.0]))
+    assert np.allclose(m.centre, [[10.0, 5.0]] * 3), "arrival speed 0: stays at the goal"
+
+
+def test_robots_sharing_a_goal_do_not_stack(tmp_path: Path) -> None:
+    """Two robots with one goal, arriving 4 s apart at 3 m/s: the first has
+    moved on 12 m when the second arrives (it used to wait on the goal)."""
+    shared = scenario_from_dict({"version": 1, "name": "shared", "robots": [
+        {"id": "a", "path": [[0, 0], [70, 0]]}, {"id": "b", "path": [[70, -70], [70, 0]]}]})
+    plan = Plan("shared", "pcbs", "solved", {"a": lane(), "b": lane(t0=4.0)})
+    times = np.array([MAKESPAN + 4.0])
+    a, b = (_mover(shared.robot(r), plan.trajectories[r], times) for r in ("a", "b"))
+    assert np.allclose(a.centre, [[82.0, 0.0]]) and np.allclose(b.centre, [[70.0, 0.0]])
+    assert animate_plan(shared, plan, tmp_path / "shared.gif", fps=2) == math.ceil((MAKESPAN + 4.0) * 2) + 1
+
+
+def test_labels_of_robots_at_one_point_do_not_overlap() -> None:
+    anchors = np.array([[[0.0, 0.0], [0.0, 0.0], [0.2, 0.1], [9.0, 0.0]]])  # one frame, three robots together
+    placed = _label_positions(anchors, [1.0, 1.0, 1.0, 1.0], 0.5)[0]
+    for i in range(4):
+        for j in range(i):
+            apart_x = abs(placed[i, 0] - placed[j, 0]) >= 1.0
+            apart_y = abs(placed[i, 1] - placed[j, 1]) >= 0.5 - 1e-12
+            assert apart_x or apart_y, (i, j, placed)
+    assert np.allclose(placed[0], [0.0, 0.0]) and np.allclose(placed[3], [9.0, 0.0]), "lone labels stay put"
+
+
+def test_known_obstacles_are_drawn_while_active(tmp_path: Path) -> None:
+    """The obstacle on r1's path at p in [20, 23] during t in [5, 12] is
+    hatched only then (a dotted outline otherwise)."""
+    with_ob = scenario_from_dict({"version": 1, "name": "cross", "defaults": {"sigma": 0.3},
+                                  "robots": [{"id": "r1", "path": [[0, 0], [70, 0]]},
+                                             {"id": "r2", "path": [[35, -35], [35, 35]]}],
+                                  "obstacles": [{"robot": "r1", "p": [20, 23], "t": [5, 12]}]})
+    apart = Plan("cross", "pcbs", "solved", {"r1": lane(t0=9.0), "r2": lane()})
+    fps = 2
+    animate_plan(with_ob, apart, tmp_path / "ob.gif", fps=fps)
+    animate_plan(SCENARIO, apart, tmp_path / "plain.gif", fps=fps)
+    ob, plain = frames_of(tmp_path / "ob.gif"), frames_of(tmp_path / "plain.gif")
+    assert len(ob) == len(plain)
+
+    def changed(k: int) -> int:
+        return int(np.sum(np.any(np.abs(ob[k].astype(int) - plain[k]) > 40, axis=-1)))
+
+    outline = changed(2 * fps)  # t = 2 s: only the outline (and the legend entry) differ
+    assert outline > 0
+    for t in (5.0, 8.0, 12.0):
+        assert changed(round(t * fps)) > outline + 100, f"t = {t}: the active obstacle is hatched"
+    assert abs(changed(round(13.0 * fps)) - outline) <= 20, "inactive again"

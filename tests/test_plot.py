@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -13,7 +15,7 @@ from PIL import Image
 from pvtplan.errors import InvalidInput
 from pvtplan.io import scenario_from_dict
 from pvtplan.model import Box, Plan, Segment, Trajectory
-from pvtplan.plot import obstacle_covers, plot_plan, plot_profile
+from pvtplan.plot import _source_palette, obstacle_covers, plot_plan, plot_profile
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -96,3 +98,33 @@ def test_importing_does_not_load_matplotlib() -> None:
     code = "import sys, pvtplan.plot, pvtplan.cli, pvtplan.io; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_boxes_with_infinite_times_are_drawn(tmp_path: Path) -> None:
+    """A region from -inf (another robot already in the zone at the start) or to
+    +inf (a robot that stays in the zone) is drawn up to the panel's edge,
+    without matplotlib's 'invalid value' warnings."""
+    regions = {"r2": [Box(-math.inf, 19.7, 25.0, 64.0, kind="robot", source="r1"),
+                      Box(30.0, math.inf, 10.0, 20.0, kind="robot", source="r1")],
+               "r1": [Box(-math.inf, math.inf, 60.0, 62.0, kind="robot", source="r2")]}
+    out = tmp_path / "inf.png"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        drawn = plot_plan(SCENARIO, PLAN, out, regions=regions)
+    png_size(out)
+    t0, t1 = drawn.t_range
+    assert t0 == 0.0 and math.isfinite(t1) and t1 >= 30.0, "finite ends only set the time axis"
+    assert drawn.boxes["r2"] == (Box(0.0, 19.7, 25.0, 64.0, kind="robot", source="r1"),
+                                 Box(30.0, t1, 10.0, 20.0, kind="robot", source="r1"))
+    assert Box(t0, t1, 60.0, 62.0, kind="robot", source="r2") in drawn.boxes["r1"]
+    assert drawn.boxes["r1"][-1] == Box(5.0, 12.0, 20.0, 23.0, source="r1"), "the known obstacle"
+    assert drawn.panels == 2
+
+
+def test_region_colours_are_never_the_obstacles_grey() -> None:
+    for n in (1, 8, 9, 10, 25):
+        colours = _source_palette(n)
+        assert len(colours) == n
+        greys = [c for c in colours if max(c[:3]) - min(c[:3]) < 0.05]
+        assert not greys, f"{n} sources: {greys}"
+    assert len(set(_source_palette(9))) == 9 and len(set(_source_palette(18))) == 18

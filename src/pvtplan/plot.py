@@ -23,12 +23,23 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["SweepFigure", "animate_plan", "induced_regions", "obstacle_covers", "plot_plan", "plot_profile",
-           "plot_sweep"]
+__all__ = ["PlanFigure", "SweepFigure", "animate_plan", "induced_regions", "obstacle_covers", "plot_plan",
+           "plot_profile", "plot_sweep"]
 
 _DPI = 110
 _PANEL_W, _PANEL_H = 4.6, 3.4
 _MAX_LEGEND_SOURCES = 8
+
+
+@dataclass(frozen=True)
+class PlanFigure:
+    """What :func:`plot_plan` drew: the panel count, the shared time range,
+    and per robot the boxes drawn (regions, obstacles, covers), each cut to
+    its panel."""
+
+    panels: int
+    t_range: tuple[float, float]
+    boxes: dict[str, tuple[Box, ...]]
 
 
 def obstacle_covers(scenario: Scenario) -> dict[str, list[Box]]:
@@ -107,19 +118,62 @@ def _box_key(b: Box) -> tuple[float, float, float, float]:
     return (round(b.t_lo, 9), round(b.t_hi, 9), round(b.p_lo, 9), round(b.p_hi, 9))
 
 
-def _rect(ax: Axes, b: Box, **style: Any) -> None:
+def _clipped(b: Box, t_range: tuple[float, float], p_range: tuple[float, float]) -> Box | None:
+    """``b`` cut to the panel's time and position range (infinite ends become
+    the panel's edges); None when nothing of it is left to draw."""
+    t_lo, t_hi = max(b.t_lo, t_range[0]), min(b.t_hi, t_range[1])
+    p_lo, p_hi = max(b.p_lo, p_range[0]), min(b.p_hi, p_range[1])
+    if not (t_lo < t_hi and p_lo < p_hi):
+        return None
+    return Box(t_lo, t_hi, p_lo, p_hi, kind=b.kind, source=b.source)
+
+
+def _rect(ax: Axes, b: Box, drawn: list[Box], **style: Any) -> None:
+    """Draw ``b`` cut to the axes' limits (so boxes reaching to -inf or +inf
+    show up to the panel's edge); what was drawn is appended to ``drawn``."""
     from matplotlib.patches import Rectangle
 
-    t_hi = b.t_hi if math.isfinite(b.t_hi) else ax.get_xlim()[1]
-    ax.add_patch(Rectangle((b.t_lo, b.p_lo), t_hi - b.t_lo, b.p_hi - b.p_lo, **style))
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    c = _clipped(b, (x0, x1), (y0, y1))
+    if c is None:
+        return
+    ax.add_patch(Rectangle((c.t_lo, c.p_lo), c.t_hi - c.t_lo, c.p_hi - c.p_lo, **style))
+    drawn.append(c)
 
 
 def _time_range(scenario: Scenario, plan: Plan, boxes: Sequence[Box]) -> tuple[float, float]:
+    """The time axis of every panel: from the first start past the last
+    arrival and the last finite box end; infinite box ends are ignored."""
     t0 = min([0.0] + [r.t_start for r in scenario.robots])
     ends = [tr.arrival_time for tr in plan.trajectories.values()]
-    ends += [b.t_hi for b in boxes if math.isfinite(b.t_hi)]
+    ends += [t for b in boxes for t in (b.t_lo, b.t_hi) if math.isfinite(t)]
     t1 = max(ends, default=1.0)
     return t0, t0 + 1.05 * max(t1 - t0, 1e-9)
+
+
+def _source_palette(n: int) -> list[Any]:
+    """``n`` colours for the sources of induced regions, never grey (grey is
+    for known obstacles): tab10 without its grey, or tab20 without its greys."""
+    from matplotlib import colormaps
+
+    if n <= 9:
+        tab10 = colormaps["tab10"]
+        return [tab10(k) for k in range(10) if k != 7][:max(n, 0)]
+    tab20 = colormaps["tab20"]
+    colours = [tab20(k) for k in range(20) if k not in (14, 15)]
+    return [colours[k % len(colours)] for k in range(n)]
+
+
+def _robot_palette(n: int) -> list[Any]:
+    """``n`` colours for robots in animations: no grey (obstacles, faded
+    robots), orange or red (zone states); tab10's seven, then their light
+    tab20 variants, then round again."""
+    from matplotlib import colormaps
+
+    tab10, tab20 = colormaps["tab10"], colormaps["tab20"]
+    colours = [tab10(k) for k in (0, 2, 4, 5, 6, 8, 9)] + [tab20(k) for k in (1, 5, 9, 11, 13, 17, 19)]
+    return [colours[k % len(colours)] for k in range(n)]
 
 
 def _panel(
@@ -131,8 +185,10 @@ def _panel(
     regions: Sequence[Box],
     t_range: tuple[float, float],
     colours: Mapping[str, Any],
-) -> None:
+) -> list[Box]:
+    """Draw one robot's path-time plane; returns the boxes drawn, as drawn (cut to the panel)."""
     length = robot.path_length
+    drawn: list[Box] = []
     ax.set_xlim(*t_range)
     ax.set_ylim(-0.02 * length, 1.05 * length)
     ax.axhline(length, color="0.5", lw=0.8, ls=":")
@@ -143,12 +199,12 @@ def _panel(
             continue
         colour = colours.get(b.source, "tab:blue")
         label = f"induced by {b.source}" if b.kind == "robot" and b.source else f"region ({b.kind})"
-        _rect(ax, b, facecolor=colour, edgecolor=colour, alpha=0.3, lw=1.0, label=label)
+        _rect(ax, b, drawn, facecolor=colour, edgecolor=colour, alpha=0.3, lw=1.0, label=label)
     for ob in scenario.obstacles_of(robot.id):
-        _rect(ax, ob.box(), facecolor="0.8", edgecolor="0.35", hatch="///", lw=0.8, label="known obstacle")
+        _rect(ax, ob.box(), drawn, facecolor="0.8", edgecolor="0.35", hatch="///", lw=0.8, label="known obstacle")
     for b in covers:
         if not b.empty:
-            _rect(ax, b, fill=False, edgecolor="tab:red", ls="--", lw=1.2, label="obstacle cover")
+            _rect(ax, b, drawn, fill=False, edgecolor="tab:red", ls="--", lw=1.2, label="obstacle cover")
 
     traj = plan.trajectories.get(robot.id)
     if traj is not None:
@@ -168,6 +224,7 @@ def _panel(
     unique = dict(zip(labels, handles))
     if unique:
         ax.legend(list(unique.values()), list(unique.keys()), fontsize=6, loc="best")
+    return drawn
 
 
 def plot_plan(
@@ -176,22 +233,23 @@ def plot_plan(
     path: str | os.PathLike[str],
     robot: str | None = None,
     regions: Mapping[str, Sequence[Box]] | None = None,
-) -> None:
+) -> PlanFigure:
     """Write a PNG with one path-time panel per robot (or only ``robot``).
 
-    Each panel shows the known obstacles (hatched), their noise covers
+    Each panel shows the known obstacles (hatched grey), their noise covers
     (dashed outline), the optional ``regions`` (robot id -> boxes, e.g. from
-    :func:`induced_regions`; coloured by source robot; boxes equal to a cover
-    are not drawn twice), the planned trajectory and its arrival.
+    :func:`induced_regions`; coloured by source robot, never grey; boxes
+    equal to a cover are not drawn twice), the planned trajectory and its
+    arrival. Boxes are cut to the panel, so one that starts at -inf (another
+    robot already in the zone at the start) or ends at +inf (a robot that
+    stays in the zone) is drawn up to the panel's edge. All panels share the
+    time axis. Returns what was drawn (for tests and reports).
     """
     robots = _robots(scenario, robot)
     covers = obstacle_covers(scenario)
     regions = regions or {}
     sources = sorted({b.source for boxes in regions.values() for b in boxes if b.source})
-    from matplotlib import colormaps
-
-    cmap = colormaps["tab10"]
-    colours = {s: cmap(k % 10) for k, s in enumerate(sources)}
+    colours = dict(zip(sources, _source_palette(len(sources))))
     every_box = [b for r in robots for b in (*covers[r.id], *regions.get(r.id, ()))]
     every_box += [ob.box() for r in robots for ob in scenario.obstacles_of(r.id)]
     t_range = _time_range(scenario, plan, every_box)
@@ -199,15 +257,17 @@ def plot_plan(
     rows, cols = _grid(len(robots))
     fig = _new_figure(_PANEL_W * cols, _PANEL_H * rows + 0.4)
     axes = fig.subplots(rows, cols, squeeze=False)
+    drawn: dict[str, tuple[Box, ...]] = {}
     for k, ax in enumerate(axes.flat):
         if k >= len(robots):
             ax.set_visible(False)
             continue
         r = robots[k]
-        _panel(ax, r, scenario, plan, covers[r.id], regions.get(r.id, ()), t_range, colours)
+        drawn[r.id] = tuple(_panel(ax, r, scenario, plan, covers[r.id], regions.get(r.id, ()), t_range, colours))
     makespan = "-" if plan.makespan is None else f"{plan.makespan:.2f} s"
     fig.suptitle(f"{plan.scenario} — {plan.method} — {plan.status}, makespan {makespan}", fontsize=11)
     _save(fig, path)
+    return PlanFigure(panels=len(robots), t_range=t_range, boxes=drawn)
 
 
 def plot_profile(
@@ -436,6 +496,10 @@ def plot_sweep(
 def _mc_panel(
     ax: Axes, groups: Mapping[tuple[str, int, str], Sequence[_Point]], swept: str, colour_of: Mapping[int, Any]
 ) -> None:
+    """Panel (c): per series (colour = n as in (a); marker and line = method as
+    in (a)) the Monte Carlo frequency with its 95% interval, the whole-run
+    probability of any conflict (hollow triangle) and the analytic worst
+    (star), each series shifted a little sideways; the legend sits below."""
     from matplotlib.lines import Line2D
 
     keys = sorted(groups, key=lambda k: (k[1], k[0], k[2]))
@@ -444,28 +508,32 @@ def _mc_panel(
     positive: list[float] = []
     for g, key in enumerate(keys):
         method, n, _ = key
-        ls, _, _ = _METHOD_STYLE.get(method, (":", "d", method))
+        ls, marker, _ = _METHOD_STYLE.get(method, (":", "d", method))
         colour = colour_of[n]
         # a small sideways shift per series keeps the error bars apart
-        shift = 1.0 + 0.03 * (g - (len(keys) - 1) / 2)
+        shift = 1.0 + 0.04 * (g - (len(keys) - 1) / 2)
+
+        def moved(x: float, shift: float = shift) -> float:
+            return x * shift if log_x else x + 0.5 * (shift - 1.0) * span
+
         pts = [p for p in groups[key] if p.mc_freq is not None]
         if pts:
-            xs = [p.x * shift if log_x else p.x + 0.5 * (shift - 1.0) * span for p in pts]
+            xs = [moved(p.x) for p in pts]
             freq = [p.mc_freq or 0.0 for p in pts]
             upper = [max((p.mc_ci_hi if p.mc_ci_hi is not None else f) - f, 0.0) for p, f in zip(pts, freq)]
             lower = [max(f - (p.mc_ci_lo if p.mc_ci_lo is not None else f), 0.0) for p, f in zip(pts, freq)]
-            ax.errorbar(xs, freq, yerr=[lower, upper], ls=ls, marker="o", ms=4, color=colour,
-                        capsize=2, lw=0.8, elinewidth=0.8)
+            ax.errorbar(xs, freq, yerr=[lower, upper], ls=ls, marker=marker, ms=4.5, color=colour,
+                        capsize=2, lw=0.9, elinewidth=0.8, zorder=4)
             any_pts = [(x, p.mc_p_any) for x, p in zip(xs, pts) if p.mc_p_any is not None]
             if any_pts:
                 ax.plot([x for x, _ in any_pts], [y for _, y in any_pts], ls="none", marker="^", ms=4.5,
-                        color=colour, mfc="none")
+                        color=colour, mfc="none", zorder=4)
             positive += [v for v in freq + [p.mc_ci_hi or 0.0 for p in pts] if v > 0]
             positive += [y for _, y in any_pts if y is not None and y > 0]
         solved = [p for p in groups[key] if p.analytic is not None]
         if solved:
-            ax.plot([p.x for p in solved], [p.analytic or 0.0 for p in solved], ls="none", marker="D", ms=3.5,
-                    color=colour)
+            ax.plot([moved(p.x) for p in solved], [p.analytic or 0.0 for p in solved], ls="none", marker="*",
+                    ms=6, color=colour, mec="black", mew=0.3, zorder=5)
             positive += [p.analytic for p in solved if p.analytic is not None and p.analytic > 0]
 
     every = [p for pts in groups.values() for p in pts]
@@ -477,18 +545,27 @@ def _mc_panel(
     else:
         for p_eps in p_epss:
             ax.axhline(p_eps, color="tab:red", lw=1.2, ls="-.", zorder=1)
-    # symlog keeps zero frequencies (nothing observed) visible at 0 instead of dropping them
+    # symlog keeps zero frequencies (nothing observed) at 0 instead of dropping
+    # them, and the axis starts a little below 0 so markers there show whole
     floor = 10.0 ** math.floor(math.log10(min(positive))) if positive else 1e-4
-    ax.set_yscale("symlog", linthresh=floor, linscale=0.5)
-    ax.set_ylim(0.0, 2.0 * max(positive, default=1.0))
+    ax.set_yscale("symlog", linthresh=floor, linscale=1.0)
+    ax.set_ylim(-0.5 * floor, 2.0 * max(positive, default=1.0))
+    ax.axhline(0.0, color="0.75", lw=0.6, zorder=0)
     ax.set_ylabel("conflict probability")
-    handles = [
-        Line2D([], [], color="0.2", marker="o", ms=4, label="MC freq. at the analytic peak (95% CI)"),
+    methods = sorted({m for m, _, _ in keys}, key=lambda m: (m not in _METHOD_STYLE, m))
+    handles = [Line2D([], [], color="0.2", ls=_METHOD_STYLE.get(m, (":", "d", m))[0],
+                      marker=_METHOD_STYLE.get(m, (":", "d", m))[1], ms=4.5,
+                      label=f"{_METHOD_STYLE.get(m, (':', 'd', m))[2]}: MC freq. at analytic peak, 95% CI")
+               for m in methods]
+    handles += [
         Line2D([], [], color="0.2", marker="^", mfc="none", ms=4.5, ls="none", label="MC P(any conflict in run)"),
-        Line2D([], [], color="0.2", marker="D", ms=3.5, ls="none", label="analytic worst per-instant"),
+        Line2D([], [], color="0.5", marker="*", mec="black", mew=0.3, ms=6, ls="none",
+               label="analytic worst per-instant"),
         Line2D([], [], color="tab:red", ls="-.", label="p_eps" if swept == "sigma" else "p = p_eps"),
     ]
-    ax.legend(handles=handles, fontsize=6.5, loc="best")
+    # below the plot, where it hides no point; colours are n, as in (a)
+    ax.legend(handles=handles, fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.19), ncol=2,
+              frameon=False, handlelength=2.4, columnspacing=1.0)
 
 
 def _span(groups: Mapping[tuple[str, int, str], Sequence[_Point]]) -> float:
@@ -499,8 +576,12 @@ def _span(groups: Mapping[tuple[str, int, str], Sequence[_Point]]) -> float:
 # --------------------------------------------------------------------------
 # Animation of a plan, top-down
 
-_ANIM_SIZE_IN, _ANIM_DPI = 6.0, 80
+_ANIM_SIZE_IN, _ANIM_DPI = 7.0, 90
+_ANIM_AXES = (0.085, 0.13, 0.895, 0.82)  # left, bottom, width, height (figure fractions); legend below
+_ANIM_LABEL_PT = 7.0
 _BAND_POINTS = 12
+# zone colours: free, its robot inside its half, both robots inside (a conflict at this instant)
+_ZONE_RGBA = ((1.0, 0.6, 0.2, 0.3), (1.0, 0.55, 0.0, 0.75), (0.85, 0.0, 0.0, 0.95))
 
 
 @dataclass
@@ -511,7 +592,7 @@ class _Mover:
     corners: np.ndarray[Any, Any]  # (frames, 4, 2) footprint
     centre: np.ndarray[Any, Any]  # (frames, 2)
     band: np.ndarray[Any, Any]  # (frames, _BAND_POINTS, 2) the +-2 sigma stretch
-    parked: np.ndarray[Any, Any]  # (frames,) bool: arrived, shown faded at the goal
+    parked: np.ndarray[Any, Any]  # (frames,) bool: arrived (or no trajectory), shown faded
     model_p: np.ndarray[Any, Any]  # (frames,) position as the planner models it
 
 
@@ -527,6 +608,11 @@ def _frame_times(t0: float, t1: float, fps: float, duration: float | None, max_f
 
 
 def _mover(robot: Robot, traj: Trajectory | None, times: np.ndarray[Any, Any]) -> _Mover:
+    """The robot where the plan models it at every frame time: before its start
+    it comes in at its start speed, after its arrival it keeps going at its
+    arrival speed along the straight extension of its last segment (it stays
+    at the goal only when that speed is 0). Without a trajectory it stays at
+    its start."""
     from .geometry import points_at
 
     length = robot.path_length
@@ -536,10 +622,9 @@ def _mover(robot: Robot, traj: Trajectory | None, times: np.ndarray[Any, Any]) -
     else:
         model_p = traj.position(times)
         parked = times >= traj.arrival_time
-    shown = np.clip(np.where(parked & (traj is not None), length, model_p), 0.0, length)
-    centre = points_at(robot.path, shown)
+    centre = points_at(robot.path, model_p)
     eps = 1e-3 * max(length, 1.0)
-    ahead = points_at(robot.path, shown + eps) - points_at(robot.path, shown - eps)
+    ahead = points_at(robot.path, model_p + eps) - points_at(robot.path, model_p - eps)
     d = ahead / np.maximum(np.hypot(ahead[:, 0], ahead[:, 1]), 1e-12)[:, None]
     nrm = np.stack([-d[:, 1], d[:, 0]], axis=1)
     hl, hw = robot.length / 2, robot.width / 2
@@ -547,8 +632,43 @@ def _mover(robot: Robot, traj: Trajectory | None, times: np.ndarray[Any, Any]) -
                         for sl, sw in ((1, 1), (-1, 1), (-1, -1), (1, -1))], axis=1)
     spread = 2.0 * robot.sigma * np.sqrt(np.maximum(times - robot.t_start, 0.0))
     u = np.linspace(-1.0, 1.0, _BAND_POINTS)
-    band = points_at(robot.path, shown[:, None] + spread[:, None] * u[None, :])
+    band = points_at(robot.path, model_p[:, None] + spread[:, None] * u[None, :])
     return _Mover(robot, corners, centre, band, parked, model_p)
+
+
+def _label_positions(anchors: np.ndarray[Any, Any], widths: Sequence[float], height: float) -> np.ndarray[Any, Any]:
+    """Label corners (frames, robots, 2) so that no two labels overlap.
+
+    anchors: (frames, robots, 2) where each label would go (lower left, m);
+    widths: each label's width (m); height: a label's height (m). In robot
+    order, a label that would overlap one placed before is moved up by a line
+    until it overlaps none (robots at the same point get stacked labels).
+    """
+    out = np.array(anchors, dtype=float, copy=True)
+    w = np.asarray(widths, dtype=float)
+    for i in range(1, out.shape[1]):
+        for _ in range(i):  # i labels before it: at most i moves
+            dx = out[:, i:i + 1, 0] - out[:, :i, 0]  # (frames, i): its left edge from theirs
+            dy = np.abs(out[:, i:i + 1, 1] - out[:, :i, 1])
+            clash = np.any((dx > -w[i]) & (dx < w[None, :i]) & (dy < height), axis=1)
+            if not np.any(clash):
+                break
+            out[clash, i, 1] += height
+    return out
+
+
+def _stretch_outline(path: Sequence[tuple[float, float]], lo: float, hi: float, half: float) -> np.ndarray[Any, Any]:
+    """Polygon (k, 2) around the path stretch [lo, hi] (arc length), ``half`` m to each side."""
+    from .geometry import points_at
+
+    s = np.linspace(lo, hi, 16)
+    centre = points_at(path, s)
+    eps = 1e-3 * max(hi - lo, 1e-3)
+    ahead = points_at(path, s + eps) - points_at(path, s - eps)
+    d = ahead / np.maximum(np.hypot(ahead[:, 0], ahead[:, 1]), 1e-12)[:, None]
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    out: np.ndarray[Any, Any] = np.concatenate([centre + half * nrm, (centre - half * nrm)[::-1]])
+    return out
 
 
 def animate_plan(
@@ -565,9 +685,14 @@ def animate_plan(
     tangent) at its planned position, a translucent band over the path
     stretch p +- 2 sigma sqrt(t - t_start) (where noise puts it 95% of the
     time), the conflict zones of every pair (each as the stretch of each
-    robot's path its zone interval covers; red while both robots are inside
-    their intervals at that instant, planned positions), robot ids and a
-    clock. After its arrival a robot is drawn faded, parked at its goal.
+    robot's path its zone interval covers: light while free, amber while its
+    robot is inside it, red while both robots are inside their intervals at
+    that instant, planned positions), the known obstacles (the stretch of
+    their robot's path, hatched black while active, dotted otherwise), robot
+    ids, a clock and a legend. Robots move as the planner models them: after
+    its arrival a robot is drawn faded and keeps going at its arrival speed
+    past its goal (leaving the scene), staying at the goal only when that
+    speed is 0.
 
     path: ``.gif`` (Pillow) or ``.mp4`` (needs ``ffmpeg`` on PATH).
     fps: frames per second of playback (and of plan time, see below).
@@ -610,19 +735,22 @@ def _scene(
     scenario: Scenario, plan: Plan, movers: Sequence[_Mover], times: np.ndarray[Any, Any], fps: float,
     animated: bool,
 ) -> tuple[Figure, Callable[[int], list[Any]]]:
-    """Build the figure once; ``update(k)`` moves its artists to frame k and returns them."""
-    from matplotlib import colormaps
+    """Build the figure once; ``update(k)`` moves its artists to frame k and returns them
+    (in drawing order)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.collections import LineCollection
     from matplotlib.figure import Figure
-    from matplotlib.patches import Polygon
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Polygon
 
     from .geometry import points_at, scenario_zones
     from .model import ZONE_MODELS
 
     fig = Figure(figsize=(_ANIM_SIZE_IN, _ANIM_SIZE_IN), dpi=_ANIM_DPI)
     FigureCanvasAgg(fig)
-    ax = fig.add_axes((0.09, 0.07, 0.88, 0.86))
+    ax = fig.add_axes(_ANIM_AXES)
+    # the scene: every path plus a margin; whatever leaves it (robots going on
+    # past their goals) is cut at the axes
     pts = np.concatenate([np.asarray(m.robot.path) for m in movers])
     margin = 1.5 + max(max(m.robot.length, m.robot.width) for m in movers)
     (x0, y0), (x1, y1) = pts.min(axis=0) - margin, pts.max(axis=0) + margin
@@ -635,9 +763,11 @@ def _scene(
     ax.set_xlabel("x (m)", fontsize=8)
     ax.set_ylabel("y (m)", fontsize=8)
     ax.set_title(f"{plan.scenario} — {plan.method} — makespan {plan.makespan or 0.0:.2f} s", fontsize=9)
+    # the axes are square (equal aspect, square limits): its side in inches sets points per metre
+    side_in = min(_ANIM_AXES[2], _ANIM_AXES[3]) * _ANIM_SIZE_IN
+    per_metre = 72.0 * side_in / (2 * half)
 
-    cmap = colormaps["tab10" if len(movers) <= 10 else "tab20"]
-    colours = [cmap(k % cmap.N) for k in range(len(movers))]
+    colours = _robot_palette(len(movers))
     for m, colour in zip(movers, colours):
         xy = np.asarray(m.robot.path)
         ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.8, alpha=0.6, zorder=1)
@@ -659,14 +789,23 @@ def _scene(
                 # 0 free, 1 its robot inside, 2 both robots inside: a conflict at this instant
                 state_parts.append(np.where(on, 2, np.where(inside, 1, 0)))
     state = np.array(state_parts, dtype=int).reshape(len(state_parts), len(times))
-    zone_rgba = ((1.0, 0.6, 0.2, 0.3), (1.0, 0.55, 0.0, 0.75), (0.85, 0.0, 0.0, 0.95))
-    per_metre = 72.0 * _ANIM_SIZE_IN * 0.88 / (2 * half)  # points per metre on the axes
     width = min(m.robot.width for m in movers)
     zone_lw = (max(2.0, 1.4 * width * per_metre),) * 2 + (max(3.0, 2.2 * width * per_metre),)
     band_lw = max(4.0, 2.0 * width * per_metre)
-    zone_lines = LineCollection(stretches, colors=[zone_rgba[0]] * len(stretches), linewidths=zone_lw[0],
+    zone_lines = LineCollection(stretches, colors=[_ZONE_RGBA[0]] * len(stretches), linewidths=zone_lw[0],
                                 zorder=2, capstyle="butt", animated=animated)
     ax.add_collection(zone_lines)
+
+    # known obstacles: a dotted outline of the stretch all along, hatched black while active
+    obstacles: list[tuple[Polygon, float, float]] = []
+    for ob in scenario.obstacles:
+        r = movers[index[ob.robot]].robot
+        outline = _stretch_outline(r.path, ob.p[0], ob.p[1], 0.5 * max(r.width, 1.0) + 0.3)
+        ax.add_patch(Polygon(outline, closed=True, fill=False, edgecolor="0.35", ls=":", lw=0.8, zorder=2.5))
+        active = Polygon(outline, closed=True, facecolor=(0.55, 0.55, 0.55, 0.5), edgecolor="black",
+                         hatch="////", lw=1.2, zorder=3.5, animated=animated, visible=False)
+        ax.add_patch(active)
+        obstacles.append((active, ob.t[0], ob.t[1]))
 
     bands, bodies, labels = [], [], []
     for m, colour in zip(movers, colours):
@@ -675,8 +814,8 @@ def _scene(
         body = Polygon(m.corners[0], closed=True, facecolor=colour, edgecolor="black", lw=0.6, zorder=4,
                        animated=animated)
         ax.add_patch(body)
-        label = ax.text(0.0, 0.0, m.robot.id, fontsize=7, zorder=5, animated=animated,
-                        ha="left", va="bottom")
+        label = ax.text(0.0, 0.0, m.robot.id, fontsize=_ANIM_LABEL_PT, zorder=5, animated=animated,
+                        ha="left", va="bottom", clip_on=True)
         bands.append(band)
         bodies.append(body)
         labels.append(label)
@@ -685,13 +824,36 @@ def _scene(
     step = float(np.min(np.diff(times))) if len(times) > 1 else 1.0 / fps
     # enough decimals that consecutive frames never show the same clock
     digits = max(1, min(4, math.ceil(-math.log10(max(step, 1e-4)) - 1e-9)))
-    offset = np.array([0.6, 0.6]) + max(max(m.robot.length, m.robot.width) for m in movers) / 2
-    artists: list[Any] = [zone_lines, *bands, *bodies, *labels, clock]
+
+    # labels up and to the right of each robot; stacked where robots (nearly) meet
+    reach = np.array([0.6, 0.6]) + max(max(m.robot.length, m.robot.width) for m in movers) / 2
+    line_m = 1.25 * _ANIM_LABEL_PT / per_metre
+    widths = [(0.62 * len(m.robot.id) + 0.3) * _ANIM_LABEL_PT / per_metre for m in movers]
+    anchors = np.stack([m.centre for m in movers], axis=1) + reach
+    label_at = _label_positions(anchors, widths, line_m)
+
+    handles: list[Any] = [
+        Line2D([], [], color=_ZONE_RGBA[0], lw=5, solid_capstyle="butt", label="conflict zone, free"),
+        Line2D([], [], color=_ZONE_RGBA[1], lw=5, solid_capstyle="butt", label="zone: its robot inside"),
+        Line2D([], [], color=_ZONE_RGBA[2], lw=5, solid_capstyle="butt", label="zone: both robots inside"),
+        Line2D([], [], color="0.3", alpha=0.3, lw=5, solid_capstyle="butt", label="±2σ band (95% of noise)"),
+        Patch(facecolor="0.5", edgecolor="black", alpha=0.3, lw=0.6, label="arrived (faded, goes on)"),
+    ]
+    if obstacles:
+        handles.append(Patch(facecolor=(0.55, 0.55, 0.55, 0.5), edgecolor="black", hatch="////",
+                             label="known obstacle, active"))
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=7, frameon=False,
+               bbox_to_anchor=(0.5, 0.0), handlelength=2.2, columnspacing=1.2)
+
+    artists: list[Any] = [zone_lines, *bands, *(a for a, _, _ in obstacles), *bodies, *labels, clock]
 
     def update(k: int) -> list[Any]:
-        zone_lines.set_colors([zone_rgba[z] for z in state[:, k]])
+        zone_lines.set_colors([_ZONE_RGBA[z] for z in state[:, k]])
         zone_lines.set_linewidth([zone_lw[z] for z in state[:, k]])
-        for m, band, body, label in zip(movers, bands, bodies, labels):
+        t = times[k]
+        for active, lo, hi in obstacles:
+            active.set_visible(bool(lo <= t <= hi))
+        for i, (m, band, body, label) in enumerate(zip(movers, bands, bodies, labels)):
             parked = bool(m.parked[k])
             body.set_xy(m.corners[k])
             body.set_alpha(0.3 if parked else 0.95)
@@ -699,9 +861,9 @@ def _scene(
                 band.set_data([], [])
             else:
                 band.set_data(m.band[k, :, 0], m.band[k, :, 1])
-            label.set_position(tuple(m.centre[k] + offset))
+            label.set_position(tuple(label_at[k, i]))
             label.set_alpha(0.4 if parked else 1.0)
-        clock.set_text(f"t = {times[k]:.{digits}f} s")
+        clock.set_text(f"t = {t:.{digits}f} s")
         return artists
 
     return fig, update
