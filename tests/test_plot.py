@@ -128,3 +128,22 @@ def test_region_colours_are_never_the_obstacles_grey() -> None:
         greys = [c for c in colours if max(c[:3]) - min(c[:3]) < 0.05]
         assert not greys, f"{n} sources: {greys}"
     assert len(set(_source_palette(9))) == 9 and len(set(_source_palette(18))) == 18
+
+
+def test_raw_regions_are_shaded_where_they_exist(tmp_path: Path) -> None:
+    from pvtplan.coordinate import plan
+    from pvtplan.plot import induced_regions
+    from pvtplan.scenarios import crossing
+
+    sc = crossing(90.0, sigma=0.3)
+    got = plan(sc, "pcbs")
+    fig = plot_plan(sc, got, tmp_path / "raw.png", regions=induced_regions(sc, got), raw=True)
+    # each robot's plane holds the other's exact region
+    assert fig.raw == {"a": 1, "b": 1}
+    plain = plot_plan(sc, got, tmp_path / "plain.png", regions=induced_regions(sc, got))
+    assert plain.raw == {}
+    assert (tmp_path / "raw.png").read_bytes() != (tmp_path / "plain.png").read_bytes()
+    # with only a planned, a's region shows in b's plane and nothing in a's
+    alone = plan(sc, "independent")
+    one = Plan(alone.scenario, alone.method, alone.status, {"a": alone.trajectories["a"]})
+    assert plot_plan(sc, one, tmp_path / "one.png", raw=True).raw == {"a": 0, "b": 1}

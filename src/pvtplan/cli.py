@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import importlib
 import inspect
+import logging
 import math
 import sys
 import traceback
@@ -375,13 +376,16 @@ def plot_cmd(
     ] = None,
     robot: Annotated[str | None, typer.Option(help="Plot only this robot.")] = None,
     induced: Annotated[
-        bool, typer.Option("--induced/--no-induced", help="Also draw the regions other robots' plans induce.")
-    ] = False,
+        bool,
+        typer.Option("--induced/--no-induced",
+                     help="Draw the regions the other robots' plans induce: exact (shaded) and covered (boxes)."),
+    ] = True,
     speed: Annotated[
         Path | None, typer.Option(help="Also write a speed-over-time figure to this PNG.", show_default=False)
     ] = None,
 ) -> None:
-    """Draw each robot's path-time plane: obstacles, their covers, the trajectory.
+    """Draw each robot's path-time plane: obstacles and their covers, the regions
+    other robots induce (exact and covered), the trajectory.
 
     A plan without trajectories (infeasible or limit) is still drawn, obstacles
     and covers only, with a note; the exit code is then 1.
@@ -397,7 +401,7 @@ def plot_cmd(
     if target == plan:
         raise InvalidInput(f"-o {target} would overwrite the plan file")
     regions = _call_library(plot.induced_regions, sc, pl) if induced else None
-    _call_library(plot.plot_plan, sc, pl, target, robot=robot, regions=regions)
+    _call_library(plot.plot_plan, sc, pl, target, robot=robot, regions=regions, raw=induced)
     out = _out()
     out.print(f"wrote {escape(str(target))}")
     if speed is not None:
@@ -924,6 +928,13 @@ def bench_threshold_cmd(
 
 def main() -> None:
     """Console entry point (``pvtplan``, and ``python -m pvtplan``)."""
+    # the library only logs; here its warnings become one plain line each
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("pvtplan: warning: %(message)s"))
+    handler.setLevel(logging.WARNING)
+    root = logging.getLogger("pvtplan")
+    root.addHandler(handler)
+    root.propagate = False
     app(prog_name="pvtplan")
 
 

@@ -107,7 +107,7 @@ def run_demo(
             row["analytic_worst"] = max((r.analytic_peak for r in mc.pairs), default=0.0)
             row["mc_fleet_p_any"] = mc.fleet_p_any
             note(f"fig1/{method}: path-time figure")
-            plot.plot_plan(fig1, p, out / f"fig1-{method}.png", regions=plot.induced_regions(fig1, p))
+            plot.plot_plan(fig1, p, out / f"fig1-{method}.png", regions=plot.induced_regions(fig1, p), raw=True)
         result.rows.append(row)
     pcbs_plan_file = out / "fig1-pcbs.plan.json"
     from .io import load_plan
@@ -129,7 +129,7 @@ def run_demo(
         if p.solved:
             rep = verify_plan(sc, p)
             row["verify"] = "ok" if rep.ok else f"{len(rep.violations)} violations"
-            plot.plot_plan(sc, p, out / f"{path.stem}-pcbs.png", regions=plot.induced_regions(sc, p))
+            plot.plot_plan(sc, p, out / f"{path.stem}-pcbs.png", regions=plot.induced_regions(sc, p), raw=True)
         result.rows.append(row)
 
     mc_sweep = max(1000, mc_samples // 2)

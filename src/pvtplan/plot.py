@@ -10,7 +10,7 @@ from __future__ import annotations
 import io
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -35,11 +35,12 @@ _MAX_LEGEND_SOURCES = 8
 class PlanFigure:
     """What :func:`plot_plan` drew: the panel count, the shared time range,
     and per robot the boxes drawn (regions, obstacles, covers), each cut to
-    its panel."""
+    its panel, and the number of exact (raw) regions shaded."""
 
     panels: int
     t_range: tuple[float, float]
     boxes: dict[str, tuple[Box, ...]]
+    raw: dict[str, int] = field(default_factory=dict)
 
 
 def obstacle_covers(scenario: Scenario) -> dict[str, list[Box]]:
@@ -227,14 +228,56 @@ def _panel(
     return drawn
 
 
+def _raw_regions(
+    ax: Axes, robot: Robot, scenario: Scenario, plan: Plan, t_range: tuple[float, float],
+    colours: Mapping[str, Any],
+) -> int:
+    """Shade the exact forbidden regions in ``robot``'s plane; returns how many were non-empty."""
+    from .geometry import scenario_zones
+    from .risk import exact_forbidden, obstacle_forbidden
+
+    p_eps = scenario.safety.p_eps
+    ts = np.linspace(t_range[0], t_range[1], 480)
+    qs = np.linspace(-0.02 * robot.path_length, 1.05 * robot.path_length, 360)
+    shown = 0
+
+    def shade(mask: np.ndarray[Any, Any], colour: Any) -> None:
+        nonlocal shown
+        if mask.any():
+            shown += 1
+            ax.contourf(ts, qs, mask.T.astype(float), levels=[0.5, 1.5], colors=[colour], alpha=0.55,
+                        zorder=1)
+
+    for (a, b), zones in scenario_zones(scenario).items():
+        if robot.id not in (a, b):
+            continue
+        other = b if a == robot.id else a
+        traj = plan.trajectories.get(other)
+        if traj is None:
+            continue
+        them = scenario.robot(other)
+        for z in zones:
+            shade(exact_forbidden(traj, them.sigma, z.zone_of(other), z.zone_of(robot.id), robot.sigma,
+                                  robot.t_start, p_eps, ts, qs), colours.get(other, "tab:blue"))
+    for ob in scenario.obstacles_of(robot.id):
+        shade(obstacle_forbidden(ob.box(), robot.sigma, robot.t_start, p_eps, ts, qs), "0.55")
+    return shown
+
+
 def plot_plan(
     scenario: Scenario,
     plan: Plan,
     path: str | os.PathLike[str],
     robot: str | None = None,
     regions: Mapping[str, Sequence[Box]] | None = None,
+    raw: bool = False,
 ) -> PlanFigure:
     """Write a PNG with one path-time panel per robot (or only ``robot``).
+
+    raw: also shade the exact regions (before covering) that the other
+    robots' planned trajectories forbid, {(t, q): P_i(t) P_j(q, t) > p_eps},
+    and the exact noise region of each known obstacle, on a fine grid (the
+    paper's Fig. 5(d) and 6 show these shapes next to their rectangles).
 
     Each panel shows the known obstacles (hatched grey), their noise covers
     (dashed outline), the optional ``regions`` (robot id -> boxes, e.g. from
@@ -258,16 +301,19 @@ def plot_plan(
     fig = _new_figure(_PANEL_W * cols, _PANEL_H * rows + 0.4)
     axes = fig.subplots(rows, cols, squeeze=False)
     drawn: dict[str, tuple[Box, ...]] = {}
+    shaded: dict[str, int] = {}
     for k, ax in enumerate(axes.flat):
         if k >= len(robots):
             ax.set_visible(False)
             continue
         r = robots[k]
+        if raw:
+            shaded[r.id] = _raw_regions(ax, r, scenario, plan, t_range, colours)
         drawn[r.id] = tuple(_panel(ax, r, scenario, plan, covers[r.id], regions.get(r.id, ()), t_range, colours))
     makespan = "-" if plan.makespan is None else f"{plan.makespan:.2f} s"
     fig.suptitle(f"{plan.scenario} — {plan.method} — {plan.status}, makespan {makespan}", fontsize=11)
     _save(fig, path)
-    return PlanFigure(panels=len(robots), t_range=t_range, boxes=drawn)
+    return PlanFigure(panels=len(robots), t_range=t_range, boxes=drawn, raw=shaded)
 
 
 def plot_profile(
