@@ -630,3 +630,24 @@ def test_internal_error_exit_3(lane_file: Path, monkeypatch: pytest.MonkeyPatch)
     result = invoke("plan", lane_file)
     assert result.exit_code == 3
     assert "internal error: RuntimeError: bug" in result.stderr
+
+
+def test_library_warnings_become_one_plain_line(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import logging
+
+    from pvtplan import cli
+
+    def fake_app(**_: object) -> None:
+        logging.getLogger("pvtplan.risk").warning("search stopped at %d levels", 60)
+
+    root = logging.getLogger("pvtplan")
+    before = list(root.handlers)
+    monkeypatch.setattr(cli, "app", fake_app)
+    try:
+        cli.main()
+    finally:
+        for h in root.handlers[len(before):]:
+            root.removeHandler(h)
+        root.propagate = True
+    err = capsys.readouterr().err
+    assert err == "pvtplan: warning: search stopped at 60 levels\n"

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from .model import Plan
+
 
 log = logging.getLogger(__name__)
 
@@ -85,10 +87,10 @@ def run_demo(
     result = DemoResult(out, out / "index.html")
 
     fig1 = load_scenario(ex_dir / "fig1.yaml")
-    sections: list[str] = []
+    plans: dict[str, Plan] = {}
     for method in ("prior", "pcbs"):
         note(f"fig1: planning {len(fig1.robots)} robots with {method}")
-        p = plan(fig1, method)
+        p = plans[method] = plan(fig1, method)
         save_plan(p, out / f"fig1-{method}.plan.json")
         row: dict[str, Any] = {
             "scenario": "fig1", "method": method, "status": p.status,
@@ -109,13 +111,9 @@ def run_demo(
             note(f"fig1/{method}: path-time figure")
             plot.plot_plan(fig1, p, out / f"fig1-{method}.png", regions=plot.induced_regions(fig1, p), raw=True)
         result.rows.append(row)
-    pcbs_plan_file = out / "fig1-pcbs.plan.json"
-    from .io import load_plan
-
-    best = load_plan(pcbs_plan_file)
-    if best.solved:
+    if plans["pcbs"].solved:
         note("fig1/pcbs: animation")
-        plot.animate_plan(fig1, best, out / "fig1-pcbs.gif")
+        plot.animate_plan(fig1, plans["pcbs"], out / "fig1-pcbs.gif")
 
     others = sorted(p for p in ex_dir.glob("*.yaml") if p.name != "fig1.yaml")
     for path in others:

@@ -134,7 +134,8 @@ def plan(
         if remaining:
             extra["remaining"] = _conflict_rows(remaining[:50])
             if method in ("prior", "pcbs") and not residual:
-                log.warning("%s plan leaves %d pair(s) above p_eps", method, len(remaining))
+                # the plan says so in stats["conflicts_remaining"]; callers report it
+                log.info("%s plan leaves %d pair(s) above p_eps", method, len(remaining))
     if residual:
         extra["residual"] = _conflict_rows(residual[:50])
 

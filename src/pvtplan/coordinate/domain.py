@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Mapping, Protocol, Sequence
 
 from ..errors import Infeasible
@@ -48,7 +48,6 @@ class Counters:
     conflict_checks: int = 0
     conflict_time_s: float = 0.0
     constraint_time_s: float = 0.0
-    extra: dict[str, float] = field(default_factory=dict)
 
 
 class Domain(Protocol):
@@ -137,9 +136,6 @@ class RiskDomain:
             self.counters.low_level_time_s += time.perf_counter() - t0
 
     # -- pairs ----------------------------------------------------------------
-    def zones_between(self, a: str, b: str) -> tuple[ConflictZone, ...]:
-        return self._zones.get((a, b), ())
-
     def _peak(self, zi: int, zone: ConflictZone, ta: Trajectory, tb: Trajectory) -> tuple[float, float]:
         key = (zi, id(ta), id(tb))
         hit = self._peak_cache.get(key)
