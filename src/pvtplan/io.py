@@ -19,7 +19,7 @@ import os
 import re
 import tempfile
 from pathlib import Path
-from typing import Annotated, Any, Literal, Mapping, Sequence
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Mapping, Sequence
 
 import numpy as np
 import yaml
@@ -48,16 +48,21 @@ from .model import (
 )
 from .scenarios import SCENARIO_VERSION, scenario_to_dict
 
+if TYPE_CHECKING:  # only whoever draws a figure imports matplotlib
+    from matplotlib.figure import Figure
+
 __all__ = [
     "PLAN_FORMAT",
     "SCENARIO_VERSION",
     "atomic_write_bytes",
     "atomic_write_text",
     "check_plan_against",
+    "figure_format",
     "load_plan",
     "load_scenario",
     "plan_from_dict",
     "plan_to_dict",
+    "save_figure",
     "save_plan",
     "save_scenario",
     "scenario_from_dict",
@@ -114,6 +119,29 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> None:
     """Text version of :func:`atomic_write_bytes`."""
     atomic_write_bytes(path, text.encode(encoding))
+
+
+#: Figure file formats, named by the file's suffix.
+FIGURE_FORMATS = ("png", "pdf", "svg")
+
+
+def figure_format(path: str | os.PathLike[str]) -> str:
+    """The format a figure file's suffix names (``png``, ``pdf`` or ``svg``); InvalidInput otherwise."""
+    suffix = Path(path).suffix
+    if suffix.lower().lstrip(".") not in FIGURE_FORMATS:
+        named = f"suffix {suffix!r}" if suffix else "no suffix"
+        raise InvalidInput(f"{os.fspath(path)}: a figure file must end in .png, .pdf or .svg, got {named}")
+    return suffix.lower().lstrip(".")
+
+
+def save_figure(fig: Figure, path: str | os.PathLike[str]) -> None:
+    """Write a matplotlib figure atomically in the format its suffix names, at the figure's dpi."""
+    from io import BytesIO
+
+    fmt = figure_format(path)
+    buf = BytesIO()
+    fig.savefig(buf, format=fmt, dpi="figure")
+    atomic_write_bytes(path, buf.getvalue())
 
 
 # --------------------------------------------------------------------------
