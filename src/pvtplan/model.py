@@ -33,12 +33,18 @@ def _finite(name: str, value: float) -> float:
 
 
 def as_interval(name: str, value: float | Sequence[float]) -> Interval:
-    """A number ``v`` becomes ``(v, v)``; a pair must satisfy lo <= hi."""
+    """A number ``v`` becomes ``(v, v)``; a pair must satisfy lo <= hi.
+    Anything else (not a number, not a pair of numbers) is InvalidInput."""
     if isinstance(value, (int, float)):
         v = _finite(name, value)
         return (v, v)
-    items = list(value)
-    if len(items) != 2:
+    items: list[float] | None = None
+    if not isinstance(value, (str, bytes)):  # the string "12" would read as (1, 2)
+        try:
+            items = [float(x) for x in value]
+        except (TypeError, ValueError):
+            pass
+    if items is None or len(items) != 2:
         raise InvalidInput(f"{name} must be a number or a [lo, hi] pair, got {value!r}")
     lo, hi = _finite(name, items[0]), _finite(name, items[1])
     if lo > hi:
