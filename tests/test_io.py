@@ -17,7 +17,6 @@ import yaml
 from pvtplan.errors import InvalidInput, InvalidPlan, InvalidScenario
 from pvtplan.io import (
     PLAN_FORMAT,
-    _RobotFieldsIn,
     atomic_write_bytes,
     atomic_write_text,
     check_plan_against,
@@ -30,6 +29,7 @@ from pvtplan.io import (
     scenario_from_dict,
     scenario_to_dict,
 )
+from pvtplan.io.schema import RobotFieldsIn
 from pvtplan.model import Limits, Plan, Segment, Trajectory
 from pvtplan.scenarios import ROBOT_FIELDS
 
@@ -266,7 +266,7 @@ def test_saved_yaml_is_readable(tmp_path: Path) -> None:
 
 
 def test_schema_fields_match_the_writer() -> None:
-    assert set(_RobotFieldsIn.model_fields) == set(ROBOT_FIELDS)
+    assert set(RobotFieldsIn.model_fields) == set(ROBOT_FIELDS)
 
 
 # ---------------------------------------------------------------- plans

@@ -1,0 +1,240 @@
+"""The boundary schema of scenario and plan files (pydantic), and its messages.
+
+Only shapes and types are checked here; the domain rules (v_min < v_max,
+a_min < 0, ...) live in model.py's constructors. :func:`first_error` turns a
+pydantic error into ONE line naming the robot (id, or index when the id is
+unusable) and the field.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal, Mapping, Sequence
+
+from pydantic import (
+    AllowInfNan,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    StrictStr,
+    ValidationError,
+)
+from pydantic_core import ErrorDetails, PydanticCustomError
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _check_number(x: object) -> float:
+    if not _is_number(x):
+        raise PydanticCustomError("number", "must be a number, got {value}", {"value": repr(x)})
+    value = float(x)  # type: ignore[arg-type]
+    if not math.isfinite(value):
+        raise PydanticCustomError("finite", "must be finite, got {value}", {"value": repr(x)})
+    return value
+
+
+def _interval(x: object) -> float | tuple[float, float]:
+    if _is_number(x):
+        return _check_number(x)
+    if isinstance(x, (list, tuple)) and len(x) == 2 and all(_is_number(v) for v in x):
+        lo, hi = (_check_number(v) for v in x)
+        return (lo, hi)
+    raise PydanticCustomError(
+        "interval", "must be a number or a [lo, hi] pair of numbers, got {value}", {"value": repr(x)}
+    )
+
+
+def _path(x: object) -> list[tuple[float, float]]:
+    if not isinstance(x, (list, tuple)):
+        raise PydanticCustomError(
+            "path", "must be a list of [x, y] points, got {value}", {"value": repr(x)}
+        )
+    points: list[tuple[float, float]] = []
+    for k, pt in enumerate(x):
+        if not (isinstance(pt, (list, tuple)) and len(pt) == 2 and all(_is_number(v) for v in pt)):
+            raise PydanticCustomError(
+                "path", "point {k} must be an [x, y] pair of numbers, got {value}",
+                {"k": k, "value": repr(pt)},
+            )
+        px, py = (float(v) for v in pt)
+        if not (math.isfinite(px) and math.isfinite(py)):
+            raise PydanticCustomError(
+                "path", "point {k} must be finite, got {value}", {"k": k, "value": repr(pt)}
+            )
+        points.append((px, py))
+    return points
+
+
+def _pair(x: object) -> tuple[float, float]:
+    if isinstance(x, (list, tuple)) and len(x) == 2 and all(_is_number(v) for v in x):
+        lo, hi = (_check_number(v) for v in x)
+        if lo > hi:
+            raise PydanticCustomError(
+                "pair", "must have lo <= hi, got [{lo}, {hi}]", {"lo": lo, "hi": hi}
+            )
+        return (lo, hi)
+    raise PydanticCustomError(
+        "pair", "must be a [lo, hi] pair of numbers, got {value}", {"value": repr(x)}
+    )
+
+
+Num = Annotated[float, Strict(), AllowInfNan(False)]
+IntervalIn = Annotated[float | tuple[float, float], BeforeValidator(_interval)]
+PathIn = Annotated[list[tuple[float, float]], BeforeValidator(_path)]
+PairIn = Annotated[tuple[float, float], BeforeValidator(_pair)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RobotFieldsIn(_Strict):
+    length: Num | None = None
+    width: Num | None = None
+    v_min: Num | None = None
+    v_max: Num | None = None
+    a_min: Num | None = None
+    a_max: Num | None = None
+    v_start: IntervalIn | None = None
+    v_goal: IntervalIn | None = None
+    sigma: Num | None = None
+    t_start: Num | None = None
+
+
+class RobotIn(RobotFieldsIn):
+    id: StrictStr
+    path: PathIn
+
+
+class SafetyIn(_Strict):
+    p_eps: Num = 0.01
+    cover: Literal["paper", "safe", "tight"] = "safe"
+    zones: Literal["geometric", "paper"] = "geometric"
+
+
+class ObstacleIn(_Strict):
+    robot: StrictStr
+    p: PairIn
+    t: PairIn
+
+
+class ScenarioIn(_Strict):
+    version: Literal[1]
+    name: StrictStr | None = None
+    defaults: RobotFieldsIn = Field(default_factory=RobotFieldsIn)
+    safety: SafetyIn = Field(default_factory=SafetyIn)
+    horizon: Num | None = None
+    robots: list[RobotIn] = Field(min_length=1)
+    obstacles: list[ObstacleIn] = Field(default_factory=list)
+
+
+class SegmentIn(_Strict):
+    t: Num
+    p: Num
+    v: Num
+    a: Num
+    dt: Annotated[Num, Field(ge=0)]
+
+
+class PlanRobotIn(_Strict):
+    id: StrictStr
+    path_length: Num | None = None
+    t_start: Num | None = None
+    arrival_time: Num | None = None
+    segments: list[SegmentIn] = Field(min_length=1)
+
+
+class PlanIn(_Strict):
+    # Unknown top-level keys are tolerated (forward-compatible readers);
+    # the per-robot and per-segment records stay strict.
+    model_config = ConfigDict(extra="ignore", frozen=True)
+
+    format: Literal["pvtplan.plan/1"]
+    scenario: StrictStr
+    method: StrictStr
+    status: Literal["solved", "infeasible", "limit"]
+    reason: StrictStr = ""
+    makespan: Num | None = None
+    sum_of_arrival_times: Num | None = None
+    compute_time_s: Num = 0.0
+    stats: dict[str, Any] = Field(default_factory=dict)
+    settings: dict[str, Any] = Field(default_factory=dict)
+    robots: list[PlanRobotIn] = Field(default_factory=list)
+
+
+# --------------------------------------------------------------------------
+# Error messages
+
+
+def _who(raw: object, index: int) -> str:
+    """'robot <id>' when the raw record has a usable id, else 'robots[<index>]'."""
+    if isinstance(raw, Mapping) and isinstance(raw.get("id"), str) and raw["id"]:
+        return f"robot {raw['id']!r}"
+    return f"robots[{index}]"
+
+
+def _loc_text(loc: Sequence[int | str]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else part
+    return out
+
+
+def _describe(err: ErrorDetails, data: object) -> str:
+    """One human line for one pydantic error, naming the robot and the field."""
+    loc = list(err["loc"])
+    where = ""
+    if len(loc) >= 2 and loc[0] == "robots" and isinstance(loc[1], int):
+        raw_list = data.get("robots") if isinstance(data, Mapping) else None
+        raw = raw_list[loc[1]] if isinstance(raw_list, list) and loc[1] < len(raw_list) else None
+        where = _who(raw, loc[1])
+        loc = loc[2:]
+    elif len(loc) >= 2 and loc[0] == "obstacles" and isinstance(loc[1], int):
+        where = f"obstacles[{loc[1]}]"
+        loc = loc[2:]
+    field = _loc_text(loc)
+    kind = err["type"]
+    value = err.get("input")
+    if kind == "extra_forbidden":
+        text = f"unknown field {str(loc[-1])!r}" if loc else "unknown field"
+        parent = _loc_text(loc[:-1])
+        if parent:
+            text = f"{parent}: {text}"
+    elif kind == "missing":
+        text = f"missing required field {field!r}"
+    elif kind == "literal_error":
+        expected = err.get("ctx", {}).get("expected", "")
+        text = f"{field} must be one of {expected}, got {value!r}"
+    elif kind in ("float_type", "float_parsing"):
+        text = f"{field} must be a number, got {value!r}"
+    elif kind == "finite_number":
+        text = f"{field} must be finite, got {value!r}"
+    elif kind in ("string_type",):
+        text = f"{field} must be a string, got {value!r}"
+    elif kind in ("model_type", "model_attributes_type", "dict_type"):
+        text = f"{field or 'the file'} must be a mapping, got {type(value).__name__}"
+    elif kind == "list_type":
+        text = f"{field} must be a list, got {type(value).__name__}"
+    elif kind == "too_short":
+        text = f"{field} must not be empty"
+    elif kind == "greater_than_equal":
+        text = f"{field} must be >= {err.get('ctx', {}).get('ge')}, got {value!r}"
+    else:
+        text = f"{field} {err['msg']}" if field else err["msg"]
+    return f"{where}: {text}" if where else text
+
+
+def first_error(exc: ValidationError, data: object) -> str:
+    errors = exc.errors()
+    # A missing `version` or an unknown top-level key is the first thing to
+    # fix in a file, so it is reported before anything nested; within a
+    # record a bad id comes first, as later messages would name the robot by it.
+    errors.sort(key=lambda e: (len(e["loc"]), e["loc"][-1:] != ("id",)))
+    return _describe(errors[0], data)
