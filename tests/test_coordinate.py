@@ -194,7 +194,8 @@ def test_pcbs_against_every_priority_order_on_random_scenarios() -> None:
 @pytest.mark.parametrize("n,sigma", [(3, 0.3), (4, 0.3), (5, 0.2)])
 def test_bypass_keeps_the_makespan_with_fewer_nodes(n: int, sigma: float) -> None:
     from pvtplan.coordinate.cbs import pcbs
-    from pvtplan.coordinate.domain import RiskDomain, plan_all_independent
+    from pvtplan.coordinate.domain import RiskDomain
+    from pvtplan.coordinate.search import SearchOptions
     from pvtplan.geometry import scenario_zones
 
     sc = grid(n, sigma=sigma, zones="paper")
@@ -202,10 +203,11 @@ def test_bypass_keeps_the_makespan_with_fewer_nodes(n: int, sigma: float) -> Non
     got = {}
     for bypass in (True, False):
         domain = RiskDomain(sc, zones)
-        got[bypass] = pcbs(domain, plan_all_independent(domain), bypass=bypass)
+        got[bypass] = pcbs(domain, SearchOptions(), bypass=bypass)
         assert got[bypass].status == "solved"
         assert domain.conflicts(got[bypass].trajectories) == []
     mk = {b: max(t.arrival_time for t in r.trajectories.values()) for b, r in got.items()}
     assert mk[True] == pytest.approx(mk[False], abs=1e-9)
-    assert got[True].stats["bypasses"] > 0 and got[False].stats["bypasses"] == 0
-    assert got[True].stats["nodes_expanded"] < got[False].stats["nodes_expanded"]
+    st = {b: r.stats for b, r in got.items()}
+    assert st[True].bypasses > 0 and st[False].bypasses == 0
+    assert st[True].nodes_expanded < st[False].nodes_expanded

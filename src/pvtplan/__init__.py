@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .errors import Infeasible, InvalidInput, InvalidPlan, InvalidScenario, PvtplanError, SearchLimit
+from .errors import Infeasible, InvalidInput, InvalidPlan, InvalidScenario, PvtplanError
 from .model import (
     Box,
     ConflictZone,
@@ -32,7 +32,6 @@ __all__ = [
     "Robot",
     "Safety",
     "Scenario",
-    "SearchLimit",
     "Segment",
     "Trajectory",
 ]

@@ -35,11 +35,3 @@ class Infeasible(PvtplanError):
     def __init__(self, reason: str) -> None:
         super().__init__(reason)
         self.reason = reason
-
-
-class SearchLimit(PvtplanError):
-    """A search stopped at a node or time limit before proving anything."""
-
-    def __init__(self, reason: str) -> None:
-        super().__init__(reason)
-        self.reason = reason

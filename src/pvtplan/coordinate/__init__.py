@@ -1,9 +1,15 @@
-"""Multi-robot coordination: one entry point, :func:`plan`, over three methods.
+"""Multi-robot coordination: one entry point, :func:`plan`, over registered methods.
 
 - ``independent``: every robot planned alone against its known obstacles
-  (for scenarios without interaction; conflicts are counted, not resolved);
+  (for scenarios without interaction; conflicts are counted, not resolved),
+  :mod:`.independent`;
 - ``prior``: prioritized planning (paper Algorithm 3), :mod:`.prioritized`;
 - ``pcbs``: probabilistic conflict-based search (paper Algorithm 2), :mod:`.cbs`.
+
+The methods see only a :class:`~.contract.Domain` (:mod:`.contract` states
+the contract); :class:`~.domain.RiskDomain` is pvtplan's, built from the
+scenario unless ``plan(domain=...)`` brings another. :mod:`.registry` maps
+names to methods.
 """
 
 from __future__ import annotations
@@ -11,26 +17,33 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from dataclasses import dataclass
 from typing import Any, Sequence
 
-from ..errors import Infeasible, InvalidInput
+from ..errors import InvalidInput
 from ..geometry import scenario_zones
 from ..model import COVERS, ZONE_MODELS, Plan, Scenario, Trajectory
-from .cbs import pcbs
-from .domain import Conflict, RiskDomain, plan_all_independent
-from .prioritized import check_order, default_order, prioritized
+from .contract import Conflict, Counters, Domain
+from .domain import RiskDomain, SinglePlanner
+from .prioritized import check_order, default_order
+from .registry import COORDINATORS, Method, register
+from .search import SearchOptions, SearchResult, SearchStats
 
 log = logging.getLogger(__name__)
 
-METHODS: tuple[str, ...] = ("independent", "prior", "pcbs")
+#: The built-in methods (:data:`.registry.COORDINATORS` also holds any registered later).
+METHODS: tuple[str, ...] = tuple(COORDINATORS)
 
 #: Default search limits: a plan call always ends.
 DEFAULT_TIME_LIMIT_S = 60.0
 DEFAULT_NODE_LIMIT = 20000
 
+#: Conflicts listed in a plan's stats, at most (their count is always exact).
+_MAX_LISTED = 50
+
 
 def _conflict_rows(conflicts: Sequence[Conflict]) -> list[dict[str, Any]]:
-    return [{"a": c.a, "b": c.b, "t": round(c.t, 6), "peak": c.peak} for c in conflicts]
+    return [{"a": c.a, "b": c.b, "t": round(c.t, 6), "peak": c.peak} for c in conflicts[:_MAX_LISTED]]
 
 
 def with_safety(scenario: Scenario, cover: str | None = None, zones: str | None = None,
@@ -53,117 +66,151 @@ def with_safety(scenario: Scenario, cover: str | None = None, zones: str | None 
     return dataclasses.replace(scenario, safety=dataclasses.replace(safety, **changes))
 
 
-def plan(
-    scenario: Scenario,
-    method: str = "pcbs",
-    *,
-    time_limit: float | None = DEFAULT_TIME_LIMIT_S,
-    node_limit: int | None = DEFAULT_NODE_LIMIT,
-    order: Sequence[str] | None = None,
-    cover: str | None = None,
-    zones: str | None = None,
-) -> Plan:
-    """Plan every robot of ``scenario`` with ``method`` (independent | prior | pcbs).
+def _method(name: str) -> Method:
+    method = COORDINATORS.get(name)
+    if method is None:
+        raise InvalidInput(f"method must be one of {tuple(COORDINATORS)}, got {name!r}")
+    return method
 
-    time_limit: seconds of wall time for the whole call (None: no limit).
-    node_limit: most constraint-tree nodes P-CBS expands (None: no limit).
-    order: explicit priority order for ``prior`` (default: longest start-goal
-        distance first, ties by id).
-    cover, zones: override the scenario's ``safety.cover`` / ``safety.zones``.
 
-    Never raises for an unsolvable scenario: the plan's ``status`` is
-    ``infeasible`` or ``limit`` and ``reason`` says why.
-    """
-    if method not in METHODS:
-        raise InvalidInput(f"method must be one of {METHODS}, got {method!r}")
+def _settings(scenario: Scenario, method: Method, time_limit: float | None, node_limit: int | None,
+              order: Sequence[str] | None, deadline: float | None) -> tuple[SearchOptions, dict[str, Any]]:
+    """The coordinator's options and the plan's settings record; rejects options the method ignores."""
     if time_limit is not None and not time_limit > 0:
         raise InvalidInput(f"time_limit must be > 0 s, got {time_limit}")
     if node_limit is not None and node_limit < 1:
         raise InvalidInput(f"node_limit must be >= 1, got {node_limit}")
-    if order is not None and method != "prior":
-        raise InvalidInput("order applies to method 'prior' only")
-    scenario = with_safety(scenario, cover, zones)
+    if order is not None and "order" not in method.reads:
+        users = [m.name for m in COORDINATORS.values() if "order" in m.reads]
+        raise InvalidInput(f"order applies to method {' or '.join(map(repr, users))} only")
     settings: dict[str, Any] = {
         "p_eps": scenario.safety.p_eps,
         "cover": scenario.safety.cover,
         "zones": scenario.safety.zones,
         "time_limit_s": time_limit,
     }
-    if method == "prior":
-        settings["order"] = list(check_order(order, scenario.ids) if order else default_order(scenario))
-    if method == "pcbs":
+    chosen: tuple[str, ...] | None = None
+    if "order" in method.reads:
+        chosen = check_order(order, scenario.ids) if order else default_order(scenario)
+        settings["order"] = list(chosen)
+    if "node_limit" in method.reads:
         settings["node_limit"] = node_limit
+    return SearchOptions(deadline=deadline, node_limit=node_limit, order=chosen), settings
 
-    t_begin = time.perf_counter()
-    deadline = None if time_limit is None else t_begin + time_limit
-    zones_map = scenario_zones(scenario)
-    t_zones = time.perf_counter()
-    domain = RiskDomain(scenario, zones_map)
-    n_zones = sum(len(z) for z in zones_map.values())
 
-    status = "solved"
-    reason = ""
-    trajectories: dict[str, Trajectory] = {}
-    extra: dict[str, Any] = {}
-    residual: list[Conflict] = []
-    t_root = t_zones
-    try:
-        if method == "prior":
-            res = prioritized(domain, settings["order"], deadline)
-            status, reason, trajectories = res.status, res.reason, res.trajectories
-            extra.update(res.stats)
-            t_root = time.perf_counter()
-        else:
-            root = plan_all_independent(domain)
-            t_root = time.perf_counter()
-            if method == "independent":
-                trajectories = root
-            else:
-                cres = pcbs(domain, root, deadline, node_limit)
-                status, reason, trajectories = cres.status, cres.reason, cres.trajectories
-                residual = cres.residual
-                extra.update(cres.stats)
-    except Infeasible as exc:
-        status, reason, trajectories = "infeasible", exc.reason, {}
-        t_root = time.perf_counter()
-    t_end = time.perf_counter()
+def _domain(scenario: Scenario, domain: Domain[Any, Trajectory] | None,
+            planner: SinglePlanner | None) -> tuple[Domain[Any, Trajectory], int | None]:
+    """The domain to search and its number of conflict zones (None when the caller brought it)."""
+    if domain is not None:
+        if planner is not None:
+            raise InvalidInput("planner configures the default RiskDomain; pass planner or domain, not both")
+        if sorted(domain.ids) != sorted(scenario.ids):
+            raise InvalidInput(f"domain robots {list(domain.ids)} differ from the scenario's {list(scenario.ids)}")
+        return domain, None
+    zones = scenario_zones(scenario)
+    built: Domain[Any, Trajectory] = (RiskDomain(scenario, zones) if planner is None
+                                      else RiskDomain(scenario, zones, planner))
+    return built, sum(len(z) for z in zones.values())
 
-    if trajectories:
-        remaining = domain.conflicts(trajectories)
-        extra["conflicts_remaining"] = len(remaining)
+
+@dataclass(frozen=True)
+class _Check:
+    """The independent look at a coordinator's answer: conflicts left in it."""
+
+    stats: dict[str, Any]
+
+
+def _final_check(domain: Domain[Any, Trajectory], method: Method, result: SearchResult[Trajectory]) -> _Check:
+    stats: dict[str, Any] = {}
+    if result.trajectories:
+        remaining = domain.conflicts(result.trajectories)
+        stats["conflicts_remaining"] = len(remaining)
         if remaining:
-            extra["remaining"] = _conflict_rows(remaining[:50])
-            if method in ("prior", "pcbs") and not residual:
+            stats["remaining"] = _conflict_rows(remaining)
+            if method.resolves and not result.residual:
                 # the plan says so in stats["conflicts_remaining"]; callers report it
-                log.info("%s plan leaves %d pair(s) above p_eps", method, len(remaining))
-    if residual:
-        extra["residual"] = _conflict_rows(residual[:50])
+                log.info("%s plan leaves %d pair(s) above p_eps", method.name, len(remaining))
+    if result.residual:
+        stats["residual"] = _conflict_rows(result.residual)
+    return _Check(stats)
 
-    c = domain.counters
-    stats: dict[str, Any] = {
-        "robots": len(scenario.robots),
-        "conflict_pairs": len(domain.pairs),
-        "zones": n_zones,
+
+def _stats(scenario: Scenario, domain: Domain[Any, Trajectory], n_zones: int | None, time_zones_s: float,
+           result: SearchResult[Trajectory], check: _Check) -> dict[str, Any]:
+    c: Counters = domain.counters
+    search = result.stats.as_dict()
+    stats: dict[str, Any] = {"robots": len(scenario.robots), "conflict_pairs": len(domain.pairs)}
+    if n_zones is not None:
+        stats["zones"] = n_zones
+    stats.update({
         "low_level_calls": c.low_level_calls,
         "conflict_checks": c.conflict_checks,
-        "time_zones_s": t_zones - t_begin,
-        "time_root_s": t_root - t_zones,
-        "time_search_s": t_end - t_root,
+        "time_zones_s": time_zones_s,
+        "time_root_s": search.pop("time_root_s"),
+        "time_search_s": search.pop("time_search_s"),
         "time_low_level_s": c.low_level_time_s,
         "time_conflicts_s": c.conflict_time_s,
         "time_constraints_s": c.constraint_time_s,
-        **extra,
-    }
+    })
+    stats.update(search)
+    if result.failed is not None:
+        stats["failed_phase"] = result.failed
+    stats.update(check.stats)
+    return stats
+
+
+def plan(
+    scenario: Scenario,
+    method: str = "pcbs",
+    *,
+    domain: Domain[Any, Trajectory] | None = None,
+    planner: SinglePlanner | None = None,
+    time_limit: float | None = DEFAULT_TIME_LIMIT_S,
+    node_limit: int | None = DEFAULT_NODE_LIMIT,
+    order: Sequence[str] | None = None,
+    cover: str | None = None,
+    zones: str | None = None,
+) -> Plan:
+    """Plan every robot of ``scenario`` with ``method`` (independent | prior | pcbs, or any registered).
+
+    domain: the conflict model to search (default: a :class:`RiskDomain` of
+        the scenario); its ids must be the scenario's.
+    planner: the single-robot planner of the default RiskDomain (default
+        :func:`pvtplan.single.plan_motion`; same signature).
+    time_limit: seconds of wall time for the whole call (None: no limit).
+    node_limit: most constraint-tree nodes P-CBS expands (None: no limit).
+    order: explicit priority order for ``prior`` (default: longest start-goal
+        distance first, ties by id).
+    cover, zones: override the scenario's ``safety.cover`` / ``safety.zones``
+        (for the default RiskDomain only).
+
+    Never raises for an unsolvable scenario: the plan's ``status`` is
+    ``infeasible`` or ``limit``, ``reason`` says why and
+    ``stats["failed_phase"]`` where (root | search | time | nodes).
+    """
+    chosen = _method(method)
+    if domain is not None and (cover is not None or zones is not None):
+        raise InvalidInput("cover and zones configure the default RiskDomain; they do not apply to domain=")
+    scenario = with_safety(scenario, cover, zones)
+    t_begin = time.perf_counter()
+    deadline = None if time_limit is None else t_begin + time_limit
+    options, settings = _settings(scenario, chosen, time_limit, node_limit, order, deadline)
+    searched, n_zones = _domain(scenario, domain, planner)
+    t_zones = time.perf_counter()
+    result: SearchResult[Trajectory] = chosen(searched, options)
+    t_end = time.perf_counter()
+    check = _final_check(searched, chosen, result)
     return Plan(
         scenario=scenario.name,
         method=method,
-        status=status,  # type: ignore[arg-type]
-        trajectories={rid: trajectories[rid] for rid in scenario.ids if rid in trajectories},
-        reason=reason,
+        status=result.status,
+        trajectories={rid: result.trajectories[rid] for rid in scenario.ids if rid in result.trajectories},
+        reason=result.reason,
         compute_time_s=t_end - t_begin,
-        stats=stats,
+        stats=_stats(scenario, searched, n_zones, t_zones - t_begin, result, check),
         settings=settings,
     )
 
 
-__all__ = ["METHODS", "plan", "with_safety", "default_order"]
+__all__ = ["METHODS", "COORDINATORS", "SearchOptions", "SearchResult", "SearchStats", "default_order",
+           "plan", "register", "with_safety"]

@@ -1,77 +1,53 @@
-"""The multi-robot domain the coordinators search over.
+"""pvtplan's conflict model, as a :class:`~.contract.Domain` for the coordinators.
 
-The coordinators (:mod:`.cbs`, :mod:`.prioritized`) are generic: they ask a
-:class:`Domain` to plan one robot under constraints, to find the earliest
-conflict in a set of trajectories, and to turn a conflict into constraints.
-:class:`RiskDomain` is the implementation for pvtplan's Gaussian noise model
-(DESIGN.md sections 3-4): conflicts are pairs whose per-instant conflict
-probability P_i(t) P_j(t) exceeds p_eps at some zone, and a constraint is the
-cover of the region one robot's trajectory forbids to the other.
+:class:`RiskDomain` implements the Domain contract for pvtplan's Gaussian
+noise model (DESIGN.md sections 3-4): a trajectory is a
+:class:`pvtplan.Trajectory`, a constraint a path-time :class:`pvtplan.Box`;
+conflicts are pairs whose per-instant conflict probability P_i(t) P_j(t)
+exceeds p_eps at some zone (the conflict's ``where`` is its
+:class:`pvtplan.ConflictZone`), and a constraint is the cover of the region
+one robot's trajectory forbids to the other.
 """
 
 from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
-from typing import Mapping, Protocol, Sequence
+from typing import Iterable, Mapping, Protocol, Sequence
 
-from ..errors import Infeasible
-from ..model import Box, ConflictZone, Scenario, Trajectory
+from ..model import Box, ConflictZone, Limits, Scenario, Trajectory
 from ..risk import exceed_window, induced_region_cover, obstacle_cover, pair_conflict, pair_peak
 from ..single import plan_motion
+from ..tolerances import CUT_TOL, REL_TOL
+from .contract import Conflict, Counters, Domain
 
 log = logging.getLogger(__name__)
 
-#: A pair counts as conflicting only above p_eps * (1 + REL_TOL): the covers
-#: are closed at their boundary, where the product equals p_eps exactly.
-REL_TOL = 1e-6
 
+class SinglePlanner(Protocol):
+    """A single-robot planner with :func:`pvtplan.single.plan_motion`'s signature.
 
-@dataclass(frozen=True)
-class Conflict:
-    """Robots a and b exceed the bound at ``zone``; ``t`` is the time of the peak."""
+    Returns the earliest motion avoiding ``obstacles``; raises
+    :class:`pvtplan.Infeasible` when there is none.
+    """
 
-    a: str
-    b: str
-    zone: ConflictZone
-    t: float
-    peak: float
-
-
-@dataclass
-class Counters:
-    """Work done by a domain, reported in plan stats."""
-
-    low_level_calls: int = 0
-    low_level_time_s: float = 0.0
-    conflict_checks: int = 0
-    conflict_time_s: float = 0.0
-    constraint_time_s: float = 0.0
-
-
-class Domain(Protocol):
-    """What a coordinator needs to know about the robots."""
-
-    ids: tuple[str, ...]
-    counters: Counters
-
-    def plan_single(self, rid: str, constraints: Sequence[Box]) -> Trajectory:
-        """Time-optimal motion of ``rid`` avoiding its own obstacles and ``constraints``;
-        raises Infeasible."""
-        ...
-
-    def conflicts(self, solution: Mapping[str, Trajectory]) -> list[Conflict]:
-        """Every conflicting (pair, zone) in ``solution``, earliest first."""
-        ...
-
-    def constraint(self, rid: str, other: str, other_traj: Trajectory) -> tuple[Box, ...]:
-        """Boxes in ``rid``'s plane that ``other`` moving along ``other_traj`` forbids."""
-        ...
+    def __call__(
+        self,
+        length: float,
+        limits: Limits,
+        obstacles: Iterable[Box] = (),
+        v_start: float | tuple[float, float] = 0.0,
+        v_goal: float | tuple[float, float] | None = None,
+        t_start: float = 0.0,
+        horizon: float | None = None,
+    ) -> Trajectory: ...
 
 
 class RiskDomain:
     """pvtplan's domain: Gaussian drift, conflict zones from geometry, cover boxes.
+
+    zones: the conflict zones of each pair (:func:`pvtplan.geometry.scenario_zones`).
+    planner: the single-robot planner (default :func:`pvtplan.single.plan_motion`).
 
     Results of the two costly primitives (a pair's peak probability and the
     region one trajectory induces) are cached by trajectory identity:
@@ -79,8 +55,10 @@ class RiskDomain:
     only re-examined when one of its robots was re-planned.
     """
 
-    def __init__(self, scenario: Scenario, zones: Mapping[tuple[str, str], Sequence[ConflictZone]]) -> None:
+    def __init__(self, scenario: Scenario, zones: Mapping[tuple[str, str], Sequence[ConflictZone]],
+                 planner: SinglePlanner = plan_motion) -> None:
         self.scenario = scenario
+        self.planner = planner
         self.ids = scenario.ids
         self.counters = Counters()
         self.p_eps = scenario.safety.p_eps
@@ -119,11 +97,12 @@ class RiskDomain:
         return self._static[rid]
 
     def plan_single(self, rid: str, constraints: Sequence[Box]) -> Trajectory:
+        """Earliest motion of ``rid`` avoiding its obstacles' covers and ``constraints``."""
         r = self._robots[rid]
         t0 = time.perf_counter()
         self.counters.low_level_calls += 1
         try:
-            return plan_motion(
+            return self.planner(
                 r.path_length,
                 r.limits,
                 obstacles=(*self._static[rid], *constraints),
@@ -175,6 +154,7 @@ class RiskDomain:
         return result
 
     def conflicts(self, solution: Mapping[str, Trajectory]) -> list[Conflict]:
+        """Every (pair, zone) whose conflict probability exceeds p_eps, earliest first."""
         t0 = time.perf_counter()
         found: list[Conflict] = []
         for a, b in self.pairs:
@@ -184,7 +164,7 @@ class RiskDomain:
                 self.counters.conflict_checks += 1
                 hit = self._exceeds(zone, solution[zone.a], solution[zone.b])
                 if hit is not None:
-                    found.append(Conflict(zone.a, zone.b, zone, hit[0], hit[1]))
+                    found.append(Conflict(zone.a, zone.b, hit[0], hit[1], zone))
         found.sort(key=lambda c: (c.t, self._order[c.a], self._order[c.b]))
         self.counters.conflict_time_s += time.perf_counter() - t0
         return found
@@ -199,6 +179,7 @@ class RiskDomain:
         return worst
 
     def constraint(self, rid: str, other: str, other_traj: Trajectory) -> tuple[Box, ...]:
+        """Covers, in ``rid``'s plane, of the regions ``other`` moving along ``other_traj`` forbids."""
         key = (rid, other, id(other_traj))
         hit = self._region_cache.get(key)
         if hit is not None:
@@ -226,8 +207,19 @@ class RiskDomain:
         return result
 
 
-def enters(traj: Trajectory, boxes: Sequence[Box], tol: float = 1e-7) -> bool:
-    """Whether ``traj`` passes through the interior of any box (the before/after rule)."""
+    def cuts(self, rid: str, constraints: Sequence[Box], traj: Trajectory) -> bool:
+        """Whether ``traj`` passes through the interior of any of the boxes."""
+        return enters(traj, constraints)
+
+    def cost(self, solution: Mapping[str, Trajectory]) -> tuple[float, float]:
+        """(makespan, sum of arrival times), s."""
+        arrivals = [tr.arrival_time for tr in solution.values()]
+        return (max(arrivals), sum(arrivals))
+
+
+def enters(traj: Trajectory, boxes: Iterable[Box], tol: float = CUT_TOL) -> bool:
+    """Whether ``traj`` passes through the interior of any box by more than ``tol``
+    (the before/after rule: p is non-decreasing)."""
     for b in boxes:
         if b.empty:
             continue
@@ -238,12 +230,4 @@ def enters(traj: Trajectory, boxes: Sequence[Box], tol: float = 1e-7) -> bool:
     return False
 
 
-def plan_all_independent(domain: Domain) -> dict[str, Trajectory]:
-    """Every robot planned alone; raises Infeasible naming the first that fails."""
-    sol: dict[str, Trajectory] = {}
-    for rid in domain.ids:
-        try:
-            sol[rid] = domain.plan_single(rid, ())
-        except Infeasible as exc:
-            raise Infeasible(f"robot {rid!r} cannot reach its goal even alone: {exc.reason}") from exc
-    return sol
+__all__ = ["Conflict", "Counters", "Domain", "REL_TOL", "RiskDomain", "SinglePlanner", "enters"]

@@ -1,23 +1,28 @@
 """Prioritized planning (the paper's Algorithm 3; Erdmann & Lozano-Perez 1987).
 
-Robots are planned one at a time in priority order; each avoids its known
-obstacles and the regions induced by every robot planned before it. The
-default priority is the paper's: start-goal Euclidean distance, longest first,
-ties broken by id.
+Robots are planned one at a time in priority order; each avoids what every
+robot planned before it forbids (its known obstacles are the domain's
+business). The default priority of :func:`pvtplan.coordinate.plan` is the
+paper's: start-goal Euclidean distance, longest first, ties broken by id
+(:func:`default_order`); without one the domain's id order is used.
 
 Incomplete by nature: a failure means "no motion for this robot given the
-ones before it", not that the scenario has no solution; the reason says so.
+ones before it", not that the problem has no solution; the reason says so.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
-from typing import Sequence
+from dataclasses import dataclass
+from typing import Hashable, Sequence, TypeVar
 
 from ..errors import Infeasible, InvalidInput
-from ..model import Box, Scenario, Trajectory
-from .domain import Domain
+from ..model import Scenario
+from .contract import Domain
+from .search import SearchOptions, SearchResult, SearchStats
+
+C = TypeVar("C", bound=Hashable)
+T = TypeVar("T")
 
 
 def default_order(scenario: Scenario) -> tuple[str, ...]:
@@ -40,43 +45,58 @@ def check_order(order: Sequence[str], ids: Sequence[str]) -> tuple[str, ...]:
     return order
 
 
-def _regions(n: int) -> str:
-    return "the 1 region" if n == 1 else f"the {n} regions"
-
-
 @dataclass
-class PrioritizedResult:
-    status: str
-    trajectories: dict[str, Trajectory]
-    reason: str = ""
-    stats: dict[str, object] = field(default_factory=dict)
+class PrioritizedStats(SearchStats):
+    """Prioritized planning statistics (failed_robot only when one fails)."""
+
+    robots_planned: int = 0
+    failed_robot: str | None = None
 
 
-def prioritized(domain: Domain, order: Sequence[str], deadline: float | None = None) -> PrioritizedResult:
-    """Plan ``domain``'s robots in ``order``.
+def _constraints(n: int) -> str:
+    return "the 1 constraint" if n == 1 else f"the {n} constraints"
 
-    ``deadline`` is a ``time.perf_counter()`` value after which planning stops
-    with status ``limit``.
+
+def prioritized(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
+    """Plan ``domain``'s robots in ``options.order`` (default: ``domain.ids``).
+
+    Reads ``options.order`` and ``options.deadline``; fails in phase ``time``
+    at the deadline, ``search`` when a robot has no motion given the ones
+    before it (``root`` when that robot has no motion even alone).
     """
-    solution: dict[str, Trajectory] = {}
+    order = check_order(options.order, domain.ids) if options.order is not None else tuple(domain.ids)
+    stats = PrioritizedStats()
+    t0 = time.perf_counter()
+    result = _plan_in_order(domain, order, options, stats)
+    stats.time_search_s = time.perf_counter() - t0
+    return result
+
+
+def _plan_in_order(domain: Domain[C, T], order: tuple[str, ...], options: SearchOptions,
+                   stats: PrioritizedStats) -> SearchResult[T]:
+    solution: dict[str, T] = {}
     for k, rid in enumerate(order):
-        if deadline is not None and time.perf_counter() > deadline:
-            return PrioritizedResult(
-                "limit", {}, f"time limit reached after planning {k} of {len(order)} robots",
-                {"robots_planned": k},
-            )
-        constraints: list[Box] = []
+        if options.past_deadline():
+            return SearchResult("limit", reason=f"time limit reached after planning {k} of {len(order)} robots",
+                                stats=stats, failed="time")
+        constraints: list[C] = []
         for done in order[:k]:
             constraints.extend(domain.constraint(rid, done, solution[done]))
         try:
             solution[rid] = domain.plan_single(rid, constraints)
         except Infeasible as exc:
-            return PrioritizedResult(
+            stats.failed_robot = rid
+            if not constraints:
+                return SearchResult(
+                    "infeasible", reason=f"robot {rid!r} cannot reach its goal even alone: {exc.reason}",
+                    stats=stats, failed="root",
+                )
+            return SearchResult(
                 "infeasible",
-                {},
-                f"robot {rid!r} (priority {k + 1} of {len(order)}) has no motion that avoids "
-                f"{_regions(len(constraints))} of the robots before it: {exc.reason} "
+                reason=f"robot {rid!r} (priority {k + 1} of {len(order)}) has no motion that avoids "
+                f"{_constraints(len(constraints))} of the robots before it: {exc.reason} "
                 "(this order fails; another order or pcbs may still succeed)",
-                {"robots_planned": k, "failed_robot": rid},
+                stats=stats, failed="search",
             )
-    return PrioritizedResult("solved", solution, "", {"robots_planned": len(order)})
+        stats.robots_planned = k + 1
+    return SearchResult("solved", solution, stats=stats)
