@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 import time
 
 import numpy as np
@@ -128,16 +129,35 @@ def test_deterministic() -> None:
     assert a.stats["nodes_expanded"] == b.stats["nodes_expanded"]
 
 
-def test_limits_end_the_search_quickly() -> None:
+def test_node_limit_ends_the_search_quickly() -> None:
     sc = grid(6, sigma=0.3)
     t0 = time.perf_counter()
     got = plan(sc, "pcbs", node_limit=1)
-    assert got.status == "limit" and "node limit" in got.reason
-    got = plan(sc, "pcbs", time_limit=0.05)
-    assert got.status in ("limit", "solved")
-    if got.status == "limit":
-        assert "time limit" in got.reason
+    assert got.status == "limit" and got.stats["failed_phase"] == "nodes"
+    assert got.reason.startswith("node limit of 1 reached") and got.stats["nodes_expanded"] == 1
     assert time.perf_counter() - t0 < 30
+
+
+def test_time_limit_cuts_a_search_that_needs_longer() -> None:
+    """The status is limit, not solved: the limit is a twentieth of the time
+    the whole search takes (on grid(6, 0.3) P-CBS expands about 90 nodes)."""
+    sc = grid(6, sigma=0.3)
+    full = plan(sc, "pcbs", time_limit=None)
+    assert full.status == "solved"
+    need = full.stats["nodes_expanded"]
+    assert need >= 40
+    cut = plan(sc, "pcbs", time_limit=full.compute_time_s / 20)
+    assert cut.status == "limit" and cut.stats["failed_phase"] == "time" and cut.trajectories == {}
+    k = cut.stats["nodes_expanded"]
+    assert 1 <= k < need
+    m = re.fullmatch(r"time limit reached after (\d+) nodes \(best open makespan (\d+\.\d{3}) s\)", cut.reason)
+    assert m is not None and int(m[1]) == k
+    # the search is deterministic: stopped after k nodes by the node limit
+    # instead, it has the same open list and made the same low-level calls
+    same = plan(sc, "pcbs", node_limit=k)
+    assert same.status == "limit"
+    assert same.reason == f"node limit of {k} reached (best open makespan {m[2]} s)"
+    assert same.stats["low_level_calls"] == cut.stats["low_level_calls"]
 
 
 def test_infeasible_is_a_status() -> None:
@@ -211,3 +231,86 @@ def test_bypass_keeps_the_makespan_with_fewer_nodes(n: int, sigma: float) -> Non
     st = {b: r.stats for b, r in got.items()}
     assert st[True].bypasses > 0 and st[False].bypasses == 0
     assert st[True].nodes_expanded < st[False].nodes_expanded
+
+
+def test_another_single_robot_planner() -> None:
+    """planner= replaces plan_motion in the default domain: every low-level
+    call goes through it, and the same planner gives the same plan."""
+    calls: list[int] = []
+
+    def counting(length, limits, obstacles=(), v_start=0.0, v_goal=None, t_start=0.0, horizon=None):  # type: ignore[no-untyped-def]
+        boxes = list(obstacles)
+        calls.append(len(boxes))
+        return plan_motion(length, limits, boxes, v_start=v_start, v_goal=v_goal, t_start=t_start, horizon=horizon)
+
+    sc = grid(3, sigma=0.3)
+    ref = plan(sc, "pcbs")
+    got = plan(sc, "pcbs", planner=counting)
+    assert got.status == "solved" and len(calls) == got.stats["low_level_calls"] > len(sc.robots)
+    assert got.makespan == ref.makespan and got.stats["nodes_expanded"] == ref.stats["nodes_expanded"]
+
+    def never(*args, **kwargs):  # type: ignore[no-untyped-def]
+        from pvtplan.errors import Infeasible
+
+        raise Infeasible("this planner never finds a motion")
+
+    for method in ("independent", "prior", "pcbs"):
+        bad = plan(sc, method, planner=never)
+        assert bad.status == "infeasible" and bad.stats["failed_phase"] == "root"
+        assert "this planner never finds a motion" in bad.reason
+
+
+def test_another_conflict_model() -> None:
+    """domain= replaces the scenario's RiskDomain, here by one built with the
+    paper's zones: the plan is the one of the scenario that asks for them."""
+    from pvtplan.coordinate.domain import RiskDomain
+    from pvtplan.geometry import scenario_zones
+
+    geometric = grid(3, sigma=0.3, zones="geometric")
+    paper = grid(3, sigma=0.3, zones="paper")
+    want = plan(paper, "pcbs")
+    got = plan(geometric, "pcbs", domain=RiskDomain(paper, scenario_zones(paper)))
+    assert want.status == got.status == "solved"
+    assert got.makespan == pytest.approx(want.makespan, abs=1e-12)
+    assert got.makespan != pytest.approx(plan(geometric, "pcbs").makespan, abs=1e-6)
+    assert "zones" not in got.stats  # the caller's domain: plan() built no zones
+    with pytest.raises(InvalidInput, match="not both"):
+        plan(geometric, domain=RiskDomain(paper, scenario_zones(paper)), planner=plan_motion)
+    with pytest.raises(InvalidInput, match="do not apply"):
+        plan(geometric, domain=RiskDomain(paper, scenario_zones(paper)), cover="tight")
+    with pytest.raises(InvalidInput, match="differ"):
+        plan(_cross(), domain=RiskDomain(paper, scenario_zones(paper)))
+
+
+def test_a_new_method_is_one_registration() -> None:
+    from pvtplan.coordinate import registry
+    from pvtplan.coordinate.prioritized import prioritized
+    from pvtplan.coordinate.search import SearchOptions
+
+    def reversed_priorities(domain, options):  # type: ignore[no-untyped-def]
+        return prioritized(domain, SearchOptions(options.deadline, order=tuple(reversed(domain.ids))))
+
+    registry.register("reversed", reversed_priorities)
+    try:
+        sc = _cross()
+        got = plan(sc, "reversed")
+        assert got.method == "reversed" and got.status == "solved"
+        assert got.makespan == pytest.approx(_yield_order_reference("v", "h", sc)[0], abs=1e-6)
+        assert "order" not in got.settings and "node_limit" not in got.settings
+        with pytest.raises(InvalidInput, match="order applies to method 'prior' only"):
+            plan(sc, "reversed", order=["h", "v"])
+    finally:
+        del registry.COORDINATORS["reversed"]
+    with pytest.raises(InvalidInput, match="method must be one of"):
+        plan(_cross(), "reversed")
+
+
+def test_settings_and_phases_recorded() -> None:
+    sc = _cross()
+    pr = plan(sc, "prior")
+    assert pr.settings["order"] == ["h", "v"] and "node_limit" not in pr.settings
+    assert "failed_phase" not in pr.stats
+    cb = plan(sc, "pcbs", node_limit=7)
+    assert cb.settings["node_limit"] == 7 and "order" not in cb.settings
+    with pytest.raises(InvalidInput, match="order applies"):
+        plan(sc, "pcbs", order=["h", "v"])
