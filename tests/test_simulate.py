@@ -3,6 +3,7 @@ per-instant conflict probability is known in closed form."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 
@@ -248,3 +249,34 @@ def test_analytic_peak_after_the_last_arrival_is_sampled() -> None:
     lo, hi = row.zones[0].ci_at_analytic_peak
     assert lo <= row.analytic_peak <= hi
     assert row.exceeds  # the peak, about 0.08, is far above p_eps = 0.01
+
+
+def _digest(a: np.ndarray, dtype: str) -> str:
+    return hashlib.sha256(np.ascontiguousarray(a, dtype=dtype).tobytes()).hexdigest()[:16]
+
+
+def test_report_is_bit_for_bit_the_one_recorded_before_the_refactor() -> None:
+    # Recorded with simulate.py as it was at commit f2b9c6a, before simulate()
+    # was split into named steps (three robots, one noiseless, four zones, one
+    # out of reach, several chunks). The draws follow the documented stream
+    # rule, so any change here changes what a seed means: it must be deliberate.
+    sc = Scenario((robot("a", 0.3), robot("b", 0.25, 1.0), robot("c", 0.0, 0.5)))
+    plan = Plan("hand", "hand", "solved", {"a": cruise(0.0), "b": cruise(1.0), "c": cruise(0.5)})
+    zones = {
+        ("a", "b"): [ConflictZone("a", "b", ZONE, ZONE)],
+        ("a", "c"): [ConflictZone("a", "c", ZONE, ZONE), ConflictZone("a", "c", (15.0, 17.0), (3.0, 5.0))],
+        ("b", "c"): [ConflictZone("b", "c", (4.0, 6.0), (9.5, 10.5))],
+    }
+    n = 1500
+    rep = simulate(sc, plan, samples=n, seed=2024, chunk=300, zones=zones)
+    assert (rep.times.size, _digest(rep.times, "<f8")) == (575, "2d649469d5e341f4")
+    assert (round(rep.fleet_p_any * n), rep.tests) == (1405, 363)
+    got = [
+        (p.a, p.b, round(p.p_any * n), [(round(z.peak_freq * n), round(z.p_any * n), _digest(z.counts, "<i8")) for z in p.zones])
+        for p in rep.pairs
+    ]
+    assert got == [
+        ("a", "b", 714, [(343, 714, "6f958a8869e833c3")]),
+        ("a", "c", 1405, [(1315, 1405, "fe0ac07eb6037599"), (0, 0, "efdadc212be2db63")]),
+        ("b", "c", 0, [(0, 0, "efdadc212be2db63")]),
+    ]
