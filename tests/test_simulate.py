@@ -280,3 +280,12 @@ def test_report_is_bit_for_bit_the_one_recorded_before_the_refactor() -> None:
         ("a", "c", 1405, [(1315, 1405, "fe0ac07eb6037599"), (0, 0, "efdadc212be2db63")]),
         ("b", "c", 0, [(0, 0, "efdadc212be2db63")]),
     ]
+
+
+def test_report_repr_is_one_line_without_the_curves() -> None:
+    sc, plan, zones = crossing(0.3, 0.3, 1.0)
+    rep = simulate(sc, plan, samples=500, seed=1, zones=zones)
+    r = repr(rep)
+    assert "\n" not in r and len(r) < 160 and "ZoneStats(" not in r and "array" not in r
+    assert r.startswith(f"SimulationReport(samples=500, pairs=1, violation={rep.violation}, ")
+    assert f"fleet_p_any={rep.fleet_p_any:.4g}" in r and f"peak_freq={rep.pairs[0].peak_freq:.4g}" in r

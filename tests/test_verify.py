@@ -345,3 +345,17 @@ def test_random_motions_within_limits_pass_and_a_moved_joint_fails() -> None:
             moved = check(Scenario((r,)), solved(**{r.id: Trajectory(tuple(segs))}))
             assert "discontinuity" in moved.kinds
             assert f"segments {k - 1} and {k} do not join" in moved.of_kind("discontinuity")[0].message
+
+
+def test_report_repr_is_one_line_with_the_verdict_and_the_kinds() -> None:
+    sc, plan, zones = two_robots(0.0, 0.0)  # both inside the zone at once, no noise
+    bad = check(sc, plan, zones)
+    r = repr(bad)
+    assert "\n" not in r and len(r) < 160 and "Violation(" not in r and "PeakCheck(" not in r
+    assert r.startswith("VerifyReport(ok=False, ")
+    assert f"violations={len(bad.violations)}" in r and "kinds=['pair_conflict']" in r
+    assert "robots=2" in r and "zones=1" in r
+    sc, plan, zones = two_robots(0.0, 8.0)
+    good = check(sc, plan, zones)
+    assert good.ok and repr(good).startswith("VerifyReport(ok=True, violations=0, robots=2")
+    assert "kinds" not in repr(good)

@@ -229,6 +229,13 @@ class Trajectory:
             ],
         }
 
+    def __repr__(self) -> str:
+        # one line: the segments are in .segments, and a plan holds dozens of them
+        return (
+            f"Trajectory(t_start={self.t_start:.6g}, arrival_time={self.arrival_time:.6g}, "
+            f"path_length={self.path_length:.6g}, segments={len(self.segments)})"
+        )
+
 
 @dataclass(frozen=True)
 class Robot:
@@ -377,6 +384,14 @@ class Scenario:
     def obstacles_of(self, rid: str) -> tuple[KnownObstacle, ...]:
         return tuple(o for o in self.obstacles if o.robot == rid)
 
+    def __repr__(self) -> str:
+        sf = self.safety
+        horizon = "None" if self.horizon is None else f"{self.horizon:.6g}"
+        return (
+            f"Scenario(name={self.name!r}, robots={len(self.robots)}, obstacles={len(self.obstacles)}, "
+            f"p_eps={sf.p_eps:g}, cover={sf.cover!r}, zones={sf.zones!r}, horizon={horizon})"
+        )
+
 
 @dataclass(frozen=True)
 class Plan:
@@ -411,6 +426,17 @@ class Plan:
         if not self.trajectories:
             return None
         return float(sum(tr.arrival_time for tr in self.trajectories.values()))
+
+    def __repr__(self) -> str:
+        head = f"Plan(scenario={self.scenario!r}, method={self.method!r}, status={self.status!r}, "
+        head += f"robots={len(self.trajectories)}"
+        makespan = self.makespan
+        if makespan is not None:
+            head += f", makespan={makespan:.6g}"
+        if self.reason:
+            reason = self.reason if len(self.reason) <= 60 else self.reason[:57] + "..."
+            head += f", reason={reason!r}"
+        return head + ")"
 
 
 @dataclass(frozen=True)
