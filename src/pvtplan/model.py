@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidInput
+from .motion import Motion
 
 Interval = tuple[float, float]
 Point = tuple[float, float]
@@ -152,17 +153,16 @@ class Trajectory:
         if not isinstance(self.segments, tuple):
             object.__setattr__(self, "segments", tuple(self.segments))
 
-    def _arrays(
-        self,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    @property
+    def motion(self) -> Motion:
+        """The evaluator behind at(), shared with the risk model."""
         # built on first evaluation only: planners make many trajectories that
         # are never evaluated, and building arrays costs more than planning a
         # free motion
-        cached = self.__dict__.get("_cols")
+        cached: Motion | None = self.__dict__.get("_motion")
         if cached is None:
-            cols = np.array([(s.t, s.p, s.v, s.a, s.dt) for s in self.segments], dtype=float).T
-            cached = (cols[0], cols[1], cols[2], cols[3], cols[4])
-            object.__setattr__(self, "_cols", cached)
+            cached = Motion(self.segments)
+            object.__setattr__(self, "_motion", cached)
         return cached
 
     @property
@@ -190,30 +190,17 @@ class Trajectory:
         return self.segments[-1].v_end
 
     def at(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Position, velocity and acceleration at time(s) t (vectorised)."""
+        """Position, velocity and acceleration at time(s) t (vectorised).
+
+        Before the start and after the arrival as the class says; times more
+        than 1e150 s beyond either end count as infinite, and t = +-inf gives
+        p = +-inf where the robot moves there, never NaN.
+        """
         tt = np.asarray(t, dtype=float)
-        t0, p0, v0s, acc, dts = self._arrays()
-        idx = np.clip(np.searchsorted(t0, tt, side="right") - 1, 0, len(t0) - 1)
-        # clamped to the segment (exact inside it; outside, before/after below
-        # replace the value), so infinite times give no inf * 0
-        dt = np.minimum(np.maximum(tt - t0[idx], 0.0), dts[idx])
-        v0 = v0s[idx]
-        a = acc[idx]
-        p = p0[idx] + v0 * dt + 0.5 * a * dt * dt
-        v = v0 + a * dt
-        before = tt < self.t_start
-        after = tt > self.arrival_time
-        if np.any(before):
-            v_s = self.v_start
-            # written so that t = -inf gives p = 0 (waiting) or -inf, never NaN
-            p = np.where(before, v_s * (tt - self.t_start) if v_s != 0.0 else 0.0, p)
-            v = np.where(before, v_s, v)
-            a = np.where(before, 0.0, a)
-        if np.any(after):
-            v_e = self.v_arrival
-            p = np.where(after, self.path_length + (v_e * (tt - self.arrival_time) if v_e != 0.0 else 0.0), p)
-            v = np.where(after, v_e, v)
-            a = np.where(after, 0.0, a)
+        p, v, a = self.motion.kinematics(tt)
+        if not np.all(np.isfinite(tt)):
+            # the evaluator runs out to +-1e150 m there; say infinite exactly
+            p = np.where(np.isinf(tt) & (v > 0.0), tt, p)
         return p, v, a
 
     def position(self, t: ArrayLike) -> NDArray[np.float64]:
