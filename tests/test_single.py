@@ -9,6 +9,7 @@ takes 1 s and 1.5 m.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from hypothesis import strategies as st
 from pvtplan.errors import Infeasible, InvalidInput
 from pvtplan.model import Box, Limits, Trajectory
 from pvtplan.single import min_time_free, plan_motion
+from reference.milp import free_space_min_arrival, milp_min_arrival
 
 LIM = Limits(v_min=0.0, v_max=3.0, a_min=-3.0, a_max=2.0)
 
@@ -228,11 +230,22 @@ def test_free_space_matches_ruckig(seed: int) -> None:
     length = float(rng.uniform(0.5, 80.0))
     v0 = float(rng.uniform(0.0, v_max))
     vg = None if rng.random() < 0.4 else float(rng.uniform(0.0, v_max))
+    goal = None if vg is None else (vg, vg)
+    expected = free_space_min_arrival(length, lim, v0, goal)  # independent closed form
     try:
         traj = plan_motion(length, lim, v_start=v0, v_goal=vg)
-    except Infeasible:
+    except Infeasible as e:
+        # v_min = 0 here: over `length` the end speed can be anything between
+        # full braking and full acceleration from v0 (capped at v_max); the
+        # planner may call the goal unreachable only outside that, with a margin
+        assert vg is not None and expected is None, e.reason
+        lowest = math.sqrt(max(v0 * v0 + 2.0 * lim.a_min * length, 0.0))
+        highest = min(math.sqrt(v0 * v0 + 2.0 * lim.a_max * length), lim.v_max)
+        assert not (lowest + 1e-6 <= vg <= highest - 1e-6), (v0, vg, lowest, highest)
+        assert e.reason.startswith("goal speed unreachable") and f"{length} m" in e.reason
         return
-    check_feasible(traj, length, lim, v_start=v0, v_goal=None if vg is None else (vg, vg))
+    assert expected is not None and traj.arrival_time == pytest.approx(expected, abs=1e-9)
+    check_feasible(traj, length, lim, v_start=v0, v_goal=goal)
     otg = ruckig.Ruckig(1, 0.001)
     inp = ruckig.InputParameter(1)
     inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [v0], [0.0]
@@ -245,6 +258,39 @@ def test_free_space_matches_ruckig(seed: int) -> None:
     otg.calculate(inp, out)
     # each of the <= 3 acceleration switches costs ruckig about |da| / jerk
     assert traj.duration == pytest.approx(out.duration, abs=3 * 8.0 / 1e6 + 1e-9)
+
+
+def test_goal_speed_reachability_matches_closed_form() -> None:
+    # Over a distance L with speeds kept in [v_min, v_max], the end speeds
+    # reachable from start speeds [s_lo, s_hi] are [low, high]: full braking
+    # from s_lo (floored at v_min) to full acceleration from s_hi (capped at
+    # v_max). plan_motion must call the goal unreachable exactly when
+    # [g_lo, g_hi] misses that, and otherwise match the closed-form arrival.
+    rng = np.random.default_rng(2024)
+    refused = 0
+    for _ in range(3000):
+        v_max = float(rng.uniform(1.0, 4.0))
+        v_min = float(rng.uniform(0.0, 0.5 * v_max)) if rng.random() < 0.3 else 0.0
+        lim = Limits(v_min, v_max, -float(rng.uniform(0.5, 4.0)), float(rng.uniform(0.5, 4.0)))
+        length = float(10.0 ** rng.uniform(-1.3, 1.3))  # 5 cm to 20 m: short ones refuse often
+        s_lo, s_hi = sorted(rng.uniform(v_min, v_max, 2)) if rng.random() < 0.3 else [float(rng.uniform(v_min, v_max))] * 2
+        g_lo, g_hi = sorted(rng.uniform(v_min, v_max, 2)) if rng.random() < 0.5 else [float(rng.uniform(v_min, v_max))] * 2
+        low = math.sqrt(max(s_lo * s_lo + 2.0 * lim.a_min * length, v_min * v_min))
+        high = min(math.sqrt(s_hi * s_hi + 2.0 * lim.a_max * length), v_max)
+        gap = max(g_lo - high, low - g_hi)  # > 0: unreachable
+        if abs(gap) < 1e-6:
+            continue  # within round-off of the boundary: either answer is right
+        try:
+            traj = plan_motion(length, lim, v_start=(s_lo, s_hi), v_goal=(g_lo, g_hi))
+        except Infeasible as e:
+            assert gap > 0, (length, lim, (s_lo, s_hi), (g_lo, g_hi), e.reason)
+            assert e.reason.startswith("goal speed unreachable")
+            refused += 1
+            continue
+        assert gap < 0, (length, lim, (s_lo, s_hi), (g_lo, g_hi))
+        expected = free_space_min_arrival(length, lim, (s_lo, s_hi), (g_lo, g_hi))
+        assert expected is not None and traj.arrival_time == pytest.approx(expected, abs=1e-9)
+    assert 300 < refused < 2700  # both answers were exercised
 
 
 # --------------------------------------------------------------------------
@@ -275,6 +321,47 @@ def instances(draw: st.DrawFn) -> dict[str, object]:
             "t_start": f(0.0, 3.0) if draw(st.booleans()) else 0.0}
 
 
+def check_infeasible_claim(reason: str, inst: dict[str, object]) -> None:
+    """An Infeasible from plan_motion must say why, and the why must hold when
+    checked without the planner: by the closed form, by the start box itself,
+    or by the MILP reference (any motion it finds is feasible, so it must find none)."""
+    length, lim, boxes = inst["length"], inst["lim"], inst["boxes"]
+    kwargs = {"v_start": inst["v_start"], "v_goal": inst["v_goal"], "t_start": inst["t_start"]}
+    if reason.startswith("goal speed unreachable"):
+        assert free_space_min_arrival(length, lim, **kwargs) is None, reason  # type: ignore[arg-type]
+        return
+    inside = re.fullmatch(r"start lies inside obstacle (\d+) .*", reason)
+    if inside:
+        b = boxes[int(inside.group(1))]  # type: ignore[index]
+        t0 = kwargs["t_start"]
+        assert b.t_lo <= t0 < b.t_hi and b.p_lo < 0.0 < b.p_hi, (reason, b, t0)  # type: ignore[operator]
+        return
+    assert reason == "no collision-free motion reaches the goal", reason
+    ref = milp_min_arrival(length, lim, boxes, dt=0.05, **kwargs)  # type: ignore[arg-type]
+    assert not ref.found, f"{reason}, but the MILP reference arrives at {ref.arrival_time}: {inst}"
+
+
+def check_horizon_reason(reason: str, horizon: float, free_arrival: float | None) -> None:
+    """A horizon just short of the optimum is refused with a reason naming the
+    horizon and the obstacle-free earliest arrival (from the closed form)."""
+    assert free_arrival is not None
+    short = re.fullmatch(r"horizon too short: even without obstacles the earliest arrival is (\S+) s > horizon (\S+) s", reason)
+    blocked = re.fullmatch(
+        r"no collision-free motion reaches the goal by the horizon (\S+) s "
+        r"\(without obstacles the earliest arrival is (\S+) s\)", reason
+    )
+    assert short or blocked, reason
+    if short:
+        said_free, said_horizon = float(short.group(1)), float(short.group(2))
+        assert free_arrival > horizon
+    else:
+        assert blocked is not None
+        said_horizon, said_free = float(blocked.group(1)), float(blocked.group(2))
+        assert free_arrival <= horizon + 1e-9  # else the first reason applies
+    assert said_horizon == pytest.approx(horizon, rel=1e-5)
+    assert said_free == pytest.approx(free_arrival, rel=1e-5)
+
+
 @settings(max_examples=300, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(instances())
 def test_random_sweep_invariants(inst: dict[str, object]) -> None:
@@ -283,7 +370,7 @@ def test_random_sweep_invariants(inst: dict[str, object]) -> None:
     try:
         traj = plan_motion(length, lim, boxes, v_start=v_start, v_goal=v_goal, t_start=t_start)  # type: ignore[arg-type]
     except Infeasible as e:
-        assert e.reason
+        check_infeasible_claim(e.reason, inst)
         return
     check_feasible(traj, length, lim, boxes, v_start, v_goal, t_start)  # type: ignore[arg-type]
     # never earlier than the obstacle-free optimum
@@ -293,6 +380,8 @@ def test_random_sweep_invariants(inst: dict[str, object]) -> None:
     again = plan_motion(length, lim, boxes, v_start=v_start, v_goal=v_goal, t_start=t_start,  # type: ignore[arg-type]
                         horizon=traj.arrival_time)
     assert again.arrival_time == pytest.approx(traj.arrival_time, abs=1e-9)
-    with pytest.raises(Infeasible):
+    horizon = traj.arrival_time - 1e-4
+    with pytest.raises(Infeasible) as info:
         plan_motion(length, lim, boxes, v_start=v_start, v_goal=v_goal, t_start=t_start,  # type: ignore[arg-type]
-                    horizon=traj.arrival_time - 1e-4)
+                    horizon=horizon)
+    check_horizon_reason(info.value.reason, horizon, free_space_min_arrival(length, lim, v_start, v_goal, t_start))  # type: ignore[arg-type]
