@@ -147,7 +147,7 @@ def load_plan(path: str | os.PathLike[str]) -> Plan:
 
 def check_plan_against(scenario: Scenario, plan: Plan, source: str = "plan") -> None:
     """Raise InvalidPlan when a plan names robots its scenario lacks, or
-    when a solved plan misses a robot (a shallow match; verify.py checks the motion)."""
+    when a solved plan misses a robot (a shallow match; pvtplan.verify checks the motion)."""
     ids = set(scenario.ids)
     unknown = [rid for rid in plan.trajectories if rid not in ids]
     if unknown:
