@@ -1,4 +1,4 @@
-"""Animations: frame counts, frames that show the scene, zones lighting up, file types."""
+"""Animations: frame counts, frames that show the scene, zones lighting up, GIF and MP4."""
 
 from __future__ import annotations
 
@@ -14,8 +14,10 @@ from PIL import Image, ImageSequence
 from pvtplan.errors import InvalidInput
 from pvtplan.geometry import points_at
 from pvtplan.io import scenario_from_dict
-from pvtplan.model import Plan, Segment, Trajectory
-from pvtplan.plot import _label_positions, _mover, animate_plan
+from pvtplan.model import Plan, Scenario, Segment, Trajectory
+from pvtplan.plot import Animation, animate_plan
+from pvtplan.plot.animation import _label_positions, _mover
+from pvtplan.regions import plan_zones
 from pvtplan.scenarios import grid
 
 # r1 drives along y = 0, r2 along x = 35; both reach the crossing (35, 0) at the same time
@@ -42,6 +44,17 @@ MAKESPAN = 1.5 + 67.75 / 3.0  # 24.083 s
 AT_CROSSING = 1.5 + (35 - 2.25) / 3.0  # 12.417 s: both robots at p = 35
 
 
+def animate(scenario: Scenario, plan: Plan, **kwargs: object) -> Animation:
+    return animate_plan(scenario, plan, plan_zones(scenario, plan), **kwargs)  # type: ignore[arg-type]
+
+
+def write_gif(scenario: Scenario, plan: Plan, target: Path, **kwargs: object) -> int:
+    """Render the GIF to ``target``; returns the frame count."""
+    animation = animate(scenario, plan, **kwargs)
+    target.write_bytes(animation.gif())
+    return animation.frames
+
+
 def frames_of(path: Path) -> list[np.ndarray]:
     with Image.open(path) as im:
         assert im.format == "GIF"
@@ -62,7 +75,7 @@ def red_zones(frames: list[np.ndarray]) -> list[int]:
 def test_gif_frame_count_and_frames(tmp_path: Path) -> None:
     target = tmp_path / "cross.gif"
     fps = 2
-    count = animate_plan(SCENARIO, CLASH, target, fps=fps)
+    count = write_gif(SCENARIO, CLASH, target, fps=fps)
     assert count == math.ceil(MAKESPAN * fps) + 1 == 50
     frames = frames_of(target)
     assert len(frames) == count
@@ -78,7 +91,7 @@ def test_gif_frame_count_and_frames(tmp_path: Path) -> None:
 def test_conflict_zone_turns_red_while_both_robots_are_in(tmp_path: Path) -> None:
     target = tmp_path / "cross.gif"
     fps = 2
-    animate_plan(SCENARIO, CLASH, target, fps=fps)
+    write_gif(SCENARIO, CLASH, target, fps=fps)
     red = red_zones(frames_of(target))
     # the zone is p in [33.5, 36.5] on both paths (footprint 2 m x 1 m): both are in for t in [11.92, 12.92]
     both_in = [k for k in range(len(red)) if 11.92 <= k / fps <= 12.92]
@@ -89,7 +102,7 @@ def test_conflict_zone_turns_red_while_both_robots_are_in(tmp_path: Path) -> Non
     assert red[0] == 0 and red[-1] == 0
 
     apart = Plan("cross", "pcbs", "solved", {"r1": lane(), "r2": lane(t0=5.0)})
-    animate_plan(SCENARIO, apart, target, fps=fps)
+    write_gif(SCENARIO, apart, target, fps=fps)
     frames = frames_of(target)
     assert max(red_zones(frames)) == 0, "never both in: never red"
     assert 0 < red_pixels(frames[0]) < 400, "the legend explains red (a small swatch)"
@@ -97,46 +110,62 @@ def test_conflict_zone_turns_red_while_both_robots_are_in(tmp_path: Path) -> Non
 
 def test_frame_cap_and_duration(tmp_path: Path) -> None:
     target = tmp_path / "a.gif"
-    assert animate_plan(SCENARIO, CLASH, target, fps=10, max_frames=20) == 20
+    assert write_gif(SCENARIO, CLASH, target, fps=10, max_frames=20) == 20
     assert len(frames_of(target)) == 20
-    assert animate_plan(SCENARIO, CLASH, target, fps=5, duration=2.0) == 11
+    assert write_gif(SCENARIO, CLASH, target, fps=5, duration=2.0) == 11
     assert len(frames_of(target)) == 11
-    assert animate_plan(SCENARIO, CLASH, target, fps=5, max_frames=1) == 1
+    assert write_gif(SCENARIO, CLASH, target, fps=5, max_frames=1) == 1
+    assert np.allclose(animate(SCENARIO, CLASH, fps=5, duration=2.0).times, np.linspace(0.0, MAKESPAN, 11))
 
 
 def test_mp4_needs_ffmpeg(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    animation = animate(SCENARIO, CLASH, fps=2)
     monkeypatch.setattr(shutil, "which", lambda name: None)
     with pytest.raises(InvalidInput, match="mp4 needs ffmpeg on PATH; write a .gif instead"):
-        animate_plan(SCENARIO, CLASH, tmp_path / "a.mp4")
+        animation.mp4(tmp_path / "a.mp4")
     assert not (tmp_path / "a.mp4").exists()
 
 
 @pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg not on PATH")
 def test_mp4(tmp_path: Path) -> None:
-    assert animate_plan(SCENARIO, CLASH, tmp_path / "a.mp4", fps=4, max_frames=12) == 12
+    animation = animate(SCENARIO, CLASH, fps=4, max_frames=12)
+    assert animation.frames == 12
+    animation.mp4(tmp_path / "a.mp4")
     assert (tmp_path / "a.mp4").stat().st_size > 1000
 
 
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"path": "a.avi"}, "must end in .gif or .mp4"),
         ({"fps": 0}, "fps must be > 0"),
         ({"max_frames": 0}, "max_frames must be >= 1"),
         ({"duration": -1.0}, "duration must be > 0"),
     ],
 )
-def test_bad_arguments(tmp_path: Path, kwargs: dict[str, object], message: str) -> None:
-    args: dict[str, object] = {"path": "a.gif", **kwargs}
-    target = tmp_path / str(args.pop("path"))
+def test_bad_arguments(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(InvalidInput, match=message):
-        animate_plan(SCENARIO, CLASH, target, **args)  # type: ignore[arg-type]
-    assert not target.exists()
+        animate(SCENARIO, CLASH, **kwargs)
 
 
-def test_unsolved_plan(tmp_path: Path) -> None:
+def test_unsolved_plan() -> None:
     with pytest.raises(InvalidInput, match="infeasible and has no trajectories"):
-        animate_plan(SCENARIO, Plan("cross", "pcbs", "infeasible", reason="test"), tmp_path / "a.gif")
+        animate(SCENARIO, Plan("cross", "pcbs", "infeasible", reason="test"))
+
+
+def test_the_zones_drawn_are_the_zones_given(tmp_path: Path) -> None:
+    """The animation computes no zones: without any, nothing lights up even
+    when both robots are at the crossing; with the plan's, the zone does."""
+    fps = 2
+    bare = animate_plan(SCENARIO, CLASH, {}, fps=fps)
+    (tmp_path / "bare.gif").write_bytes(bare.gif())
+    assert max(red_zones(frames_of(tmp_path / "bare.gif"))) == 0
+    zones = plan_zones(SCENARIO, CLASH)
+    assert [(z.zone_a, z.zone_b) for z in zones[("r1", "r2")]] == [((33.5, 36.5), (33.5, 36.5))]
+    drawn = animate_plan(SCENARIO, CLASH, zones, fps=fps)
+    segments = drawn.figure.axes[0].collections[0].get_segments()
+    assert len(segments) == 2  # the zone's stretch on each path
+    xs = sorted(round(float(x), 6) for seg in segments for x in (seg[0][0], seg[-1][0]))
+    assert xs == [33.5, 35.0, 35.0, 36.5], "r1's stretch along x, r2's at x = 35"
 
 
 def test_eight_robots_render_fast(tmp_path: Path) -> None:
@@ -145,7 +174,7 @@ def test_eight_robots_render_fast(tmp_path: Path) -> None:
     plan = Plan(sc.name, "pcbs", "solved",
                 {r.id: lane(t0=0.5 * k) for k, r in enumerate(sc.robots)})
     began = time.perf_counter()
-    count = animate_plan(sc, plan, tmp_path / "grid.gif", fps=10)
+    count = write_gif(sc, plan, tmp_path / "grid.gif", fps=10)
     seconds = time.perf_counter() - began
     assert count == math.ceil((MAKESPAN + 3.5) * 10) + 1
     assert seconds < 20, f"{count} frames took {seconds:.1f} s"
@@ -179,7 +208,7 @@ def test_robots_sharing_a_goal_do_not_stack(tmp_path: Path) -> None:
     times = np.array([MAKESPAN + 4.0])
     a, b = (_mover(shared.robot(r), plan.trajectories[r], times) for r in ("a", "b"))
     assert np.allclose(a.centre, [[82.0, 0.0]]) and np.allclose(b.centre, [[70.0, 0.0]])
-    assert animate_plan(shared, plan, tmp_path / "shared.gif", fps=2) == math.ceil((MAKESPAN + 4.0) * 2) + 1
+    assert write_gif(shared, plan, tmp_path / "shared.gif", fps=2) == math.ceil((MAKESPAN + 4.0) * 2) + 1
 
 
 def test_labels_of_robots_at_one_point_do_not_overlap() -> None:
@@ -202,8 +231,8 @@ def test_known_obstacles_are_drawn_while_active(tmp_path: Path) -> None:
                                   "obstacles": [{"robot": "r1", "p": [20, 23], "t": [5, 12]}]})
     apart = Plan("cross", "pcbs", "solved", {"r1": lane(t0=9.0), "r2": lane()})
     fps = 2
-    animate_plan(with_ob, apart, tmp_path / "ob.gif", fps=fps)
-    animate_plan(SCENARIO, apart, tmp_path / "plain.gif", fps=fps)
+    write_gif(with_ob, apart, tmp_path / "ob.gif", fps=fps)
+    write_gif(SCENARIO, apart, tmp_path / "plain.gif", fps=fps)
     ob, plain = frames_of(tmp_path / "ob.gif"), frames_of(tmp_path / "plain.gif")
     assert len(ob) == len(plain)
 

@@ -198,28 +198,30 @@ def test_plan_help_describes_methods() -> None:
 
 
 def test_number_formatting() -> None:
-    from pvtplan import cli
+    from pvtplan.cli import render
 
-    assert cli._interval((1.5, 1.5)) == "1.500"
-    assert cli._interval((0.0, 0.75)) == "[0.000, 0.750]"
-    assert cli._interval(None) == "free"
-    assert cli._range(-10, 80) == "[-10.000, 80.000]"
-    assert cli._plural(1, "region") == "1 region" and cli._plural(2, "region") == "2 regions"
-    assert cli._plural(1, "node") == "1 node" and cli._plural(0, "node") == "0 nodes"
-    assert cli._plural(2, "local process", "local processes") == "2 local processes"
-    assert cli._g(-1.0) == "-1" and cli._g(0.05) == "0.05"
+    assert render.interval((1.5, 1.5)) == "1.500"
+    assert render.interval((0.0, 0.75)) == "[0.000, 0.750]"
+    assert render.interval(None) == "free"
+    assert render.closed_range(-10, 80) == "[-10.000, 80.000]"
+    assert render.plural(1, "region") == "1 region" and render.plural(2, "region") == "2 regions"
+    assert render.plural(1, "node") == "1 node" and render.plural(0, "node") == "0 nodes"
+    assert render.plural(2, "local process", "local processes") == "2 local processes"
+    assert render.g(-1.0) == "-1" and render.g(0.05) == "0.05"
+    assert render.num(None) == "-" and render.num("0.012345") == "0.0123" and render.num("n/a") == "n/a"
+    assert render.probability("") == "-" and render.probability(0.0125) == "0.0125"
 
 
 def test_plan_table_start_speed() -> None:
     from rich.console import Console
 
-    from pvtplan import cli
+    from pvtplan.cli import render
     from pvtplan.model import Robot, Scenario
 
     sc = Scenario(robots=(Robot("r1", ((0.0, 0.0), (70.0, 0.0)), v_start=(1.5, 1.5)),
                           Robot("r2", ((0.0, 5.0), (70.0, 5.0)), v_start=(0.0, 0.75))), name="lane")
     console = Console(width=120, record=True)
-    console.print(cli._plan_table(sc, Plan("lane", "pcbs", "infeasible")))
+    console.print(render.plan_table(sc, Plan("lane", "pcbs", "infeasible")))
     text = console.export_text()
     assert "start speed (m/s)" in text
     assert "1.500" in text and "(1.5, 1.5)" not in text
@@ -229,10 +231,10 @@ def test_plan_table_start_speed() -> None:
 def summary(plan: Plan) -> str:
     from rich.console import Console
 
-    from pvtplan import cli
+    from pvtplan.cli import render
 
     console = Console(width=1000, record=True)
-    console.print(cli._plan_summary(plan))
+    console.print(render.plan_summary(plan))
     return console.export_text()
 
 
@@ -282,6 +284,25 @@ def test_plot_writes_png(tmp_path: Path, lane_file: Path) -> None:
     assert (tmp_path / "lane.plan.png").stat().st_size > 1000
 
 
+@pytest.mark.parametrize("suffix, magic", [(".pdf", b"%PDF"), (".svg", b"<?xml")])
+def test_plot_writes_the_suffixs_format(tmp_path: Path, lane_file: Path, suffix: str, magic: bytes) -> None:
+    plan = tmp_path / "lane.plan.json"
+    save_plan(lane_plan(), plan)
+    result = invoke("plot", lane_file, plan, "-o", tmp_path / f"fig{suffix}", "--speed", tmp_path / f"v{suffix}")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert (tmp_path / f"fig{suffix}").read_bytes().startswith(magic)
+    assert (tmp_path / f"v{suffix}").read_bytes().startswith(magic)
+
+
+@pytest.mark.parametrize("option", ["-o", "--speed"])
+def test_plot_other_suffix_exit_2(tmp_path: Path, lane_file: Path, option: str) -> None:
+    plan = tmp_path / "lane.plan.json"
+    save_plan(lane_plan(), plan)
+    result = invoke("plot", lane_file, plan, option, tmp_path / "fig.jpg")
+    assert_one_line_error(result, "fig.jpg", "must end in .png, .pdf or .svg, got suffix '.jpg'")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lane.plan.json", "lane.yaml"], "nothing written"
+
+
 # ---------------------------------------------------------------- scenario grid
 
 
@@ -301,7 +322,7 @@ def test_scenario_grid_help() -> None:
 def test_scenario_grid_defaults_match_library() -> None:
     import inspect
 
-    from pvtplan import cli
+    from pvtplan.cli import scenario as cli
     from pvtplan.scenarios import grid
 
     params = inspect.signature(grid).parameters
@@ -585,9 +606,40 @@ def test_bench_bad_arguments_exit_2(tmp_path: Path, args: list[str], expected: s
     assert not (out / "noise.csv").exists() and not (out / "threshold.csv").exists()
 
 
-@pytest.mark.parametrize("args", [["noise", "--zones", "round"], ["threshold", "--executor", "spark"], ["speed"]])
+@pytest.mark.parametrize("args", [["noise", "--zones", "round"], ["threshold", "--executor", "spark"], ["speed"],
+                                  ["threshold", "--sigmas", "0.1"], ["noise", "--p-eps-values", "0.1"]])
 def test_bench_usage_errors_exit_2(tmp_path: Path, args: list[str]) -> None:
     assert invoke("bench", *args, "-o", tmp_path).exit_code == 2
+
+
+def options_of(help_text: str) -> list[str]:
+    """The options a --help lists, in order (rows that begin with one; wrapped help text is indented)."""
+    rows = [line.split()[1] for line in help_text.splitlines() if line.startswith("│ --")]
+    return [row for row in rows if row != "--help"]
+
+
+def test_bench_commands_share_their_options() -> None:
+    noise, threshold = options_of(invoke("bench", "noise", "--help").output), options_of(
+        invoke("bench", "threshold", "--help").output)
+    shared = ["--n", "--methods", "--zones", "--cover", "--time-limit", "--jobs", "--mc", "--resume",
+              "--executor", "--scheduler", "--out"]
+    assert noise == shared + ["--sigmas", "--p-eps"]
+    assert threshold == shared + ["--p-eps-values", "--sigma"]
+    text = flat(invoke("bench", "noise", "--help").output)
+    for default in ("[default: 2,4,6]", "[default: prior,pcbs]", "[default: paper]", "[default: safe]",
+                    "[default: 60.0]", "[default: process]", "[default: pvtplan-bench]", "[default: 0.01]"):
+        assert default in text, default
+
+
+def test_version_imports_no_library() -> None:
+    """--version answers before any planner, model checker, plotting or file format is loaded."""
+    code = ("import sys\nsys.argv = ['pvtplan', '--version']\nfrom pvtplan.cli import main\n"
+            "try:\n    main()\nexcept SystemExit:\n    pass\n"
+            "heavy = ('scipy', 'shapely', 'matplotlib', 'pydantic', 'yaml', 'rich', 'pvtplan.io', "
+            "'pvtplan.coordinate', 'pvtplan.risk', 'pvtplan.plot')\n"
+            "print(sorted(m for m in sys.modules if m.startswith(heavy)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.splitlines() == ["pvtplan 0.1.0", "[]"]
 
 
 @needs_planner
@@ -610,26 +662,27 @@ def test_bench_tiny(tmp_path: Path, kind: str, swept: list[str]) -> None:
 # ---------------------------------------------------------------- exit 3
 
 
-def test_missing_module_exit_3(tmp_path: Path, lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_broken_installation_exit_3(tmp_path: Path, lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     plan = tmp_path / "p.json"
     save_plan(lane_plan(), plan)
-    monkeypatch.setitem(sys.modules, "pvtplan.verify", None)  # import now fails as if not written
+    monkeypatch.setitem(sys.modules, "pvtplan.verify", None)  # the module cannot be imported
     result = invoke("verify", lane_file, plan)
     assert result.exit_code == 3
-    assert "pvtplan.verify is not available" in result.stderr
-    assert "Traceback" not in result.stderr
+    assert "pvtplan: error: internal error: ModuleNotFoundError:" in result.stderr
+    assert "pvtplan.verify" in result.stderr
 
 
 def test_internal_error_exit_3(lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import pvtplan.cli as cli
+    import pvtplan.io
 
     def boom(path: Any) -> Any:
         raise RuntimeError("bug")
 
-    monkeypatch.setattr(cli, "load_scenario", boom)
+    monkeypatch.setattr(pvtplan.io, "load_scenario", boom)
     result = invoke("plan", lane_file)
     assert result.exit_code == 3
     assert "internal error: RuntimeError: bug" in result.stderr
+    assert "Traceback" in result.stderr, "a bug shows where it happened"
 
 
 def test_library_warnings_become_one_plain_line(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:

@@ -11,10 +11,11 @@ from PIL import Image
 
 from pvtplan.errors import InvalidInput
 from pvtplan.experiments import COLUMNS, TIMING_COLUMNS, Instance, noise_sweep, read_rows, run_sweep
-from pvtplan.plot import plot_sweep
+from pvtplan.io import save_figure
+from pvtplan.plot import SweepFigure, plot_sweep
 
-DPI = 110  # plot._DPI
-PANEL_W, PANEL_H = 5.0, 3.8  # plot._SWEEP_PANEL_W, _SWEEP_PANEL_H: inches per panel
+DPI = 110  # plot.common.DPI
+PANEL_W, PANEL_H = 5.0, 3.8  # plot.sweeps._SWEEP_PANEL_W, _SWEEP_PANEL_H: inches per panel
 
 # n = 2 (4 robots), two noise levels, both methods: 4 instances, about a second each
 INSTANCES = noise_sweep(ns=[2], sigmas=[0.1, 0.3], methods=("prior", "pcbs"), time_limit=30.0, mc=200)
@@ -31,6 +32,13 @@ def png_size(path: Path) -> tuple[int, int]:
         im.verify()
     with Image.open(path) as im:
         return im.size
+
+
+def draw(rows: list[dict[str, Any]], swept: str, path: Path, title: str | None = None) -> SweepFigure:
+    """The sweep figure, saved to ``path``."""
+    drawn = plot_sweep(rows, swept, title=title)
+    save_figure(drawn.figure, path)
+    return drawn
 
 
 @pytest.fixture(scope="module")
@@ -71,17 +79,17 @@ def test_tiny_sweep_rows(local: tuple[Path, list[dict[str, Any]]]) -> None:
 def test_tiny_sweep_figure(local: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
     path, fresh = local
     rows = read_rows(path)
-    drawn = plot_sweep(rows, "sigma", tmp_path / "noise.png")
+    drawn = draw(rows, "sigma", tmp_path / "noise.png")
     assert drawn.panels == 3 and drawn.series == 2  # Monte Carlo columns give panel (c)
     assert drawn.infeasible == drawn.limit == 0
     assert png_size(tmp_path / "noise.png") == (round(3 * PANEL_W * DPI), round(PANEL_H * DPI))
 
     without_mc = [{k: ("" if k.startswith("mc_") else v) for k, v in r.items()} for r in rows]
-    assert plot_sweep(without_mc, "sigma", tmp_path / "plain.png").panels == 2
+    assert draw(without_mc, "sigma", tmp_path / "plain.png").panels == 2
     assert png_size(tmp_path / "plain.png") == (round(2 * PANEL_W * DPI), round(PANEL_H * DPI))
 
     # strings from the CSV and numbers from a fresh run draw the same figure
-    plot_sweep(fresh, "sigma", tmp_path / "fresh.png")
+    draw(fresh, "sigma", tmp_path / "fresh.png")
     assert (tmp_path / "fresh.png").read_bytes() == (tmp_path / "noise.png").read_bytes()
 
 
@@ -153,15 +161,15 @@ def test_unsolved_points_are_marked(local: tuple[Path, list[dict[str, Any]]], tm
     bad = [unsolved(rows[0], "infeasible", n="4", robots="8"),
            unsolved(rows[1], "limit", n="4", robots="8", compute_time_s="30.0"),
            unsolved(rows[3], "infeasible", n="4", robots="8")]
-    plain = plot_sweep(rows, "sigma", tmp_path / "ok.png")
-    drawn = plot_sweep(rows + bad, "sigma", tmp_path / "marked.png")
+    plain = draw(rows, "sigma", tmp_path / "ok.png")
+    drawn = draw(rows + bad, "sigma", tmp_path / "marked.png")
     assert (drawn.infeasible, drawn.limit) == (2, 1)
     assert drawn.series == plain.series + 2  # n = 4 gets its series even without a makespan
     assert png_size(tmp_path / "marked.png") == png_size(tmp_path / "ok.png")
     assert (tmp_path / "marked.png").read_bytes() != (tmp_path / "ok.png").read_bytes()
 
     # nothing solved at all still draws (every point a marker)
-    nothing = plot_sweep(bad, "sigma", tmp_path / "none.png")
+    nothing = draw(bad, "sigma", tmp_path / "none.png")
     assert (nothing.panels, nothing.infeasible, nothing.limit) == (2, 2, 1)
     png_size(tmp_path / "none.png")
 
@@ -169,16 +177,20 @@ def test_unsolved_points_are_marked(local: tuple[Path, list[dict[str, Any]]], tm
 def test_threshold_figure_has_log_x_and_the_diagonal(local: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
     path, _ = local
     rows = [{**r, "p_eps": p, "sigma": "0.3"} for r, p in zip(read_rows(path), ("0.001", "0.001", "0.1", "0.1"))]
-    drawn = plot_sweep(rows, "p_eps", tmp_path / "threshold.png", title="threshold")
+    drawn = draw(rows, "p_eps", tmp_path / "threshold.png", title="threshold")
     assert drawn.panels == 3 and drawn.series == 2
     png_size(tmp_path / "threshold.png")
+    axes = drawn.figure.axes
+    assert [ax.get_xscale() for ax in axes] == ["log"] * 3
+    assert drawn.figure.get_suptitle() == "threshold"
+    diagonal = [ln for ln in axes[2].get_lines() if list(ln.get_xdata()) == list(ln.get_ydata())]
+    assert [list(ln.get_xdata()) for ln in diagonal] == [[0.001, 0.1]], "p = p_eps in panel (c)"
 
 
-def test_plot_sweep_bad_input(tmp_path: Path) -> None:
+def test_plot_sweep_bad_input() -> None:
     with pytest.raises(InvalidInput, match="swept"):
-        plot_sweep([{"n": 2, "sigma": 0.1}], "speed", tmp_path / "x.png")
+        plot_sweep([{"n": 2, "sigma": 0.1}], "speed")
     with pytest.raises(InvalidInput, match="no sweep rows"):
-        plot_sweep([], "sigma", tmp_path / "x.png")
+        plot_sweep([], "sigma")
     with pytest.raises(InvalidInput, match="row 0"):
-        plot_sweep([{"n": "two", "sigma": "0.1"}], "sigma", tmp_path / "x.png")
-    assert not (tmp_path / "x.png").exists()
+        plot_sweep([{"n": "two", "sigma": "0.1"}], "sigma")

@@ -1,0 +1,57 @@
+"""``pvtplan simulate``: Monte Carlo execution of a plan."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import typer
+
+from .base import EXIT_FAILED, PlanArg, ScenarioArg, app, console, fail, handle_errors, load_checked, no_trajectories
+
+
+@app.command("simulate")
+@handle_errors
+def simulate_cmd(
+    scenario: ScenarioArg,
+    plan: PlanArg,
+    samples: Annotated[int, typer.Option(min=1, help="Monte Carlo executions.")] = 10000,
+    seed: Annotated[int, typer.Option(help="Random seed (results are reproducible).")] = 0,
+    chunk: Annotated[
+        int | None, typer.Option(min=1, help="Samples per batch (memory vs. speed).", show_default=False)
+    ] = None,
+) -> None:
+    """Execute PLAN many times under the scenario's noise and report conflict frequencies.
+
+    Exits 1 when the simulation finds a pair above its bound, or when the plan
+    is infeasible or hit a limit (nothing to simulate).
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from ..simulate import simulate
+    from .render import num, simulation_table
+
+    sc, pl = load_checked(scenario, plan)
+    if not pl.trajectories:
+        raise fail(f"nothing to simulate: {no_trajectories(pl)}", EXIT_FAILED)
+    # a chunk left out keeps the library's default
+    batch: dict[str, Any] = {} if chunk is None else {"chunk": chunk}
+    with Progress(
+        TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+        console=console(stderr=True), transient=True,
+    ) as progress:
+        task = progress.add_task("simulate", total=samples)
+
+        def on_progress(done: int, total: int) -> None:
+            progress.update(task, completed=done, total=total)
+
+        report = simulate(sc, pl, samples=samples, seed=seed, progress=on_progress, **batch)
+    out = console()
+    if report.pairs:
+        out.print(simulation_table(report))
+    else:
+        out.print("no two robots share a conflict zone: nothing can collide")
+    out.print(f"P(any conflict in the fleet) = {num(report.fleet_p_any)}")
+    if report.violation:
+        out.print("[red]simulated conflict frequency exceeds p_eps[/]")
+        raise typer.Exit(EXIT_FAILED)
+    out.print("[green]ok[/]: within the bound")
