@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import subprocess
 import sys
@@ -24,15 +23,6 @@ PVTPLAN = Path(sys.executable).with_name("pvtplan")
 
 ONE_ROBOT = "version: 1\nname: lane\nrobots:\n  - id: r1\n    path: [[0, 0], [70, 0]]\n"
 LANE_ARRIVAL = 1.5 + 67.75 / 3.0  # 1.5 s at a_max 2 to reach v_max 3 (2.25 m), then cruise: 24.0833 s
-
-
-def have(*modules: str) -> bool:
-    return all(importlib.util.find_spec(f"pvtplan.{m}") is not None for m in modules)
-
-
-needs_planner = pytest.mark.skipif(
-    not have("single", "risk", "geometry"), reason="single.py / risk.py / geometry.py not written yet"
-)
 
 
 def invoke(*args: str | Path) -> Any:
@@ -318,7 +308,6 @@ def test_scenario_grid_help() -> None:
     assert "examples/fig1.yaml is --n 4 --sigma 0.1 --zones paper" in text
 
 
-@pytest.mark.skipif(not have("scenarios"), reason="scenarios.py not written yet")
 def test_scenario_grid_defaults_match_library() -> None:
     import inspect
 
@@ -358,7 +347,6 @@ def test_scenario_grid_bad_options_exit_2(tmp_path: Path, args: list[str], expec
     assert not out.exists()
 
 
-@pytest.mark.skipif(not have("scenarios"), reason="scenarios.py not written yet")
 def test_scenario_grid_spacing_inside(tmp_path: Path) -> None:
     out = tmp_path / "grid.yaml"
     result = invoke("scenario", "grid", "--n", "4", "--spacing", "23", "-o", out)
@@ -370,7 +358,6 @@ def test_scenario_grid_spacing_inside(tmp_path: Path) -> None:
     assert one.exit_code == 0 and "(2 robots)" in flat(one.output)
 
 
-@pytest.mark.skipif(not have("scenarios"), reason="scenarios.py not written yet")
 def test_scenario_grid(tmp_path: Path) -> None:
     out = tmp_path / "grid.yaml"
     result = invoke("scenario", "grid", "--n", "2", "-o", out, "--sigma", "0.3", "--p-eps", "0.05", "--cover", "tight")
@@ -385,7 +372,6 @@ def test_scenario_grid(tmp_path: Path) -> None:
 # ---------------------------------------------------------------- planning (needs the planner)
 
 
-@needs_planner
 def test_plan_one_robot(tmp_path: Path, lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
     result = invoke("plan", lane_file)
@@ -398,7 +384,6 @@ def test_plan_one_robot(tmp_path: Path, lane_file: Path, monkeypatch: pytest.Mon
     assert "24.083" in result.output and "solved" in result.output
 
 
-@needs_planner
 @pytest.mark.parametrize("method", ["independent", "prior", "pcbs"])
 def test_plan_methods_agree_on_one_robot(tmp_path: Path, lane_file: Path, method: str) -> None:
     out = tmp_path / f"{method}.json"
@@ -409,13 +394,11 @@ def test_plan_methods_agree_on_one_robot(tmp_path: Path, lane_file: Path, method
     assert plan.makespan == pytest.approx(LANE_ARRIVAL, abs=1e-6)
 
 
-@needs_planner
 def test_plan_order_is_checked(tmp_path: Path, lane_file: Path) -> None:
     result = invoke("plan", lane_file, "--method", "prior", "--order", "r1,zz", "-o", tmp_path / "p.json")
     assert_one_line_error(result, "zz")
 
 
-@needs_planner
 def test_plan_infeasible_exit_1(tmp_path: Path) -> None:
     path = tmp_path / "late.yaml"
     path.write_text(ONE_ROBOT + "horizon: 10\n")  # 70 m need 24.08 s
@@ -433,7 +416,6 @@ CROSS = (
 )
 
 
-@needs_planner
 def test_plan_independent_warns_not_coordinated(tmp_path: Path) -> None:
     path = tmp_path / "cross.yaml"
     path.write_text(CROSS)  # both reach the crossing at the same time when alone
@@ -446,8 +428,6 @@ def test_plan_independent_warns_not_coordinated(tmp_path: Path) -> None:
     assert coordinated.exit_code == 0 and "not coordinated" not in coordinated.output
 
 
-@needs_planner
-@pytest.mark.skipif(not have("verify"), reason="verify.py not written yet")
 def test_verify(tmp_path: Path, lane_file: Path) -> None:
     out = tmp_path / "p.json"
     assert invoke("plan", lane_file, "-o", out).exit_code == 0
@@ -461,8 +441,6 @@ def test_verify(tmp_path: Path, lane_file: Path) -> None:
     assert "violation" in bad.output and "violation(s)" not in bad.output
 
 
-@needs_planner
-@pytest.mark.skipif(not have("simulate"), reason="simulate.py not written yet")
 def test_simulate(tmp_path: Path) -> None:
     path = tmp_path / "cross.yaml"
     path.write_text(CROSS)
@@ -642,7 +620,6 @@ def test_version_imports_no_library() -> None:
     assert out.stdout.splitlines() == ["pvtplan 0.1.0", "[]"]
 
 
-@needs_planner
 @pytest.mark.parametrize("kind, swept", [("noise", ["--sigmas", "0.2"]), ("threshold", ["--p-eps-values", "0.05"])])
 def test_bench_tiny(tmp_path: Path, kind: str, swept: list[str]) -> None:
     out = tmp_path / "bench"
