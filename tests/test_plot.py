@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 from PIL import Image
 
@@ -141,7 +140,7 @@ def test_pixels_where_the_trajectory_lies(tmp_path: Path) -> None:
     assert sum(v > 200 for v in below) >= len(below) - 2, below  # white paper under the line
 
 
-def test_regions_and_unsolved_plans() -> None:
+def test_an_unsolved_plan_draws_its_obstacles() -> None:
     failed = Plan("two", "prior", "infeasible", reason="no way")
     drawn = plot_plan(SCENARIO, failed)
     assert drawn.axes["r1"].get_title() == "r1: no trajectory (infeasible)"
