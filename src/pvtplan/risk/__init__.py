@@ -1,0 +1,110 @@
+"""Gaussian drift model and box covers of the regions it forbids.
+
+Implements the paper's Sections 3.2 and 4.1-4.3 (eq. 3-15) as DESIGN.md
+section 3 states them. The modules follow the maths:
+
+- gaussian: the drift model s(t) = sigma sqrt(t - t0) and P(q, s), the
+  chance of being inside a path interval (eq. 3); half-widths of
+  {q : P > r}; closed-form bounds of P over (position, s) rectangles; the
+  second-order (log-curvature) bound;
+- occupancy: one robot's P(t) for an interval of its path along its plan
+  (Occupancy), its windows and active windows {t : P(t) > level};
+- bnb: branch and bound on time intervals (certified maxima, level sets),
+  generic in the function it searches;
+- pairs: pair peaks and conflicts, max_t P_i(t) P_j(t) (eq. 9-11);
+- obstacles: known obstacles widened by the noise (eq. 4-8);
+- induced: the region one robot's plan forbids to another (eq. 12-15);
+- covers: the ``paper``, ``safe`` and ``tight`` covers of both kinds of
+  region, as strategy classes.
+
+Noise model. The executed position of a robot is its planned position plus
+``sigma * W(t - t0)``, W a standard Brownian motion and t0 the robot's start
+time (``trajectory.t_start``), so at time t it is Gaussian with standard
+deviation ``s(t) = sigma * sqrt(max(t - t0, 0))``. The chance that it lies in
+the path interval [a, b] while planned at q is
+
+    P(q, t) = Phi((b - q) / s) - Phi((a - q) / s),
+
+and when s = 0 it is exactly the indicator of the open interval a < q < b, so
+sigma = 0 gives the deterministic answers exactly. One exception, for pair
+checks only (pair_peak, pair_conflict, exceed_window): a noiseless robot's
+zone is taken tolerances.DET_TOL = 1e-6 m narrower on each side, so that
+trajectories touching a box corner, as optimal ones do, are not turned into
+conflicts by round-off.
+
+Reliability. Maxima over time and the set of times where a probability
+exceeds a level are found by branch and bound on time intervals, never by
+fixed-step sampling. Over a time interval a monotone trajectory's planned
+position lies between its values at the ends and s between its values at
+the ends, and over such a (position, s) rectangle the largest and smallest
+P have closed forms. Intervals whose upper bound cannot beat the best value
+found are discarded, the rest are split, so no peak can be stepped over.
+Infinite time ranges (a robot that stops inside a zone stays there forever)
+are searched with intervals that reach to +inf, whose bounds use s -> inf
+and are split geometrically; P decays like 1 / s there, so the search ends.
+All estimates (Newton roots, sample maxima) only place cuts or pick a
+window's level: every discarded interval is discarded by a certified bound.
+
+Guarantees and tolerances.
+
+- Box covers (``safe``, ``tight``) are conservative: every half-width used
+  in a box is a certified upper bound of the true supremum, at most 1e-4
+  relative (+1e-6 m) above it; every root of a window is bracketed to
+  ~1e-13 relative and taken on its outer side. Half-widths come from
+  Newton's method on the concave log P started above the root, so they
+  never fall short either. ``paper`` is the paper's construction and not
+  always a cover.
+- pair_peak returns an attained value; the true supremum is at most
+  p + max(atol, rtol * p) (defaults 1e-12, 1e-5).
+- pair_conflict(level) returns None only when the supremum is certified
+  <= level (intervals narrower than 1e-12 relative, reached only when the
+  supremum touches the level, are judged by their samples).
+- A window crossing is accepted once an undecided interval no wider than
+  1e-5 (relative to the elapsed time) has ends of different sign; a crossing
+  that enters and leaves again inside such an interval would be missed,
+  which needs P_i to wiggle across p_eps within that width.
+
+Caching. Every function builds what it needs afresh unless it is given an
+OccupancyCache (``cache=``): a coordinator's domain owns one, so that a
+trajectory paired with many others is set up once and its windows per level
+are kept. Timings are in benchmarks/README.md (bench_risk).
+
+Trajectories must be non-decreasing in position (robots never reverse,
+DESIGN.md section 1); the functions raise InvalidInput otherwise.
+"""
+
+from __future__ import annotations
+
+from ..tolerances import DET_TOL
+from .covers import COVER_STRATEGIES, CoverStrategy, PaperCover, SafeCover, TightCover
+from .gaussian import drift_std, prob_inside, region_half_width
+from .induced import exact_forbidden, induced_region_cover
+from .obstacles import PAPER_SAMPLES, obstacle_cover, obstacle_forbidden
+from .occupancy import Occupancy, OccupancyCache, occupancy
+from .pairs import Peak, active_windows, exceed_window, pair_conflict, pair_peak, zone_probability
+
+__all__ = [
+    "COVER_STRATEGIES",
+    "CoverStrategy",
+    "DET_TOL",
+    "Occupancy",
+    "OccupancyCache",
+    "PAPER_SAMPLES",
+    "PaperCover",
+    "Peak",
+    "SafeCover",
+    "TightCover",
+    "active_windows",
+    "drift_std",
+    "exact_forbidden",
+    "exceed_window",
+    "induced_region_cover",
+    "obstacle_cover",
+    "obstacle_forbidden",
+    "occupancy",
+    "pair_conflict",
+    "pair_peak",
+    "prob_inside",
+    "region_half_width",
+    "zone_probability",
+]
