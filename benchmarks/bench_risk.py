@@ -7,11 +7,14 @@ Setting: grid(n, sigma, zones='paper') planned with method 'independent'
 each (pair, zone) one call of pair_peak and pair_conflict (level p_eps), and
 induced_region_cover both ways (cover 'safe'); active_windows for each
 (robot, zone) at p_eps. Each call is timed alone (perf_counter) after one
-warm-up pass; the per-trajectory memo of risk.py is cleared before every call
-unless --warm, so the figures are cold-cache costs. Each call's time is the
-fastest of --repeat runs (the machine is shared; this drops other processes'
-interference); printed are the median, p95 and max over calls, ms, and the
-targets.
+warm-up pass. Cold (the default): every call meets its trajectories as new,
+as the first call on a freshly planned trajectory does (no OccupancyCache,
+and each trajectory's motion evaluator dropped before the call); --warm: all
+calls share one risk.OccupancyCache and the evaluators are kept, as in a
+P-CBS search where a trajectory is paired with many others. Each call's time
+is the fastest of --repeat runs (the machine is shared; this drops other
+processes' interference); printed are the median, p95 and max over calls,
+ms, and the targets.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import numpy as np
 from pvtplan import risk
 from pvtplan.coordinate import plan
 from pvtplan.geometry import scenario_zones
+from pvtplan.model import Trajectory
 from pvtplan.scenarios import grid
 
 TARGETS_MS = {
@@ -38,7 +42,8 @@ TARGETS_MS = {
 }
 
 
-def _calls(n: int, sigma: float, p_eps: float) -> dict[str, list[Callable[[], object]]]:
+def _calls(n: int, sigma: float, p_eps: float, cache: risk.OccupancyCache | None
+           ) -> tuple[list[Trajectory], dict[str, list[Callable[[], object]]]]:
     sc = grid(n, sigma=sigma, p_eps=p_eps, zones="paper")
     trs = plan(sc, "independent").trajectories
     zmap = scenario_zones(sc)
@@ -50,66 +55,49 @@ def _calls(n: int, sigma: float, p_eps: float) -> dict[str, list[Callable[[], ob
             ta, tb = trs[z.a], trs[z.b]
             ra, rb = rob[z.a], rob[z.b]
             out["pair_peak"].append(
-                lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_peak(ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b)
-            )
-            if hasattr(risk, "pair_conflict"):
-                out["pair_conflict"].append(
-                    lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_conflict(  # type: ignore[attr-defined]
-                        ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, p_eps
-                    )
+                lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_peak(
+                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, cache=cache
                 )
+            )
+            out["pair_conflict"].append(
+                lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_conflict(
+                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, p_eps, cache=cache
+                )
+            )
             for (me, mz), (ot, oz, otr) in (((rb, z.zone_b), (ra, z.zone_a, ta)), ((ra, z.zone_a), (rb, z.zone_b, tb))):
                 out["induced_region_cover"].append(
                     lambda otr=otr, ot=ot, oz=oz, me=me, mz=mz: risk.induced_region_cover(
-                        otr, ot.sigma, oz, mz, me.sigma, me.t_start, p_eps, cover="safe"
+                        otr, ot.sigma, oz, mz, me.sigma, me.t_start, p_eps, cover="safe", cache=cache
                     )
                 )
                 if (ot.id, oz) not in seen:
                     seen.add((ot.id, oz))
                     out["active_windows"].append(
-                        lambda otr=otr, ot=ot, oz=oz: risk.active_windows(otr, ot.sigma, oz, p_eps)
+                        lambda otr=otr, ot=ot, oz=oz: risk.active_windows(otr, ot.sigma, oz, p_eps, cache=cache)
                     )
-    return out
+    return list(trs.values()), out
+
+
+def _forget_motions(trs: list[Trajectory]) -> None:
+    """Drop each trajectory's lazily built evaluator (Trajectory.motion), so
+    the next call builds it as on a new trajectory."""
+    for tr in trs:
+        tr.__dict__.pop("_motion", None)
 
 
 def _pcbs(n: int, sigmas: list[float], p_eps: float) -> None:
-    """Whole P-CBS plans of grid(n): as the coordinator calls risk today
-    (pair_peak per pair and zone), and with its conflict test answered by
-    pair_conflict at the coordinator's limit p_eps (1 + REL_TOL) (swapped in
-    for this process only; a pair below the limit reads as peak 0)."""
-    from pvtplan.coordinate import domain
-
-    limit = p_eps * (1.0 + domain.REL_TOL)
-    original = risk.pair_peak
-
-    def via_conflict(tr_i, sigma_i, zone_i, tr_j, sigma_j, zone_j, atol=1e-12, rtol=1e-5):  # type: ignore[no-untyped-def]
-        hit = risk.pair_conflict(tr_i, sigma_i, zone_i, tr_j, sigma_j, zone_j, limit, atol=atol, rtol=rtol)
-        return hit if hit is not None else risk.Peak(tr_i.t_start, 0.0)
-
+    """Whole P-CBS plans of grid(n), as the coordinator calls risk."""
     print(f"# P-CBS on grid({n}) = {2 * n} robots, zones=paper, p_eps={p_eps}")
-    print(f"{'sigma':>5} {'conflict test':>14} {'time_s':>7} {'conflicts_s':>11} {'constraints_s':>13} "
-          f"{'nodes':>6} {'makespan':>9}")
+    print(f"{'sigma':>5} {'time_s':>7} {'conflicts_s':>11} {'constraints_s':>13} {'nodes':>6} {'makespan':>9}")
     for sigma in sigmas:
-        for label, fn in (("pair_peak", original), ("pair_conflict", via_conflict)):
-            risk.pair_peak = fn
-            try:
-                _clear()
-                sc = grid(n, sigma=sigma, p_eps=p_eps, zones="paper")
-                t = time.perf_counter()
-                pl = plan(sc, "pcbs", time_limit=120)
-                dt = time.perf_counter() - t
-            finally:
-                risk.pair_peak = original
-            mk = f"{pl.makespan:9.3f}" if pl.makespan is not None else f"{'-':>9}"
-            print(f"{sigma:>5} {label:>14} {dt:>7.2f} {pl.stats.get('time_conflicts_s', 0.0):>11.2f} "
-                  f"{pl.stats.get('time_constraints_s', 0.0):>13.2f} {pl.stats.get('nodes_expanded', '-')!s:>6} {mk}",
-                  flush=True)
-
-
-def _clear() -> None:
-    clear = getattr(risk, "clear_cache", None)
-    if clear is not None:
-        clear()
+        sc = grid(n, sigma=sigma, p_eps=p_eps, zones="paper")
+        t = time.perf_counter()
+        pl = plan(sc, "pcbs", time_limit=120)
+        dt = time.perf_counter() - t
+        mk = f"{pl.makespan:9.3f}" if pl.makespan is not None else f"{'-':>9}"
+        print(f"{sigma:>5} {dt:>7.2f} {pl.stats.get('time_conflicts_s', 0.0):>11.2f} "
+              f"{pl.stats.get('time_constraints_s', 0.0):>13.2f} {pl.stats.get('nodes_expanded', '-')!s:>6} {mk}",
+              flush=True)
 
 
 def main() -> int:
@@ -118,24 +106,27 @@ def main() -> int:
     ap.add_argument("--sigmas", default="0.1,0.5")
     ap.add_argument("--p-eps", type=float, default=0.01)
     ap.add_argument("--repeat", type=int, default=15, help="timed passes over all calls (each call: the fastest)")
-    ap.add_argument("--warm", action="store_true", help="keep risk's per-trajectory memo between calls")
+    ap.add_argument("--warm", action="store_true", help="all calls share one OccupancyCache")
     ap.add_argument("--pcbs", type=int, default=0, metavar="N",
                     help="also time whole P-CBS plans of grid(N) (N=10: 20 robots)")
     args = ap.parse_args()
     print(f"# bench_risk  python {platform.python_version()}  {time.strftime('%Y-%m-%d')}  "
-          f"grid({args.n}) zones=paper p_eps={args.p_eps} cover=safe  {'warm' if args.warm else 'cold'} memo")
+          f"grid({args.n}) zones=paper p_eps={args.p_eps} cover=safe  {'warm' if args.warm else 'cold'}")
     print(f"{'sigma':>5} {'function':>22} {'calls':>6} {'median_ms':>10} {'p95_ms':>8} {'max_ms':>8} "
           f"{'target_ms':>10} {'ok':>3}")
     ok_all = True
     sigmas = [float(x) for x in args.sigmas.split(",")]
-    groups = [(sigma, name, fns) for sigma in sigmas for name, fns in _calls(args.n, sigma, args.p_eps).items() if fns]
-    for _, _, fns in groups:  # warm-up (imports, first-call overheads)
+    cache = risk.OccupancyCache() if args.warm else None
+    groups: list[tuple[float, str, list[Trajectory], list[Callable[[], object]]]] = []
+    for sigma in sigmas:
+        trs, calls = _calls(args.n, sigma, args.p_eps, cache)
+        groups.extend((sigma, name, trs, fns) for name, fns in calls.items() if fns)
+    for _, _, trs, fns in groups:  # warm-up (imports, first-call overheads)
         for f in fns:
-            _clear()
             f()
     # Passes are outermost, over every group, so each call's fastest run is
     # drawn from the whole run (the machine's speed drifts over seconds).
-    best = [[math.inf] * len(fns) for _, _, fns in groups]
+    best = [[math.inf] * len(fns) for _, _, _, fns in groups]
     calib = math.inf
     x = np.random.default_rng(0).random(100)
     for _ in range(args.repeat):
@@ -143,14 +134,14 @@ def main() -> int:
         for _ in range(2000):
             np.maximum(x, x)
         calib = min(calib, (time.perf_counter() - t) / 2000)
-        for g, (_, _, fns) in enumerate(groups):
+        for g, (_, _, trs, fns) in enumerate(groups):
             for k, f in enumerate(fns):
                 if not args.warm:
-                    _clear()
+                    _forget_motions(trs)
                 t = time.perf_counter()
                 f()
                 best[g][k] = min(best[g][k], time.perf_counter() - t)
-    for g, (sigma, name, _) in enumerate(groups):
+    for g, (sigma, name, _, _) in enumerate(groups):
         times = sorted(best[g])
         med = statistics.median(times) * 1e3
         p95 = times[min(len(times) - 1, int(0.95 * len(times)))] * 1e3

@@ -126,31 +126,25 @@ class Motion:
             return -math.inf
         segs = self.segments
         if self._sorted:
-            ends = self._ends
-            k = bisect.bisect_right(ends, x) if strict else bisect.bisect_left(ends, x)
-            if k < len(segs):
-                return _reach_in(segs[k], x, strict)
+            k = bisect.bisect_right(self._ends, x) if strict else bisect.bisect_left(self._ends, x)
         else:
-            for seg in segs:
-                if (seg.p_end > x) if strict else (seg.p_end >= x):
-                    return _reach_in(seg, x, strict)
+            k = next((i for i, e in enumerate(self._ends) if ((e > x) if strict else (e >= x))), len(segs))
+        if k < len(segs):
+            # the first segment whose end reaches x: the smaller root of
+            # p + v tau + a tau^2 / 2 = x, written 2 dx / (v + sqrt(v^2 + 2 a dx))
+            # so that it does not cancel when a is tiny, clipped to the segment
+            seg = segs[k]
+            if seg.dt > 0.0:
+                if (seg.p > x) if strict else (seg.p >= x):
+                    return seg.t
+                dx = x - seg.p
+                disc = math.sqrt(max(seg.v * seg.v + 2.0 * seg.a * dx, 0.0))
+                den = seg.v + disc
+                tau = 2.0 * dx / den if den > 0.0 else 0.0
+                return seg.t + min(max(tau, 0.0), seg.dt)
+            return seg.t
         ve = self.v_arrival
         if ve > 0.0:
             return self.arrival_time + max(x - self.path_length, 0.0) / ve
         return math.inf
 
-
-def _reach_in(seg: SegmentLike, x: float, strict: bool) -> float:
-    """First time in ``seg`` (whose end reaches x) at which p reaches x: the
-    smaller root of p + v tau + a tau^2 / 2 = x, written 2 dx / (v + sqrt(v^2
-    + 2 a dx)) so that it does not cancel when a is tiny, clipped to the
-    segment."""
-    if seg.dt > 0.0:
-        if (seg.p > x) if strict else (seg.p >= x):
-            return seg.t
-        dx = x - seg.p
-        disc = math.sqrt(max(seg.v * seg.v + 2.0 * seg.a * dx, 0.0))
-        den = seg.v + disc
-        tau = 2.0 * dx / den if den > 0.0 else 0.0
-        return seg.t + min(max(tau, 0.0), seg.dt)
-    return seg.t

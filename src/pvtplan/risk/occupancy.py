@@ -77,7 +77,8 @@ class Occupancy:
     functions do.
     """
 
-    __slots__ = ("tr", "sigma", "t0", "a", "b", "second_order", "_motion", "_occ", "_bps", "_windows", "_prox")
+    __slots__ = ("tr", "sigma", "t0", "a", "b", "second_order", "_position", "_kinematics", "_first_reach",
+                 "_occ", "_bps", "_windows", "_prox")
 
     def __init__(self, tr: Trajectory, sigma: float, zone: Interval, *, det_tol: float = 0.0, who: str = "",
                  second_order: bool = True) -> None:
@@ -86,8 +87,12 @@ class Occupancy:
         self.tr = tr
         self.t0 = tr.t_start
         self.second_order = second_order
-        self._motion = tr.motion
-        self._occ = (self.first_reach(self.a, strict=True), self.first_reach(self.b, strict=False))
+        # bound once: the searches call these thousands of times
+        motion = tr.motion
+        self._position = motion.position
+        self._kinematics = motion.kinematics
+        self._first_reach = motion.first_reach
+        self._occ = (self._first_reach(self.a, strict=True), self._first_reach(self.b, strict=False))
         bps = [g.t for g in tr.segments] + [tr.arrival_time, self.t0]
         bps.extend(x for x in self._occ if math.isfinite(x))
         self._bps = bps
@@ -102,16 +107,16 @@ class Occupancy:
 
     def position(self, t: Array) -> Array:
         """Planned position at times t (1-D), as Trajectory.at, also at t = +-inf."""
-        return self._motion.position(t)
+        return self._position(t)
 
     def kinematics(self, t: Array) -> tuple[Array, Array, Array, Array]:
         """Planned position, drift std, speed and acceleration at times t (1-D)."""
-        q, v, acc = self._motion.kinematics(t)
+        q, v, acc = self._kinematics(t)
         return q, self.std(t), v, acc
 
     def first_reach(self, x: float, strict: bool) -> float:
         """inf{t : p(t) >= x} (strict: p(t) > x), including the extensions."""
-        return self._motion.first_reach(x, strict)
+        return self._first_reach(x, strict)
 
     def time_inside(self) -> Interval:
         """The open time interval (possibly empty or unbounded) of a < p(t) < b."""
@@ -165,17 +170,17 @@ class Occupancy:
 
     def eval(self, t: Array) -> tuple[Array, Array]:
         """Planned position and drift std at times t (1-D)."""
-        return self.position(t), self.std(t)
+        return self._position(t), self.std(t)
 
     def prob(self, t: ArrayLike) -> Array:
         """P at time(s) t (any shape)."""
         tt = np.asarray(t, dtype=float)
         flat = tt.ravel()
-        return _prob(self.position(flat), self.std(flat), self.a, self.b).reshape(tt.shape)
+        return _prob(self._position(flat), self.std(flat), self.a, self.b).reshape(tt.shape)
 
     def prob_and_slope(self, t: Array) -> tuple[Array, Array]:
         """P(t) and dP/dt at finite times t > t0 (1-D; noisy only)."""
-        q, dq, _ = self._motion.kinematics(t)
+        q, dq, _ = self._kinematics(t)
         s, ds = self.std_and_rate(t)
         u = (self.a - q) / s
         w = (self.b - q) / s
@@ -222,11 +227,11 @@ class Occupancy:
         if t_out is not None:
             t_hi = min(t_hi, t_out * (1.0 + 1e-12) + 1e-12)
         for _ in range(2):
-            t_new = self.first_reach(self.b + k * self._std_at(t_hi), strict=False)
+            t_new = self._first_reach(self.b + k * self._std_at(t_hi), strict=False)
             if not t_new < t_hi:
                 break
             t_hi = t_new
-        t_lo = max(self.t0, self.first_reach(self.a - k * self._std_at(t_hi), strict=True))
+        t_lo = max(self.t0, self._first_reach(self.a - k * self._std_at(t_hi), strict=True))
         return (t_lo, t_hi)
 
     def windows(self, level: float) -> list[Interval]:
