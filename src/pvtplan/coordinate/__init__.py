@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from dataclasses import dataclass
 from typing import Any, Sequence
 
 from ..errors import InvalidInput
@@ -113,14 +112,9 @@ def _domain(scenario: Scenario, domain: Domain[Any, Trajectory] | None,
     return built, sum(len(z) for z in zones.values())
 
 
-@dataclass(frozen=True)
-class _Check:
-    """The independent look at a coordinator's answer: conflicts left in it."""
-
-    stats: dict[str, Any]
-
-
-def _final_check(domain: Domain[Any, Trajectory], method: Method, result: SearchResult[Trajectory]) -> _Check:
+def _final_check(domain: Domain[Any, Trajectory], method: Method,
+                 result: SearchResult[Trajectory]) -> dict[str, Any]:
+    """The conflicts left in the answer, looked at afresh, as plan stats."""
     stats: dict[str, Any] = {}
     if result.trajectories:
         remaining = domain.conflicts(result.trajectories)
@@ -132,11 +126,11 @@ def _final_check(domain: Domain[Any, Trajectory], method: Method, result: Search
                 log.info("%s plan leaves %d pair(s) above p_eps", method.name, len(remaining))
     if result.residual:
         stats["residual"] = _conflict_rows(result.residual)
-    return _Check(stats)
+    return stats
 
 
 def _stats(scenario: Scenario, domain: Domain[Any, Trajectory], n_zones: int | None, time_zones_s: float,
-           result: SearchResult[Trajectory], check: _Check) -> dict[str, Any]:
+           result: SearchResult[Trajectory], check: dict[str, Any]) -> dict[str, Any]:
     c: Counters = domain.counters
     search = result.stats.as_dict()
     stats: dict[str, Any] = {"robots": len(scenario.robots), "conflict_pairs": len(domain.pairs)}
@@ -155,7 +149,7 @@ def _stats(scenario: Scenario, domain: Domain[Any, Trajectory], n_zones: int | N
     stats.update(search)
     if result.failed is not None:
         stats["failed_phase"] = result.failed
-    stats.update(check.stats)
+    stats.update(check)
     return stats
 
 
@@ -174,7 +168,8 @@ def plan(
     """Plan every robot of ``scenario`` with ``method`` (independent | prior | pcbs, or any registered).
 
     domain: the conflict model to search (default: a :class:`RiskDomain` of
-        the scenario); its ids must be the scenario's.
+        the scenario); its ids must be the scenario's. Its counters are
+        reported as they stand after the run: pass a fresh one per call.
     planner: the single-robot planner of the default RiskDomain (default
         :func:`pvtplan.single.plan_motion`; same signature).
     time_limit: seconds of wall time for the whole call (None: no limit).
@@ -212,5 +207,5 @@ def plan(
     )
 
 
-__all__ = ["METHODS", "COORDINATORS", "SearchOptions", "SearchResult", "SearchStats", "default_order",
-           "plan", "register", "with_safety"]
+__all__ = ["COORDINATORS", "METHODS", "Conflict", "Domain", "RiskDomain", "SearchOptions", "SearchResult",
+           "SearchStats", "default_order", "plan", "register", "with_safety"]
