@@ -9,7 +9,8 @@ from risk_cases import random_pair, random_traj
 from pvtplan import risk
 from pvtplan.errors import InvalidInput
 from pvtplan.model import Trajectory
-from pvtplan.risk import Occupancy, OccupancyCache, occupancy
+from pvtplan.risk import Occupancy, OccupancyCache
+from pvtplan.risk.occupancy import occupancy_of
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # internals, called without risk's errstate
@@ -72,13 +73,13 @@ def test_cache_hands_back_the_same_occupancy_only_for_the_same_trajectory() -> N
     cache = OccupancyCache(size=3)
     first = cache.get(tr, 0.3, (1.0, 2.0))
     assert cache.get(tr, 0.3, (1.0, 2.0)) is first
-    assert occupancy(tr, 0.3, (1.0, 2.0), cache=cache) is first
+    assert occupancy_of(tr, 0.3, (1.0, 2.0), cache=cache) is first
     assert cache.get(twin, 0.3, (1.0, 2.0)) is not first
     assert cache.get(tr, 0.4, (1.0, 2.0)) is not first
     # with sigma 0 the pair-check tolerance makes another zone
     assert cache.get(tr, 0.0, (1.0, 2.0), det_tol=1e-6).a == 1.0 + 1e-6
     assert len(cache) == 3  # bounded: the least recently used went
-    assert occupancy(tr, 0.3, (1.0, 2.0)) is not first  # no cache: always fresh
+    assert occupancy_of(tr, 0.3, (1.0, 2.0)) is not first  # no cache: always fresh
     cache.clear()
     assert len(cache) == 0 and cache.get(tr, 0.3, (1.0, 2.0)) is not first
     with pytest.raises(InvalidInput, match="sigma"):

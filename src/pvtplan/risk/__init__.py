@@ -80,7 +80,7 @@ from .covers import COVER_STRATEGIES, CoverStrategy, PaperCover, SafeCover, Tigh
 from .gaussian import drift_std, prob_inside, region_half_width
 from .induced import exact_forbidden, induced_region_cover
 from .obstacles import PAPER_SAMPLES, obstacle_cover, obstacle_forbidden
-from .occupancy import Occupancy, OccupancyCache, occupancy
+from .occupancy import Occupancy, OccupancyCache
 from .pairs import Peak, active_windows, exceed_window, pair_conflict, pair_peak, zone_probability
 
 __all__ = [
@@ -101,7 +101,6 @@ __all__ = [
     "induced_region_cover",
     "obstacle_cover",
     "obstacle_forbidden",
-    "occupancy",
     "pair_conflict",
     "pair_peak",
     "prob_inside",

@@ -43,7 +43,7 @@ from .gaussian import (
     prob_inside,
     region_half_width,
 )
-from .occupancy import Occupancy, OccupancyCache, occupancy
+from .occupancy import Occupancy, OccupancyCache, occupancy_of
 from .pairs import _peak_of, zone_probability
 
 __all__ = ["exact_forbidden", "induced_region_cover"]
@@ -117,7 +117,7 @@ def induced_region_cover(
     may reach t = +-inf (i waits in its zone forever with sigma_i = 0).
     """
     strategy = _check_common(sigma_j, p_eps, cover, pieces, who="robot j: ")
-    ti = occupancy(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ")
+    ti = occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ")
     a_j, b_j = float(zone_j[0]), float(zone_j[1])
     if not (math.isfinite(a_j) and math.isfinite(b_j) and a_j < b_j):
         raise InvalidInput(f"robot j: zone must be a finite interval with a < b, got {zone_j!r}")

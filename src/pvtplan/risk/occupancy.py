@@ -42,7 +42,7 @@ from ._arrays import Array
 from .bnb import _INITIAL_PIECES, _ROOT_WIDTH, _bracket_roots, _dense_partition, _level_set, _merge
 from .gaussian import _prob, _prob_lower, _prob_upper
 
-__all__ = ["Occupancy", "OccupancyCache", "occupancy"]
+__all__ = ["Occupancy", "OccupancyCache", "occupancy_of"]
 
 
 class Occupancy:
@@ -288,7 +288,7 @@ class OccupancyCache:
         return occ
 
 
-def occupancy(tr: Trajectory, sigma: float, zone: Interval, *, cache: OccupancyCache | None = None,
+def occupancy_of(tr: Trajectory, sigma: float, zone: Interval, *, cache: OccupancyCache | None = None,
               det_tol: float = 0.0, who: str = "") -> Occupancy:
     """The occupancy of ``zone`` by the robot following ``tr``: from ``cache``
     when one is given, else built afresh."""

@@ -42,7 +42,7 @@ from ..tolerances import DET_TOL
 from ._arrays import Array, quiet, rep
 from .bnb import _INITIAL_PIECES, _dense_partition, _maximise, _MaxResult, _partition
 from .gaussian import _log_curvature_lower, _prob_d, _quadratic_upper, _s_peak
-from .occupancy import Occupancy, OccupancyCache, occupancy
+from .occupancy import Occupancy, OccupancyCache, occupancy_of
 
 __all__ = ["Peak", "active_windows", "exceed_window", "pair_conflict", "pair_peak", "zone_probability"]
 
@@ -276,8 +276,8 @@ def pair_peak(
     and after the arrivals. With both sigmas 0 the answer is exactly 1 when
     the robots occupy their open zones at a common time, else exactly 0.
     """
-    ti = occupancy(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ", det_tol=DET_TOL)
-    tj = occupancy(tr_j, sigma_j, zone_j, cache=cache, who="robot j: ", det_tol=DET_TOL)
+    ti = occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ", det_tol=DET_TOL)
+    tj = occupancy_of(tr_j, sigma_j, zone_j, cache=cache, who="robot j: ", det_tol=DET_TOL)
     peak = _peak_of((ti, tj), atol, rtol)
     assert peak is not None
     return peak
@@ -291,7 +291,7 @@ def exceed_window(tr: Trajectory, sigma: float, zone: Interval, level: float, *,
     tolerance of pair_conflict, so a pair whose windows at level do not meet
     has no conflict at level: a cheap filter before pair_conflict."""
     _check_level("level", level)
-    term = occupancy(tr, sigma, zone, cache=cache, det_tol=DET_TOL)
+    term = occupancy_of(tr, sigma, zone, cache=cache, det_tol=DET_TOL)
     if term.deterministic:
         return term.time_inside()
     return term.cover_window(level)
@@ -326,8 +326,8 @@ def pair_conflict(
     then judged by their sampled values.
     """
     _check_level("level", level)
-    ti = occupancy(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ", det_tol=DET_TOL)
-    tj = occupancy(tr_j, sigma_j, zone_j, cache=cache, who="robot j: ", det_tol=DET_TOL)
+    ti = occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ", det_tol=DET_TOL)
+    tj = occupancy_of(tr_j, sigma_j, zone_j, cache=cache, who="robot j: ", det_tol=DET_TOL)
     return _peak_of((ti, tj), atol, rtol, float(level))
 
 
@@ -336,7 +336,7 @@ def zone_probability(tr: Trajectory, sigma: float, zone: Interval, t: ArrayLike,
                      cache: OccupancyCache | None = None) -> Array:
     """P_i(t): chance that the robot following ``tr`` with noise ``sigma`` lies in
     ``zone`` (path interval, m) at time(s) t (vectorised); its t0 is tr.t_start."""
-    return occupancy(tr, sigma, zone, cache=cache).prob(t)
+    return occupancy_of(tr, sigma, zone, cache=cache).prob(t)
 
 
 @quiet
@@ -347,4 +347,4 @@ def active_windows(tr_i: Trajectory, sigma_i: float, zone_i: Interval, p_eps: fl
     (a robot waiting in its zone forever with sigma 0, or entering from
     t = -inf). With sigma 0 it is exactly the occupancy of the open zone."""
     _check_level("p_eps", p_eps)
-    return occupancy(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ")._windows_at(p_eps)
+    return occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ")._windows_at(p_eps)
