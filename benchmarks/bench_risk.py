@@ -8,10 +8,10 @@ each (pair, zone) one call of pair_peak and pair_conflict (level p_eps), and
 induced_region_cover both ways (cover 'safe'); active_windows for each
 (robot, zone) at p_eps. Each call is timed alone (perf_counter) after one
 warm-up pass. Cold (the default): every call meets its trajectories as new,
-as the first call on a freshly planned trajectory does (each trajectory's
-evaluator, Trajectory.motion, dropped before the call); --warm: the
-evaluators are kept, as in a P-CBS search where a trajectory is paired with
-many others (risk keeps nothing else between calls). Each call's time
+as the first call on a freshly planned trajectory does (no OccupancyCache,
+and each trajectory's motion evaluator dropped before the call); --warm: all
+calls share one risk.OccupancyCache and the evaluators are kept, as in a
+P-CBS search where a trajectory is paired with many others. Each call's time
 is the fastest of --repeat runs (the machine is shared; this drops other
 processes' interference); printed are the median, p95 and max over calls,
 ms, and the targets.
@@ -42,7 +42,8 @@ TARGETS_MS = {
 }
 
 
-def _calls(n: int, sigma: float, p_eps: float) -> tuple[list[Trajectory], dict[str, list[Callable[[], object]]]]:
+def _calls(n: int, sigma: float, p_eps: float, cache: risk.OccupancyCache | None
+           ) -> tuple[list[Trajectory], dict[str, list[Callable[[], object]]]]:
     sc = grid(n, sigma=sigma, p_eps=p_eps, zones="paper")
     trs = plan(sc, "independent").trajectories
     zmap = scenario_zones(sc)
@@ -55,24 +56,24 @@ def _calls(n: int, sigma: float, p_eps: float) -> tuple[list[Trajectory], dict[s
             ra, rb = rob[z.a], rob[z.b]
             out["pair_peak"].append(
                 lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_peak(
-                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b
+                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, cache=cache
                 )
             )
             out["pair_conflict"].append(
                 lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_conflict(
-                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, p_eps
+                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, p_eps, cache=cache
                 )
             )
             for (me, mz), (ot, oz, otr) in (((rb, z.zone_b), (ra, z.zone_a, ta)), ((ra, z.zone_a), (rb, z.zone_b, tb))):
                 out["induced_region_cover"].append(
                     lambda otr=otr, ot=ot, oz=oz, me=me, mz=mz: risk.induced_region_cover(
-                        otr, ot.sigma, oz, mz, me.sigma, me.t_start, p_eps, cover="safe"
+                        otr, ot.sigma, oz, mz, me.sigma, me.t_start, p_eps, cover="safe", cache=cache
                     )
                 )
                 if (ot.id, oz) not in seen:
                     seen.add((ot.id, oz))
                     out["active_windows"].append(
-                        lambda otr=otr, ot=ot, oz=oz: risk.active_windows(otr, ot.sigma, oz, p_eps)
+                        lambda otr=otr, ot=ot, oz=oz: risk.active_windows(otr, ot.sigma, oz, p_eps, cache=cache)
                     )
     return list(trs.values()), out
 
@@ -105,7 +106,7 @@ def main() -> int:
     ap.add_argument("--sigmas", default="0.1,0.5")
     ap.add_argument("--p-eps", type=float, default=0.01)
     ap.add_argument("--repeat", type=int, default=15, help="timed passes over all calls (each call: the fastest)")
-    ap.add_argument("--warm", action="store_true", help="keep the trajectories' evaluators between calls")
+    ap.add_argument("--warm", action="store_true", help="all calls share one OccupancyCache")
     ap.add_argument("--pcbs", type=int, default=0, metavar="N",
                     help="also time whole P-CBS plans of grid(N) (N=10: 20 robots)")
     args = ap.parse_args()
@@ -115,9 +116,10 @@ def main() -> int:
           f"{'target_ms':>10} {'ok':>3}")
     ok_all = True
     sigmas = [float(x) for x in args.sigmas.split(",")]
+    cache = risk.OccupancyCache() if args.warm else None
     groups: list[tuple[float, str, list[Trajectory], list[Callable[[], object]]]] = []
     for sigma in sigmas:
-        trs, calls = _calls(args.n, sigma, args.p_eps)
+        trs, calls = _calls(args.n, sigma, args.p_eps, cache)
         groups.extend((sigma, name, trs, fns) for name, fns in calls.items() if fns)
     for _, _, trs, fns in groups:  # warm-up (imports, first-call overheads)
         for f in fns:

@@ -11,12 +11,11 @@ from pvtplan.model import Box, Segment, Trajectory
 from pvtplan.tolerances import DET_TOL
 
 #: What the coordinator, the plots, the checks, the tests and the benchmarks
-#: import from pvtplan.risk (every public name of the module it was, but
-#: clear_cache: there is no memo to clear).
+#: import from pvtplan.risk (every public name of the module it was).
 NAMES = (
     "DET_TOL", "PAPER_SAMPLES", "Peak", "active_windows", "drift_std", "exact_forbidden", "exceed_window",
     "induced_region_cover", "obstacle_cover", "obstacle_forbidden", "pair_conflict", "pair_peak", "prob_inside",
-    "region_half_width", "zone_probability", "Occupancy",
+    "region_half_width", "zone_probability", "Occupancy", "OccupancyCache",
 )
 
 

@@ -1,4 +1,4 @@
-"""pvtplan.risk.occupancy: one robot's P(t) and its windows."""
+"""pvtplan.risk.occupancy: one robot's P(t), its windows and the cache."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from risk_cases import random_pair, random_traj
 from pvtplan import risk
 from pvtplan.errors import InvalidInput
 from pvtplan.model import Trajectory
-from pvtplan.risk import Occupancy
+from pvtplan.risk import Occupancy, OccupancyCache
+from pvtplan.risk.occupancy import occupancy_of
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # internals, called without risk's errstate
@@ -67,29 +68,46 @@ def test_windows_are_above_the_level_inside_and_below_outside() -> None:
 
 def test_pair_check_tolerance_narrows_only_noiseless_zones() -> None:
     tr = random_traj(np.random.default_rng(18))
-    assert (Occupancy(tr, 0.0, (1.0, 2.0), det_tol=1e-6).a, Occupancy(tr, 0.0, (1.0, 2.0), det_tol=1e-6).b) == (
-        1.0 + 1e-6, 2.0 - 1e-6)
-    assert (Occupancy(tr, 0.3, (1.0, 2.0), det_tol=1e-6).a, Occupancy(tr, 0.0, (1.0, 2.0)).b) == (1.0, 2.0)
+    occ = Occupancy(tr, 0.0, (1.0, 2.0), det_tol=1e-6)
+    assert (occ.a, occ.b) == (1.0 + 1e-6, 2.0 - 1e-6)
+    occ = Occupancy(tr, 0.3, (1.0, 2.0), det_tol=1e-6)
+    assert (occ.a, occ.b) == (1.0, 2.0)
     with pytest.raises(InvalidInput, match="robot i: sigma"):
         Occupancy(tr, -1.0, (1.0, 2.0), who="robot i: ")
     with pytest.raises(InvalidInput, match="zone"):
         Occupancy(tr, 0.3, (2.0, 2.0))
 
 
-def test_answers_do_not_depend_on_earlier_calls() -> None:
-    # nothing is memoised between calls: a repeated call, and one on an equal
-    # trajectory whose evaluator is not built yet, give the same answers
+def test_cache_hands_back_the_same_occupancy_only_for_the_same_trajectory() -> None:
+    rng = np.random.default_rng(18)
+    tr = random_traj(rng)
+    twin = Trajectory(tr.segments)  # equal, but another object
+    cache = OccupancyCache(size=3)
+    first = cache.get(tr, 0.3, (1.0, 2.0))
+    assert cache.get(tr, 0.3, (1.0, 2.0)) is first
+    assert occupancy_of(tr, 0.3, (1.0, 2.0), cache=cache) is first
+    assert cache.get(twin, 0.3, (1.0, 2.0)) is not first
+    assert cache.get(tr, 0.4, (1.0, 2.0)) is not first
+    # with sigma 0 the pair-check tolerance makes another zone
+    assert cache.get(tr, 0.0, (1.0, 2.0), det_tol=1e-6).a == 1.0 + 1e-6
+    assert len(cache) == 3  # bounded: the least recently used went
+    assert occupancy_of(tr, 0.3, (1.0, 2.0)) is not first  # no cache: always fresh
+    cache.clear()
+    assert len(cache) == 0 and cache.get(tr, 0.3, (1.0, 2.0)) is not first
+    with pytest.raises(InvalidInput, match="sigma"):
+        cache.get(tr, -1.0, (1.0, 2.0))
+
+
+def test_cached_and_fresh_answers_are_identical() -> None:
     rng = np.random.default_rng(19)
+    cache = OccupancyCache()
     for _ in range(30):
         tr_i, si, zi, tr_j, sj, zj = random_pair(rng)
-        twin_i, twin_j = Trajectory(tr_i.segments), Trajectory(tr_j.segments)
-        first = (risk.pair_peak(tr_i, si, zi, tr_j, sj, zj), risk.pair_conflict(tr_i, si, zi, tr_j, sj, zj, 0.01),
-                 risk.exceed_window(tr_i, si, zi, 0.01), risk.active_windows(tr_i, si, zi, 0.01),
-                 risk.induced_region_cover(tr_i, si, zi, zj, sj, 0.0, 0.01))
-        again = (risk.pair_peak(tr_i, si, zi, tr_j, sj, zj), risk.pair_conflict(tr_i, si, zi, tr_j, sj, zj, 0.01),
-                 risk.exceed_window(tr_i, si, zi, 0.01), risk.active_windows(tr_i, si, zi, 0.01),
-                 risk.induced_region_cover(tr_i, si, zi, zj, sj, 0.0, 0.01))
-        twin = (risk.pair_peak(twin_i, si, zi, twin_j, sj, zj), risk.pair_conflict(twin_i, si, zi, twin_j, sj, zj, 0.01),
-                risk.exceed_window(twin_i, si, zi, 0.01), risk.active_windows(twin_i, si, zi, 0.01),
-                risk.induced_region_cover(twin_i, si, zi, zj, sj, 0.0, 0.01))
-        assert first == again == twin
+        for _ in range(2):  # the second round is served from the cache
+            assert risk.pair_peak(tr_i, si, zi, tr_j, sj, zj, cache=cache) == risk.pair_peak(tr_i, si, zi, tr_j, sj, zj)
+            assert risk.pair_conflict(tr_i, si, zi, tr_j, sj, zj, 0.01, cache=cache) == risk.pair_conflict(
+                tr_i, si, zi, tr_j, sj, zj, 0.01)
+            assert risk.exceed_window(tr_i, si, zi, 0.01, cache=cache) == risk.exceed_window(tr_i, si, zi, 0.01)
+            assert risk.induced_region_cover(tr_i, si, zi, zj, sj, 0.0, 0.01, cache=cache) == risk.induced_region_cover(
+                tr_i, si, zi, zj, sj, 0.0, 0.01)
+            assert risk.active_windows(tr_i, si, zi, 0.01, cache=cache) == risk.active_windows(tr_i, si, zi, 0.01)

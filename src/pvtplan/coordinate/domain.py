@@ -16,7 +16,7 @@ import time
 from typing import Iterable, Mapping, Protocol, Sequence
 
 from ..model import Box, ConflictZone, Limits, Scenario, Trajectory
-from ..risk import exceed_window, induced_region_cover, obstacle_cover, pair_conflict, pair_peak
+from ..risk import OccupancyCache, exceed_window, induced_region_cover, obstacle_cover, pair_conflict, pair_peak
 from ..single import plan_motion
 from ..tolerances import CUT_TOL, REL_TOL
 from .contract import Conflict, Counters, Domain
@@ -90,6 +90,8 @@ class RiskDomain:
         self._conflict_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float] | None]] = {}
         self._region_cache: dict[tuple[str, str, int], tuple[Trajectory, tuple[Box, ...]]] = {}
         self._window_cache: dict[tuple[int, str, int], tuple[Trajectory, tuple[float, float]]] = {}
+        # one trajectory's occupancy of a zone serves all the pairs it is in
+        self._occupancies = OccupancyCache()
 
     # -- single robot -------------------------------------------------------
     def static_boxes(self, rid: str) -> tuple[Box, ...]:
@@ -121,7 +123,7 @@ class RiskDomain:
         if hit is not None:
             return hit[2]
         ra, rb = self._robots[zone.a], self._robots[zone.b]
-        t_peak, peak = pair_peak(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b)
+        t_peak, peak = pair_peak(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b, cache=self._occupancies)
         result = (float(t_peak), float(peak))
         self._peak_cache[key] = (ta, tb, result)
         return result
@@ -132,7 +134,7 @@ class RiskDomain:
         key = (id(zone), rid, id(traj))
         hit = self._window_cache.get(key)
         if hit is None:
-            w = exceed_window(traj, self._robots[rid].sigma, zone.zone_of(rid), self.p_eps)
+            w = exceed_window(traj, self._robots[rid].sigma, zone.zone_of(rid), self.p_eps, cache=self._occupancies)
             hit = self._window_cache[key] = (traj, w)
         return hit[1]
 
@@ -148,7 +150,7 @@ class RiskDomain:
             return None
         ra, rb = self._robots[zone.a], self._robots[zone.b]
         found = pair_conflict(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b,
-                              self.p_eps * (1.0 + REL_TOL))
+                              self.p_eps * (1.0 + REL_TOL), cache=self._occupancies)
         result = None if found is None else (float(found[0]), float(found[1]))
         self._conflict_cache[key] = (ta, tb, result)
         return result
@@ -199,6 +201,7 @@ class RiskDomain:
                     self.p_eps,
                     cover=self.cover,
                     source=other,
+                    cache=self._occupancies,
                 )
             )
         result = tuple(b for b in boxes if not b.empty)

@@ -64,10 +64,10 @@ Guarantees and tolerances.
   that enters and leaves again inside such an interval would be missed,
   which needs P_i to wiggle across p_eps within that width.
 
-Caching. Nothing is kept between calls here: the coordinator's domain
-caches answers per trajectory, and a trajectory builds its evaluator once
-(Trajectory.motion), so a hidden memo saved nothing measurable. Timings are
-in benchmarks/README.md (bench_risk).
+Caching. Every function builds what it needs afresh unless it is given an
+OccupancyCache (``cache=``): a coordinator's domain owns one, so that a
+trajectory paired with many others is set up once and its windows per level
+are kept. Timings are in benchmarks/README.md (bench_risk).
 
 Trajectories must be non-decreasing in position (robots never reverse,
 DESIGN.md section 1); the functions raise InvalidInput otherwise.
@@ -80,7 +80,7 @@ from .covers import COVER_STRATEGIES, CoverStrategy, PaperCover, SafeCover, Tigh
 from .gaussian import drift_std, prob_inside, region_half_width
 from .induced import exact_forbidden, induced_region_cover
 from .obstacles import PAPER_SAMPLES, obstacle_cover, obstacle_forbidden
-from .occupancy import Occupancy
+from .occupancy import Occupancy, OccupancyCache
 from .pairs import Peak, active_windows, exceed_window, pair_conflict, pair_peak, zone_probability
 
 __all__ = [
@@ -88,6 +88,7 @@ __all__ = [
     "CoverStrategy",
     "DET_TOL",
     "Occupancy",
+    "OccupancyCache",
     "PAPER_SAMPLES",
     "PaperCover",
     "Peak",

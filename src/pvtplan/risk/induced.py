@@ -43,7 +43,7 @@ from .gaussian import (
     prob_inside,
     region_half_width,
 )
-from .occupancy import Occupancy
+from .occupancy import Occupancy, OccupancyCache, occupancy_of
 from .pairs import _peak_of, zone_probability
 
 __all__ = ["exact_forbidden", "induced_region_cover"]
@@ -91,6 +91,8 @@ def induced_region_cover(
     cover: Cover = "safe",
     pieces: int = 8,
     source: str = "",
+    *,
+    cache: OccupancyCache | None = None,
 ) -> list[Box]:
     """Boxes in robot j's path-time plane covering where j must not plan to be,
     given robot i's plan (paper eq. 12-15).
@@ -107,6 +109,7 @@ def induced_region_cover(
         its own certified maximum (an unbounded piece is not cut).
     pieces: number of parts per piece for ``tight``.
     source: robot i's id, stored in the boxes (kind is "robot").
+    cache: reuse i's occupancy built before (a coordinator's); default none.
 
     Boxes never contain empty parts; the list is empty when P_i never exceeds
     p_eps. With sigma_j = 0 the region is the zone during the window; with
@@ -114,7 +117,7 @@ def induced_region_cover(
     may reach t = +-inf (i waits in its zone forever with sigma_i = 0).
     """
     strategy = _check_common(sigma_j, p_eps, cover, pieces, who="robot j: ")
-    ti = Occupancy(tr_i, sigma_i, zone_i, who="robot i: ")
+    ti = occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ")
     a_j, b_j = float(zone_j[0]), float(zone_j[1])
     if not (math.isfinite(a_j) and math.isfinite(b_j) and a_j < b_j):
         raise InvalidInput(f"robot j: zone must be a finite interval with a < b, got {zone_j!r}")

@@ -30,6 +30,7 @@ DESIGN.md section 1); building an occupancy raises InvalidInput otherwise.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -41,7 +42,7 @@ from ._arrays import Array
 from .bnb import _INITIAL_PIECES, _ROOT_WIDTH, _bracket_roots, _dense_partition, _level_set, _merge
 from .gaussian import _prob, _prob_lower, _prob_upper
 
-__all__ = ["Occupancy"]
+__all__ = ["Occupancy", "OccupancyCache", "occupancy_of"]
 
 
 class Occupancy:
@@ -246,6 +247,54 @@ class Occupancy:
         if hit is None:
             hit = self._windows[level] = _compute_windows(self, level)
         return list(hit)
+
+
+class OccupancyCache:
+    """Occupancies reused by trajectory identity, for one owner.
+
+    A coordinator pairs one trajectory with many others and asks for its
+    windows at the same levels again and again; its domain owns one cache
+    and passes it to the pair and cover functions (``cache=``), which
+    otherwise build a fresh occupancy per call. Entries are keyed by the
+    trajectory's id() and the occupancy's numbers; each holds its
+    trajectory, so an id is never reused while its entry lives (trajectories
+    are immutable). Beyond ``size`` entries the least recently used goes.
+    """
+
+    def __init__(self, size: int = 1024) -> None:
+        if not (isinstance(size, int) and size >= 1):
+            raise InvalidInput(f"cache size must be an integer >= 1, got {size!r}")
+        self.size = size
+        self._entries: OrderedDict[tuple[int, float, float, float, float], Occupancy] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def clear(self) -> None:
+        self._entries.clear()
+
+    def get(self, tr: Trajectory, sigma: float, zone: Interval, *, det_tol: float = 0.0, who: str = "") -> Occupancy:
+        """Occupancy(tr, sigma, zone, det_tol=det_tol, who=who), built once."""
+        sigma_f, a, b = _checked(sigma, zone, det_tol, who)
+        key = (id(tr), sigma_f, a, b, tr.t_start)
+        hit = self._entries.get(key)
+        if hit is not None and hit.tr is tr:
+            self._entries.move_to_end(key)
+            return hit
+        occ = Occupancy(tr, sigma, zone, det_tol=det_tol, who=who)
+        self._entries[key] = occ
+        if len(self._entries) > self.size:
+            self._entries.popitem(last=False)
+        return occ
+
+
+def occupancy_of(tr: Trajectory, sigma: float, zone: Interval, *, cache: OccupancyCache | None = None,
+              det_tol: float = 0.0, who: str = "") -> Occupancy:
+    """The occupancy of ``zone`` by the robot following ``tr``: from ``cache``
+    when one is given, else built afresh."""
+    if cache is None:
+        return Occupancy(tr, sigma, zone, det_tol=det_tol, who=who)
+    return cache.get(tr, sigma, zone, det_tol=det_tol, who=who)
 
 
 def _checked(sigma: float, zone: Interval, det_tol: float, who: str) -> tuple[float, float, float]:

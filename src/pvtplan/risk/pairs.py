@@ -42,7 +42,7 @@ from ..tolerances import DET_TOL
 from ._arrays import Array, quiet, rep
 from .bnb import _INITIAL_PIECES, _dense_partition, _maximise, _MaxResult, _partition
 from .gaussian import _log_curvature_lower, _prob_d, _quadratic_upper, _s_peak
-from .occupancy import Occupancy
+from .occupancy import Occupancy, OccupancyCache, occupancy_of
 
 __all__ = ["Peak", "active_windows", "exceed_window", "pair_conflict", "pair_peak", "zone_probability"]
 
@@ -261,6 +261,8 @@ def pair_peak(
     zone_j: Interval,
     atol: float = 1e-12,
     rtol: float = 1e-5,
+    *,
+    cache: OccupancyCache | None = None,
 ) -> Peak:
     """The largest pointwise conflict probability max_t P_i(t) * P_j(t) (paper eq. 11).
 
@@ -268,26 +270,28 @@ def pair_peak(
     sigma_i, sigma_j: noises, m/sqrt(s), >= 0.
     zone_i, zone_j: the conflict zone on each path, m.
     atol, rtol: the true supremum is at most p + max(atol, rtol * p).
+    cache: reuse occupancies built before (a coordinator's); default none.
 
     Searches all t in (-inf, inf), including the extensions before the starts
     and after the arrivals. With both sigmas 0 the answer is exactly 1 when
     the robots occupy their open zones at a common time, else exactly 0.
     """
-    ti = Occupancy(tr_i, sigma_i, zone_i, who="robot i: ", det_tol=DET_TOL)
-    tj = Occupancy(tr_j, sigma_j, zone_j, who="robot j: ", det_tol=DET_TOL)
+    ti = occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ", det_tol=DET_TOL)
+    tj = occupancy_of(tr_j, sigma_j, zone_j, cache=cache, who="robot j: ", det_tol=DET_TOL)
     peak = _peak_of((ti, tj), atol, rtol)
     assert peak is not None
     return peak
 
 
 @quiet
-def exceed_window(tr: Trajectory, sigma: float, zone: Interval, level: float) -> Interval:
+def exceed_window(tr: Trajectory, sigma: float, zone: Interval, level: float, *,
+                  cache: OccupancyCache | None = None) -> Interval:
     """A time interval outside which P(t) <= level for this robot and zone
     (closed form, conservative; empty when lo >= hi). With the pair-check
     tolerance of pair_conflict, so a pair whose windows at level do not meet
     has no conflict at level: a cheap filter before pair_conflict."""
     _check_level("level", level)
-    term = Occupancy(tr, sigma, zone, det_tol=DET_TOL)
+    term = occupancy_of(tr, sigma, zone, cache=cache, det_tol=DET_TOL)
     if term.deterministic:
         return term.time_inside()
     return term.cover_window(level)
@@ -304,12 +308,14 @@ def pair_conflict(
     level: float,
     atol: float = 1e-12,
     rtol: float = 1e-5,
+    *,
+    cache: OccupancyCache | None = None,
 ) -> Peak | None:
     """Whether max_t P_i(t) * P_j(t) exceeds ``level``, for conflict detection.
 
     Returns None when the supremum is certified <= level; otherwise the peak
     as pair_peak gives it (p > level, an attained value; the true supremum is
-    at most p + max(atol, rtol * p)). level: in (0, 1).
+    at most p + max(atol, rtol * p)). level: in (0, 1). cache: as pair_peak.
 
     The product exceeds level only where both factors do, so the search is
     confined to the intersection of the two robots' closed-form windows at
@@ -320,23 +326,25 @@ def pair_conflict(
     then judged by their sampled values.
     """
     _check_level("level", level)
-    ti = Occupancy(tr_i, sigma_i, zone_i, who="robot i: ", det_tol=DET_TOL)
-    tj = Occupancy(tr_j, sigma_j, zone_j, who="robot j: ", det_tol=DET_TOL)
+    ti = occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ", det_tol=DET_TOL)
+    tj = occupancy_of(tr_j, sigma_j, zone_j, cache=cache, who="robot j: ", det_tol=DET_TOL)
     return _peak_of((ti, tj), atol, rtol, float(level))
 
 
 @quiet
-def zone_probability(tr: Trajectory, sigma: float, zone: Interval, t: ArrayLike) -> Array:
+def zone_probability(tr: Trajectory, sigma: float, zone: Interval, t: ArrayLike, *,
+                     cache: OccupancyCache | None = None) -> Array:
     """P_i(t): chance that the robot following ``tr`` with noise ``sigma`` lies in
     ``zone`` (path interval, m) at time(s) t (vectorised); its t0 is tr.t_start."""
-    return Occupancy(tr, sigma, zone).prob(t)
+    return occupancy_of(tr, sigma, zone, cache=cache).prob(t)
 
 
 @quiet
-def active_windows(tr_i: Trajectory, sigma_i: float, zone_i: Interval, p_eps: float) -> list[Interval]:
+def active_windows(tr_i: Trajectory, sigma_i: float, zone_i: Interval, p_eps: float, *,
+                   cache: OccupancyCache | None = None) -> list[Interval]:
     """The open time intervals where P_i(t) > p_eps, each end taken on its outer
     side (within ~1e-15 relative of the true crossing). Ends may be +-inf
     (a robot waiting in its zone forever with sigma 0, or entering from
     t = -inf). With sigma 0 it is exactly the occupancy of the open zone."""
     _check_level("p_eps", p_eps)
-    return Occupancy(tr_i, sigma_i, zone_i, who="robot i: ")._windows_at(p_eps)
+    return occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ")._windows_at(p_eps)
