@@ -87,12 +87,11 @@ class Motion:
         ref = [self.t_start] + [g.t for g in segs] + [self.arrival_time]
         p = [0.0] + [g.p for g in segs] + [self.path_length]
         v = [vs if vs > 0.0 else 0.0] + [g.v for g in segs] + [ve if ve > 0.0 else 0.0]
-        acc = np.array([0.0] + [g.a for g in segs] + [0.0])
+        half_acc = [0.0] + [0.5 * g.a for g in segs] + [0.0]
         cap_lo = [-FAR if vs > 0.0 else 0.0] + [0.0] * n + [0.0]
         cap_hi = [0.0] + [g.dt for g in segs] + [FAR if ve > 0.0 else 0.0]
         # rows: piece start, elapsed-time clip (lo, hi), position, speed, half acceleration
-        self._table = np.vstack((np.array(ref), np.array(cap_lo), np.array(cap_hi), np.array(p), np.array(v),
-                                 0.5 * acc))
+        self._table = np.array((ref, cap_lo, cap_hi, p, v, half_acc))
         self._ends = [g.p_end for g in segs]
         # unsorted only when a speed is a hair below 0 (round-off)
         self._sorted = all(self._ends[i] <= self._ends[i + 1] for i in range(n - 1))
