@@ -23,6 +23,10 @@ crossing; a crossing that enters and leaves again within 1e-5 (relative to
 the elapsed time) of itself would be missed, which needs P to wiggle across
 the level within that width.
 
+Nothing is kept between calls unless the caller owns an OccupancyCache
+(the coordinator's domain does) and passes it in: then a trajectory's
+occupancy of a zone, with its windows per level, is built once.
+
 Trajectories must be non-decreasing in position (robots never reverse,
 DESIGN.md section 1); building an occupancy raises InvalidInput otherwise.
 """
@@ -289,7 +293,7 @@ class OccupancyCache:
 
 
 def occupancy_of(tr: Trajectory, sigma: float, zone: Interval, *, cache: OccupancyCache | None = None,
-              det_tol: float = 0.0, who: str = "") -> Occupancy:
+                 det_tol: float = 0.0, who: str = "") -> Occupancy:
     """The occupancy of ``zone`` by the robot following ``tr``: from ``cache``
     when one is given, else built afresh."""
     if cache is None:
