@@ -25,13 +25,14 @@ def test_before_start_and_after_arrival() -> None:
     moves = Trajectory((Segment(1.0, 0.0, 1.0, -0.5, 2.0),))
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no inf * 0 anywhere
-        p, v, a = waits.at([-math.inf, 0.0, 5.0, math.inf])
-        assert list(p) == [0.0, 0.0, 2.0 + 2.0 * 2.0, math.inf]
-        assert list(v) == [0.0, 0.0, 2.0, 2.0] and list(a) == [0.0, 0.0, 0.0, 0.0]
-        p, v, _ = moves.at([-math.inf, 0.0, 3.0, math.inf])
-        # comes in at its start speed; stops at the goal (arrival speed 0) and stays
-        assert list(p) == [-math.inf, -1.0, 1.0, 1.0]
-        assert list(v) == [1.0, 1.0, 0.0, 0.0]
+        # clamped (docs/model.md section 2): at rest at p = 0 before the start,
+        # at rest at p = L after the arrival, whatever the speeds at the ends
+        p, v, a = waits.at([-math.inf, 0.0, 3.0, 5.0, math.inf])
+        assert list(p) == [0.0, 0.0, 2.0, 2.0, 2.0]
+        assert list(v) == [0.0, 0.0, 2.0, 0.0, 0.0] and list(a) == [0.0, 0.0, 1.0, 0.0, 0.0]
+        p, v, _ = moves.at([-math.inf, 0.0, 1.0, 3.0, math.inf])
+        assert list(p) == [0.0, 0.0, 0.0, 1.0, 1.0]
+        assert list(v) == [0.0, 0.0, 1.0, 0.0, 0.0]
 
 
 def test_empty_trajectory_is_rejected() -> None:

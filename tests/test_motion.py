@@ -29,14 +29,14 @@ def random_segments(rng: np.random.Generator) -> tuple[Segment, ...]:
 
 
 def reference(segs: tuple[Segment, ...], t: float) -> tuple[float, float, float]:
-    """(p, v, a) at t from the documented rules, one scalar at a time."""
+    """(p, v, a) at t from the documented rules, one scalar at a time: at rest
+    at p = 0 before the start and at p = L after the arrival; the arrival
+    instant itself belongs to the last segment."""
     first, last = segs[0], segs[-1]
     if t < first.t:
-        vs = max(first.v, 0.0)
-        return (vs * (t - first.t) if vs > 0.0 else 0.0), vs, 0.0
-    if t >= last.t_end:
-        ve = max(last.v_end, 0.0)
-        return last.p_end + (ve * (t - last.t_end) if ve > 0.0 else 0.0), ve, 0.0
+        return 0.0, 0.0, 0.0
+    if t > last.t_end:
+        return last.p_end, 0.0, 0.0
     seg = [g for g in segs if g.t <= t][-1]  # the last piece that has begun
     tau = min(t - seg.t, seg.dt)
     return seg.p + seg.v * tau + 0.5 * seg.a * tau * tau, seg.v + seg.a * tau, seg.a
@@ -76,7 +76,7 @@ def test_arrival_speed_a_hair_below_zero_stays_at_the_goal() -> None:
     # braking to a stop leaves v_end = -1e-17 by round-off: the robot stays
     tr = Trajectory((Segment(0.0, 0.0, 1.0, -1.0, 1.0), Segment(1.0, 0.5, -1e-17, 0.0, 1.0)))
     assert tr.v_arrival < 0.0
-    p, v, _ = tr.at([2.0, 50.0, math.inf])
+    p, v, _ = tr.at([2.0 + 1e-9, 50.0, math.inf])
     assert list(p) == [tr.path_length] * 3 and list(v) == [0.0] * 3
 
 

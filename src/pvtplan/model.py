@@ -25,6 +25,17 @@ Status = Literal["solved", "infeasible", "limit"]
 COVERS: tuple[str, ...] = ("paper", "safe", "tight")
 ZONE_MODELS: tuple[str, ...] = ("geometric", "paper")
 
+AtStart = Literal["present", "absent"]
+AtGoal = Literal["stay", "leave"]
+NoiseClock = Literal["time", "distance"]
+AT_START: tuple[str, ...] = ("present", "absent")
+AT_GOAL: tuple[str, ...] = ("stay", "leave")
+NOISE_CLOCKS: tuple[str, ...] = ("time", "distance")
+
+#: Defaults of the turn speed rule (docs/model.md, section 5).
+TURN_SPEED = 1.0
+TURN_ANGLE = 30.0
+
 
 def _finite(name: str, value: float) -> float:
     value = float(value)
@@ -140,9 +151,10 @@ class Segment(NamedTuple):
 class Trajectory:
     """Position along the path over time, as contiguous constant-acceleration segments.
 
-    Before its start the robot is taken to come in at its start speed (or to
-    wait at p = 0 when that speed is 0); after its arrival it keeps moving past
-    the goal at its arrival speed (or stays at the goal when that speed is 0).
+    Outside [t_start, arrival_time] the planned position is clamped: p = 0
+    before the start and p = L after the arrival, at rest. Whether the robot
+    is there at those times (``Robot.at_start``, ``Robot.at_goal``) is the
+    robot's, not the trajectory's: see docs/model.md, section 2.
     """
 
     segments: tuple[Segment, ...]
@@ -192,16 +204,11 @@ class Trajectory:
     def at(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Position, velocity and acceleration at time(s) t (vectorised).
 
-        Before the start and after the arrival as the class says; times more
-        than 1e150 s beyond either end count as infinite, and t = +-inf gives
-        p = +-inf where the robot moves there, never NaN.
+        Before the start and after the arrival as the class says (also at
+        t = +-inf: never NaN).
         """
         tt = np.asarray(t, dtype=float)
-        p, v, a = self.motion.kinematics(tt)
-        if not np.all(np.isfinite(tt)):
-            # the evaluator runs out to +-1e150 m there; say infinite exactly
-            p = np.where(np.isinf(tt) & (v > 0.0), tt, p)
-        return p, v, a
+        return self.motion.kinematics(tt)
 
     def position(self, t: ArrayLike) -> NDArray[np.float64]:
         return self.at(t)[0]
@@ -225,6 +232,23 @@ class Trajectory:
 
 
 @dataclass(frozen=True)
+class SpeedLimit:
+    """A speed limit on the path stretch [p_lo, p_hi] (arc length, m): v <= v_max there."""
+
+    p_lo: float
+    p_hi: float
+    v_max: float
+
+    def __post_init__(self) -> None:
+        for name in ("p_lo", "p_hi", "v_max"):
+            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        if not self.p_lo < self.p_hi:
+            raise InvalidInput(f"speed limit p must have lo < hi, got [{self.p_lo}, {self.p_hi}]")
+        if not self.v_max > 0:
+            raise InvalidInput(f"speed limit v_max must be > 0, got {self.v_max}")
+
+
+@dataclass(frozen=True)
 class Robot:
     """One robot and its fixed path.
 
@@ -235,8 +259,22 @@ class Robot:
     limits: speed and acceleration bounds.
     v_start: start speed, m/s, or an interval when the entry speed is free.
     v_goal: goal speed interval, or None for any speed in [v_min, v_max].
-    sigma: motion noise, m/sqrt(s): the drift after s seconds is N(0, sigma^2 s).
+    sigma: motion noise: the tracking error is sigma W(tau), W a Brownian
+        motion on the noise clock tau (m/sqrt(s) for ``time``, sqrt(m) for
+        ``distance``).
     t_start: start time, s.
+    at_start: ``present`` (default: it stands at p = 0 before t_start) or
+        ``absent`` (it does not exist before t_start).
+    at_goal: ``stay`` (default: it brakes to rest at its goal and stands there
+        forever; its goal speed is 0) or ``leave`` (it is gone after arriving).
+    noise: the noise clock tau: ``distance`` (default: the distance travelled)
+        or ``time`` (the elapsed time since t_start, frozen once parked).
+    speed_limits: speed limits along the path, disjoint stretches.
+    turn_speed: speed limit over one footprint length around every vertex
+        that turns by more than ``turn_angle`` degrees, m/s; None for none.
+    turn_angle: degrees (see turn_speed).
+
+    See docs/model.md for what these mean for planning and checking.
     """
 
     id: str
@@ -248,6 +286,12 @@ class Robot:
     v_goal: Interval | None = None
     sigma: float = 0.0
     t_start: float = 0.0
+    at_start: AtStart = "present"
+    at_goal: AtGoal = "stay"
+    noise: NoiseClock = "distance"
+    speed_limits: tuple[SpeedLimit, ...] = ()
+    turn_speed: float | None = TURN_SPEED
+    turn_angle: float = TURN_ANGLE
 
     def __post_init__(self) -> None:
         pts = tuple((float(x), float(y)) for x, y in self.path)
@@ -280,6 +324,87 @@ class Robot:
                 raise InvalidInput(
                     f"{who}: v_goal {self.v_goal} does not meet [v_min, v_max] = [{lim.v_min}, {lim.v_max}]"
                 )
+        self._check_presence(who)
+        self._check_speed_limits(who)
+
+    def _check_presence(self, who: str) -> None:
+        for name, allowed in (("at_start", AT_START), ("at_goal", AT_GOAL), ("noise", NOISE_CLOCKS)):
+            if getattr(self, name) not in allowed:
+                raise InvalidInput(f"{who}: {name} must be one of {allowed}, got {getattr(self, name)!r}")
+        if self.at_goal == "stay":
+            if self.limits.v_min > 0:
+                raise InvalidInput(
+                    f"{who}: at_goal 'stay' needs v_min 0 (the robot brakes to rest at its goal), "
+                    f"got v_min {self.limits.v_min}; use at_goal 'leave'"
+                )
+            if self.v_goal is not None and not (self.v_goal[0] <= 0.0 <= self.v_goal[1]):
+                raise InvalidInput(
+                    f"{who}: at_goal 'stay' parks the robot at rest, so v_goal must be 0, got {list(self.v_goal)}; "
+                    "use at_goal 'leave' for a robot that drives off"
+                )
+
+    def _check_speed_limits(self, who: str) -> None:
+        limits = tuple(self.speed_limits)
+        object.__setattr__(self, "speed_limits", limits)
+        for k, sl in enumerate(limits):
+            if not isinstance(sl, SpeedLimit):
+                raise InvalidInput(f"{who}: speed_limits[{k}] must be a SpeedLimit, got {type(sl).__name__}")
+            if not self.limits.v_min < sl.v_max <= self.limits.v_max:
+                raise InvalidInput(
+                    f"{who}: speed_limits[{k}].v_max must lie in (v_min, v_max] = "
+                    f"({self.limits.v_min}, {self.limits.v_max}], got {sl.v_max}"
+                )
+        ordered = sorted(range(len(limits)), key=lambda k: limits[k].p_lo)
+        for k0, k1 in zip(ordered, ordered[1:]):
+            if limits[k1].p_lo < limits[k0].p_hi:
+                raise InvalidInput(
+                    f"{who}: speed_limits[{k0}] [{limits[k0].p_lo}, {limits[k0].p_hi}] and "
+                    f"speed_limits[{k1}] [{limits[k1].p_lo}, {limits[k1].p_hi}] overlap"
+                )
+        if self.turn_speed is not None:
+            ts = _finite(f"{who}: turn_speed", self.turn_speed)
+            if not ts > self.limits.v_min:
+                raise InvalidInput(f"{who}: turn_speed must be > v_min ({self.limits.v_min}), got {ts}")
+        ang = _finite(f"{who}: turn_angle", self.turn_angle)
+        if not 0.0 <= ang < 180.0:
+            raise InvalidInput(f"{who}: turn_angle must be in [0, 180) degrees, got {ang}")
+
+    @property
+    def goal_speed(self) -> Interval | None:
+        """The goal speed the planner must meet: 0 for a robot that stays, else v_goal."""
+        return (0.0, 0.0) if self.at_goal == "stay" else self.v_goal
+
+    @property
+    def effective_speed_limits(self) -> tuple[SpeedLimit, ...]:
+        """The speed limits the robot obeys: its own ``speed_limits`` and the turn
+        speed over one footprint length centred on every vertex that turns by more
+        than ``turn_angle``, cut to [0, L], the lowest where they overlap, as
+        sorted disjoint stretches strictly below v_max (adjacent stretches with
+        the same limit joined)."""
+        cached: tuple[SpeedLimit, ...] | None = self.__dict__.get("_effective_limits")
+        if cached is None:
+            cached = _combine_limits(self._limit_pieces(), self.path_length, self.limits.v_max)
+            object.__setattr__(self, "_effective_limits", cached)
+        return cached
+
+    def _limit_pieces(self) -> list[SpeedLimit]:
+        pieces = list(self.speed_limits)
+        if self.turn_speed is None or self.turn_speed >= self.limits.v_max:
+            return pieces
+        pts = np.asarray(self.path, dtype=float)
+        steps = np.diff(pts, axis=0)
+        lengths = np.hypot(steps[:, 0], steps[:, 1])
+        keep = lengths > 0.0
+        steps, lengths = steps[keep], lengths[keep]
+        cum = np.concatenate(([0.0], np.cumsum(lengths)))
+        half = 0.5 * self.length
+        for k in range(1, len(steps)):
+            d0, d1 = steps[k - 1] / lengths[k - 1], steps[k] / lengths[k]
+            turn = math.degrees(math.atan2(abs(d0[0] * d1[1] - d0[1] * d1[0]), float(d0 @ d1)))
+            if turn > self.turn_angle:
+                s = float(cum[k])
+                pieces.append(SpeedLimit(max(s - half, 0.0), min(s + half, float(cum[-1])), self.turn_speed))
+        return pieces
 
     @property
     def path_length(self) -> float:
@@ -298,6 +423,25 @@ class Robot:
     def start_goal_distance(self) -> float:
         (x0, y0), (x1, y1) = self.start, self.goal
         return math.hypot(x1 - x0, y1 - y0)
+
+
+def _combine_limits(pieces: Sequence[SpeedLimit], length: float, v_max: float) -> tuple[SpeedLimit, ...]:
+    """Lowest limit over every stretch of [0, length] that some piece covers,
+    as sorted disjoint stretches below v_max, equal neighbours joined."""
+    cuts = sorted({0.0, length, *(min(max(x, 0.0), length) for sl in pieces for x in (sl.p_lo, sl.p_hi))})
+    out: list[SpeedLimit] = []
+    for lo, hi in zip(cuts, cuts[1:]):
+        if not hi > lo:
+            continue
+        mid = 0.5 * (lo + hi)
+        v = min((sl.v_max for sl in pieces if sl.p_lo <= mid <= sl.p_hi), default=v_max)
+        if v >= v_max:
+            continue
+        if out and out[-1].p_hi == lo and out[-1].v_max == v:
+            out[-1] = SpeedLimit(out[-1].p_lo, hi, v)
+        else:
+            out.append(SpeedLimit(lo, hi, v))
+    return tuple(out)
 
 
 @dataclass(frozen=True)

@@ -1,14 +1,15 @@
 """Evaluation of piecewise-parabolic motion along a path.
 
 A planned motion is a list of contiguous constant-acceleration segments
-(t, p, v, a, dt) (DESIGN.md section 2), extended both ways: before its start
-the robot comes in at its start speed (or waits at p = 0 when that speed is
-0), after its arrival it goes on at its arrival speed (or stays at the goal
-when that speed is 0). :class:`Motion` evaluates that vectorised over arrays
-of times and finds when a position is first reached.
-:meth:`pvtplan.model.Trajectory.at` and the risk model
-(:class:`pvtplan.risk.Occupancy`) both evaluate through it, so they agree to
-the last bit on where a robot is planned to be.
+(t, p, v, a, dt) (DESIGN.md section 2), from the robot's start (p = 0) to its
+goal (p = L). Outside that time the planned position is clamped: before its
+start the robot stands at p = 0, after its arrival at p = L, both at rest
+(docs/model.md, section 2: whether the robot *exists* then is a property of
+the robot, ``at_start`` and ``at_goal``, that its users apply).
+:class:`Motion` evaluates that vectorised over arrays of times and finds when
+a position is first reached. :meth:`pvtplan.model.Trajectory.at` and the risk
+model (:class:`pvtplan.risk.Occupancy`) both evaluate through it, so they
+agree to the last bit on where a robot is planned to be.
 
 This module imports nothing from pvtplan: model imports it.
 """
@@ -54,17 +55,14 @@ class SegmentLike(Protocol):
 
 
 class Motion:
-    """A non-empty run of segments and its two extensions, as one table of pieces.
+    """A non-empty run of segments and its two rests, as one table of pieces.
 
-    Piece 0 is the run-in before the start, pieces 1..n the segments, piece
-    n + 1 the run-out after the arrival. On piece k, with dt the elapsed time
-    clipped to the piece (so zero speeds never meet infinite times),
+    Piece 0 is the rest at p = 0 before the start, pieces 1..n the segments,
+    piece n + 1 the rest at p = L after the arrival. On piece k, with dt the
+    elapsed time clipped to the piece (so zero speeds never meet infinite
+    times),
 
         p(t) = p_k + dt (v_k + (a_k / 2) dt).
-
-    The run-in is pinned at p = 0 at the start; its speed is the start speed
-    when positive, else 0 (waiting), and likewise the run-out's. Times more
-    than FAR s beyond either end count as infinite.
     """
 
     __slots__ = ("segments", "t_start", "arrival_time", "path_length", "v_start", "v_arrival",
@@ -83,13 +81,16 @@ class Motion:
         self.v_arrival = ve
         n = len(segs)
         # piece k covers bounds[k - 1] <= t < bounds[k] (searchsorted "right")
-        self._bounds = np.array([g.t for g in segs] + [self.arrival_time])
+        # (the arrival instant itself belongs to the last segment, so that at()
+        # there gives the arrival speed, not the rest's)
+        self._bounds = np.array([g.t for g in segs] + [math.nextafter(self.arrival_time, math.inf)])
         ref = [self.t_start] + [g.t for g in segs] + [self.arrival_time]
         p = [0.0] + [g.p for g in segs] + [self.path_length]
-        v = [vs if vs > 0.0 else 0.0] + [g.v for g in segs] + [ve if ve > 0.0 else 0.0]
+        # the rests before the start and after the arrival: no speed, no clip room
+        v = [0.0] + [g.v for g in segs] + [0.0]
         half_acc = [0.0] + [0.5 * g.a for g in segs] + [0.0]
-        cap_lo = [-FAR if vs > 0.0 else 0.0] + [0.0] * n + [0.0]
-        cap_hi = [0.0] + [g.dt for g in segs] + [FAR if ve > 0.0 else 0.0]
+        cap_lo = [0.0] * (n + 2)
+        cap_hi = [0.0] + [g.dt for g in segs] + [0.0]
         # rows: piece start, elapsed-time clip (lo, hi), position, speed, half acceleration
         self._table = np.array((ref, cap_lo, cap_hi, p, v, half_acc))
         self._ends = [g.p_end for g in segs]
@@ -117,12 +118,8 @@ class Motion:
         extensions: -inf when the run-in already is there, +inf when the
         position is never reached. Assumes p non-decreasing; finds the segment
         by bisection when the segment ends are sorted."""
-        vs = self.v_start
-        if vs > 0.0:
-            if x < 0.0:
-                return self.t_start + x / vs
-        elif (0.0 > x) if strict else (0.0 >= x):
-            return -math.inf
+        if (0.0 > x) if strict else (0.0 >= x):
+            return -math.inf  # standing there before the start
         segs = self.segments
         if self._sorted:
             k = bisect.bisect_right(self._ends, x) if strict else bisect.bisect_left(self._ends, x)
@@ -142,8 +139,5 @@ class Motion:
                 tau = 2.0 * dx / den if den > 0.0 else 0.0
                 return seg.t + min(max(tau, 0.0), seg.dt)
             return seg.t
-        ve = self.v_arrival
-        if ve > 0.0:
-            return self.arrival_time + max(x - self.path_length, 0.0) / ve
-        return math.inf
+        return math.inf  # beyond the goal: never
 

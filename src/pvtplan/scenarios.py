@@ -30,6 +30,12 @@ __all__ = ["SCENARIO_VERSION", "crossing", "grid", "lane_positions", "random_cro
 
 SCENARIO_VERSION = 1
 
+#: The paper's robots (its Section 5): they appear at their start, drive off at
+#: their goal, their drift grows with the elapsed time, and no turn speed
+#: applies. The generators here build the paper's experiments, so they write
+#: these fields explicitly (docs/model.md, docs/reproduction.md).
+PAPER_MODEL: dict[str, Any] = {"at_start": "absent", "at_goal": "leave", "noise": "time", "turn_speed": None}
+
 ROBOT_FIELDS: tuple[str, ...] = (
     "length",
     "width",
@@ -104,7 +110,7 @@ def grid(
     """
     lanes = lane_positions(n, side, spacing)
     limits = Limits(v_min=v_min, v_max=v_max, a_min=a_min, a_max=a_max)
-    common: dict[str, Any] = dict(length=length, width=width, limits=limits, sigma=sigma)
+    common: dict[str, Any] = dict(length=length, width=width, limits=limits, sigma=sigma, **PAPER_MODEL)
     robots: list[Robot] = []
     for k, y in enumerate(lanes):
         v0 = k / n * v_max
@@ -143,7 +149,8 @@ def crossing(
     if not (0.0 < theta < math.pi):
         raise InvalidInput(f"angle must be in (0, 180) degrees, got {angle!r}")
     c, s = arm * math.cos(theta), arm * math.sin(theta)
-    common: dict[str, Any] = dict(length=length, width=width, sigma=sigma, v_start=(v_start, v_start))
+    common: dict[str, Any] = dict(length=length, width=width, sigma=sigma, v_start=(v_start, v_start),
+                                  **PAPER_MODEL)
     robots = (
         Robot("a", ((-arm, 0.0), (arm, 0.0)), **common),
         Robot("b", ((-c, -s), (c, s)), **common),
@@ -180,7 +187,7 @@ def random_crossings(
         dx, dy = math.cos(ang) * arm, math.sin(ang) * arm
         v0 = float(rng.uniform(lim.v_min, lim.v_max))
         robots.append(Robot(f"r{i}", ((cx - dx, cy - dy), (cx + dx, cy + dy)), limits=lim,
-                            v_start=(v0, v0), sigma=float(rng.choice(np.asarray(sigmas)))))
+                            v_start=(v0, v0), sigma=float(rng.choice(np.asarray(sigmas))), **PAPER_MODEL))
     return Scenario(tuple(robots), safety=Safety(p_eps, cover, zones), name=f"random-{k}")
 
 
