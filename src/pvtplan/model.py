@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidInput
 from .motion import Motion
+
+if TYPE_CHECKING:  # roadmap builds on this module
+    from .roadmap import Roadmap
 
 Interval = tuple[float, float]
 Point = tuple[float, float]
@@ -478,13 +481,18 @@ class Safety:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A fleet, its known obstacles, its safety settings and an optional horizon (s)."""
+    """A fleet, its known obstacles, its safety settings and an optional horizon (s).
+
+    roadmap: the roadmap the robots' paths were routed on, when they were
+    (kept for figures and for writing the scenario back), else None.
+    """
 
     robots: tuple[Robot, ...]
     obstacles: tuple[KnownObstacle, ...] = ()
     safety: Safety = field(default_factory=Safety)
     horizon: float | None = None
     name: str = "scenario"
+    roadmap: Roadmap | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "robots", tuple(self.robots))
