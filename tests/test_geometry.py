@@ -405,3 +405,145 @@ def test_twenty_robots_well_under_a_second() -> None:
     assert len(zones) == 190
     assert sum(len(v) for v in zones.values()) == 100
     assert elapsed < 0.5, elapsed
+
+
+# --------------------------------------------------------------------------
+# Headway bands of following zones (docs/model.md, section 4)
+
+
+def _contact_pairs(ra: Robot, rb: Robot, pa: np.ndarray, pb: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Boolean (len(pa), len(pb)): footprints overlapping by more than a sliver
+    (shapely on the footprints of the tests' own pose model, turning at vertices)."""
+    ia, ib = np.meshgrid(np.arange(len(pa)), np.arange(len(pb)), indexing="ij")
+    fa = _footprints(ra, pa[ia.ravel()], rng)
+    fb = _footprints(rb, pb[ib.ravel()], rng)
+    return (shapely.area(shapely.intersection(fa, fb)) > 1e-9).reshape(ia.shape)
+
+
+@pytest.mark.parametrize("la, lb", [(2.0, 2.0), (2.0, 3.0), (0.7, 1.6)])
+def test_straight_lane_band_is_half_the_summed_lengths(la: float, lb: float) -> None:
+    a = Robot("a", ((6, 0), (60, 0)), length=la)
+    b = Robot("b", ((3, 0), (57, 0)), length=lb)
+    (z,) = conflict_zones(a, b)
+    assert z.band is not None
+    assert z.band.offset == pytest.approx(3.0, abs=1e-12)  # s_b = s_a + 3 on the lane
+    assert z.band.half == pytest.approx((la + lb) / 2, abs=1e-8)
+    assert z.band.half >= (la + lb) / 2  # never below: it is a bound
+    # seen from a, the offset is negated
+    band_a = z.band_for("a")
+    assert band_a is not None and band_a.offset == pytest.approx(-3.0) and band_a.half == z.band.half
+    assert z.band_for("b") == z.band
+    # the paper's zone model keeps the geometric zone, band included, on a shared stretch
+    assert conflict_zones(a, b, model="paper") == [z]
+
+
+def test_head_on_stretch_has_no_band() -> None:
+    a = Robot("a", ((0, 0), (60, 0)))
+    b = Robot("b", ((50, 0), (10, 0)))
+    (z,) = conflict_zones(a, b)
+    assert z.band is None
+
+
+def test_crossings_have_no_band() -> None:
+    for theta in (90.0, 45.0, 20.0):
+        (z,) = conflict_zones(*angled(theta))
+        assert z.band is None
+
+
+def _merge(theta_deg: float) -> tuple[Robot, Robot]:
+    """b joins a's lane at (30, 0) from an approach at theta, both then drive to x = 70."""
+    t = math.radians(theta_deg)
+    a = Robot("a", ((0, 0), (70, 0)))
+    b = Robot("b", ((30 - 30 * math.cos(t), 30 * math.sin(t)), (30, 0), (70, 0)), length=2.5, width=1.2)
+    return a, b
+
+
+@pytest.mark.parametrize("theta_deg", [90.0, 45.0, 20.0])
+def test_merge_band_contains_every_contact_pair(theta_deg: float) -> None:
+    a, b = _merge(theta_deg)
+    (z,) = conflict_zones(a, b)
+    assert z.band is not None
+    d, c = z.band.offset, z.band.half
+    assert d == pytest.approx(0.0, abs=1e-9)  # both reach (30, 0) after 30 m
+    rng = np.random.default_rng(int(theta_deg))
+    # the merge and a stretch of the shared lane, densely, plus b's vertex (where it turns)
+    pa = np.concatenate((np.arange(z.zone_a[0], 42.0, 0.04), [30.0] * 20))
+    pb = np.concatenate((np.arange(z.zone_b[0], 42.0, 0.04), [30.0] * 20))
+    touch = _contact_pairs(a, b, pa, pb, rng)
+    gap = pb[None, :] - pa[:, None] - d
+    assert touch.sum() > 5000
+    assert np.all(np.abs(gap[touch]) < c + TOL), float(np.abs(gap[touch]).max())
+    # the bound is not far from the worst contact (the corner disc makes it wider)
+    assert c <= float(np.abs(gap[touch]).max()) + 0.6
+    # and it is wider than on a straight lane near a merge at an angle
+    assert c > (a.length + b.length) / 2
+
+
+def test_band_of_a_shared_corner() -> None:
+    # both turn left at (30, 0): along the corner the gap in arc length that
+    # keeps them apart is longer than on a straight stretch
+    a = Robot("a", ((0, 0), (30, 0), (30, 30)))
+    b = Robot("b", ((-5, 0), (30, 0), (30, 20)))
+    (z,) = conflict_zones(a, b)
+    assert z.band is not None and z.band.offset == pytest.approx(5.0)
+    # a at 28.5 (its front at x = 29.5) touches b at 36.5, turned up (its rear at y = 0.5)
+    assert z.band.half == pytest.approx(3.0, abs=1e-8)
+    rng = np.random.default_rng(5)
+    pa = np.concatenate((np.arange(20.0, 40.0, 0.05), [30.0] * 10))
+    pb = np.concatenate((np.arange(25.0, 45.0, 0.05), [35.0] * 10))
+    touch = _contact_pairs(a, b, pa, pb, rng)
+    gap = pb[None, :] - pa[:, None] - z.band.offset
+    assert touch.any() and np.all(np.abs(gap[touch]) < z.band.half + TOL)
+
+
+def _sharing_robot(rng: np.random.Generator, base: Robot, rid: str) -> Robot:
+    """A robot that shares a random stretch of ``base``'s path in the same
+    direction, joining and leaving it at random angles (or at its ends)."""
+    L = base.path_length
+    s0, s1 = sorted(rng.uniform(0.0, L, size=2))
+    inner = [tuple(float(x) for x in points_at(base.path, s)) for s in (s0, s1)]
+    cum = arc_lengths(base.path)
+    inner[1:1] = [tuple(float(x) for x in base.path[k]) for k in range(len(cum)) if s0 < cum[k] < s1]
+    pts: list[tuple[float, float]] = []
+    if rng.uniform() < 0.7:
+        pts.append(tuple(float(x) for x in np.array(inner[0]) + rng.uniform(-8.0, 8.0, size=2)))
+    pts += inner
+    if rng.uniform() < 0.7:
+        pts.append(tuple(float(x) for x in np.array(inner[-1]) + rng.uniform(-8.0, 8.0, size=2)))
+    return Robot(rid, tuple(pts), length=float(rng.uniform(0.5, 3.0)), width=float(rng.uniform(0.3, 1.5)))
+
+
+def test_bands_are_conservative_on_random_shared_stretches() -> None:
+    """Every overlap of the footprints lies in some zone whose band (if any) it satisfies."""
+    rng = np.random.default_rng(20240901)
+    banded = 0
+    contacts = 0
+    for trial in range(60):
+        ra = _random_robot(rng, "a")
+        rb = _sharing_robot(rng, ra, "b")
+        zones = conflict_zones(ra, rb)
+        banded += sum(z.band is not None for z in zones)
+        pa = _samples(ra, [z.zone_a for z in zones], 300, rng)
+        pb = _samples(rb, [z.zone_b for z in zones], 300, rng)
+        ia = rng.integers(0, len(pa), size=6000)
+        ib = rng.integers(0, len(pb), size=6000)
+        xa, xb = pa[ia], pb[ib]
+        # pairs near the shared stretch, where the band matters: b's positions offset along a's
+        near = rng.uniform(size=xa.size) < 0.5
+        if zones and zones[0].band is not None:
+            xb[near] = np.clip(xa[near] + zones[0].band.offset + rng.uniform(-4, 4, size=int(near.sum())),
+                               0.0, rb.path_length)
+        fa, fb = _footprints(ra, xa, rng), _footprints(rb, xb, rng)
+        overlap = shapely.area(shapely.intersection(fa, fb)) > 1e-9
+        contacts += int(overlap.sum())
+        covered = np.zeros(len(xa), dtype=bool)
+        for z in zones:
+            inside = ((z.zone_a[0] - TOL <= xa) & (xa <= z.zone_a[1] + TOL)
+                      & (z.zone_b[0] - TOL <= xb) & (xb <= z.zone_b[1] + TOL))
+            if z.band is not None:
+                inside &= np.abs(xb - xa - z.band.offset) < z.band.half + TOL
+            covered |= inside
+        bad = np.flatnonzero(overlap & ~covered)
+        assert bad.size == 0, (trial, ra, rb, zones, xa[bad[:3]], xb[bad[:3]])
+    assert banded >= 40  # most trials make a following zone
+    assert contacts > 20_000

@@ -37,6 +37,21 @@ to ``[-length, L + length]``, the positions at which a footprint on the
 extended end segments can still reach the swept area's end caps; positions
 further out are not part of the geometric model.
 
+*Headway bands*: a piece that holds a stretch of the two centre lines
+driven in the same direction (a shared lane, a merge, a diverge) is a
+*following zone*: its ConflictZone carries a :class:`~pvtplan.model.Band`
+``(offset d, half c)``, d such that p_b = p_a + d on the shared stretch, and
+c a certified upper bound of |p_b - p_a - d| over every pair of positions at
+which the footprints (the swept model's segment rectangles and corner
+discs) overlap within the piece; so in that piece the robots can touch only
+when |p_b - p_a - d| < c. On a straight stretch c = (length_a + length_b)/2;
+an approach at an angle, or a shared corner, widens it. It is computed
+exactly per pair of segment rectangles (the contact positions form a convex
+polygon in the (p_a, p_b) plane) and by the disc's reach for corners (see
+_band_half). Head-on stretches, crossings, and pieces whose shared stretches
+disagree on d get no band (whole-piece exclusion), nor does a band that
+would not narrow the zone.
+
 Pieces thinner than :data:`THICKNESS_TOL` (``2 * area / perimeter``) are
 treated as touching, not overlapping: robots at exactly ``(w_a + w_b)/2``
 apart side by side never conflict.
@@ -68,7 +83,7 @@ from shapely.geometry import LineString, Polygon
 from shapely.geometry import Point as ShapelyPoint
 
 from .errors import InvalidInput
-from .model import ZONE_MODELS, ConflictZone, Interval, Point, Robot, Scenario
+from .model import ZONE_MODELS, Band, ConflictZone, Interval, Point, Robot, Scenario
 
 __all__ = [
     "THICKNESS_TOL",
@@ -376,6 +391,183 @@ def _representative(piece: Any) -> Point:
     return (float(c.x), float(c.y))
 
 
+# --------------------------------------------------------------------------
+# Headway bands of following zones
+
+#: m added to every band half-width: above the round-off of the clipped vertices.
+_BAND_MARGIN = 1e-9
+
+
+@dataclass(frozen=True)
+class _Stretch:
+    """A collinear stretch of positive length shared by two centre lines.
+
+    same: driven in the same direction by both; then p_b = p_a + offset on it.
+    """
+
+    line: Any
+    same: bool
+    offset: float
+
+
+def _shared_stretches(la: _Line, lb: _Line) -> list[_Stretch]:
+    """Every collinear overlap of positive length of a segment of a with one of b
+    (the same test as _contacts; end-to-end joins, single points, are no stretch)."""
+    out: list[_Stretch] = []
+    for i in range(la.n_seg):
+        pa, da, len_a = la.pts[i], la.dirs[i], float(la.cum[i + 1] - la.cum[i])
+        for j in range(lb.n_seg):
+            pb, db, len_b = lb.pts[j], lb.dirs[j], float(lb.cum[j + 1] - lb.cum[j])
+            if abs(float(da[0] * db[1] - da[1] * db[0])) > _PARALLEL_TOL:
+                continue
+            r = pb - pa
+            if abs(float(da[0] * r[1] - da[1] * r[0])) > 1e-9:
+                continue
+            u0 = float(r @ da)
+            u1 = u0 + len_b * float(db @ da)
+            lo, hi = max(0.0, min(u0, u1)), min(len_a, max(u0, u1))
+            if hi - lo <= 1e-9:
+                continue
+            same = float(da @ db) > 0.0
+            # a shared point x has s_a = cum_a[i] + (x - pa).da and s_b = cum_b[j] + (x - pb).da
+            offset = float(lb.cum[j] - la.cum[i] + (pa - pb) @ da) if same else math.nan
+            out.append(_Stretch(LineString([pa + lo * da, pa + hi * da]), same, offset))
+    return out
+
+
+def _clip_half_plane(pts: list[tuple[float, float]], a: float, b: float, c: float) -> list[tuple[float, float]]:
+    """The convex polygon ``pts`` (vertices in order) cut to a s + b t <= c."""
+    out: list[tuple[float, float]] = []
+    n = len(pts)
+    for k in range(n):
+        p, q = pts[k], pts[(k + 1) % n]
+        fp = a * p[0] + b * p[1] - c
+        fq = a * q[0] + b * q[1] - c
+        if fp <= 0.0:
+            out.append(p)
+        if (fp < 0.0 < fq) or (fq < 0.0 < fp):
+            r = fp / (fp - fq)
+            out.append((p[0] + r * (q[0] - p[0]), p[1] + r * (q[1] - p[1])))
+    return out
+
+
+def _range_on(part: _Part, zone: Interval) -> Interval:
+    return (max(part.p_lo, zone[0]), min(part.p_hi, zone[1]))
+
+
+def _rect_pair_gap(pa: _Part, sa: _Sweep, ra: Interval, pb: _Part, sb: _Sweep, rb: Interval, d: float) -> float:
+    """sup |t - s - d| over the positions s in ra, t in rb at which a's footprint on
+    segment part pa and b's on pb overlap (-inf when they never do).
+
+    The footprints are rectangles whose centres move along straight lines, so by
+    the separating axis theorem they overlap exactly when their projections
+    overlap on each of the four axes (the two directions and normals):
+    |e.(c_b(t) - c_a(s))| <= r_a(e) + r_b(e), r(e) = hl |e.d| + hw |e.n|. Each
+    is a slab in the (s, t) plane, so the contact set is a convex polygon
+    (the box ra x rb cut by eight half-planes) and |t - s - d|, convex, peaks
+    at one of its vertices."""
+    na = np.array([-pa.direction[1], pa.direction[0]])
+    nb = np.array([-pb.direction[1], pb.direction[0]])
+    hla, hwa, hlb, hwb = sa.length / 2, sa.width / 2, sb.length / 2, sb.width / 2
+    poly = [(ra[0], rb[0]), (ra[1], rb[0]), (ra[1], rb[1]), (ra[0], rb[1])]
+    for e in (pa.direction, na, pb.direction, nb):
+        # e.(c_b(t) - c_a(s)) = k0 + kt t - ks s
+        ea, eb = float(e @ pa.direction), float(e @ pb.direction)
+        reach = (hla * abs(ea) + hwa * abs(float(e @ na))) + (hlb * abs(eb) + hwb * abs(float(e @ nb)))
+        k0 = float(e @ (pb.origin - pa.origin)) - pb.s0 * eb + pa.s0 * ea
+        poly = _clip_half_plane(poly, -ea, eb, reach - k0)
+        if poly:
+            poly = _clip_half_plane(poly, ea, -eb, reach + k0)
+        if not poly:
+            return -math.inf
+    return max(abs(t - s - d) for s, t in poly)
+
+
+def _disc_rect_range(centre: NDArray[np.float64], radius: float, part: _Part, sw: _Sweep, rng: Interval) -> Interval:
+    """The positions in rng at which the footprint on segment part ``part`` can meet
+    the disc (empty when lo > hi): the rectangle meets the disc only if the
+    disc's centre is within hl + radius of the footprint's centre along the
+    segment and within hw + radius across it."""
+    n = np.array([-part.direction[1], part.direction[0]])
+    rel = centre - part.origin
+    if abs(float(rel @ n)) > sw.width / 2 + radius:
+        return (math.inf, -math.inf)
+    mid = part.s0 + float(rel @ part.direction)
+    reach = sw.length / 2 + radius
+    return (max(rng[0], mid - reach), min(rng[1], mid + reach))
+
+
+def _part_pair_gap(pa: _Part, sa: _Sweep, ra: Interval, pb: _Part, sb: _Sweep, rb: Interval, d: float) -> float:
+    """sup |t - s - d| over the contacts of a's footprints in part pa (positions
+    ra) with b's in part pb (positions rb); -inf when there is none."""
+    if not pa.corner and not pb.corner:
+        return _rect_pair_gap(pa, sa, ra, pb, sb, rb, d)
+    if pa.corner and pb.corner:
+        r_sum = _corner_radius(sa) + _corner_radius(sb)
+        if float(np.hypot(*(pa.origin - pb.origin))) > r_sum:
+            return -math.inf
+        return abs(pb.s0 - pa.s0 - d)
+    if pa.corner:
+        lo, hi = _disc_rect_range(pa.origin, _corner_radius(sa), pb, sb, rb)
+        return max(abs(lo - pa.s0 - d), abs(hi - pa.s0 - d)) if lo <= hi else -math.inf
+    lo, hi = _disc_rect_range(pb.origin, _corner_radius(sb), pa, sa, ra)
+    return max(abs(pb.s0 - lo - d), abs(pb.s0 - hi - d)) if lo <= hi else -math.inf
+
+
+def _corner_radius(sw: _Sweep) -> float:
+    """Radius of the circumscribed corner polygon of the swept model (a disc containing it)."""
+    return math.hypot(sw.length / 2, sw.width / 2) / math.cos(math.pi / _DISC_SIDES)
+
+
+def _band_half(sa: _Sweep, sb: _Sweep, piece: Any, zone_a: Interval, zone_b: Interval, d: float) -> float:
+    """A certified upper bound c of |p_b - p_a - d| over every pair of positions
+    at which the footprints overlap within ``piece`` (-inf when none can).
+
+    Proof. Let (s, t) be such a pair and x a point of the overlap in the piece.
+    a's footprint at s lies in a part of a's swept model whose positions hold s
+    (the rectangle of a segment whose range holds s, or the disc of a corner at
+    s = its vertex, where the robot may turn), likewise b's at t; x lies in both
+    parts and in the piece, and s, t lie in the zones (which hold every
+    position whose footprint meets the piece). So the pair is a contact of some
+    pair of parts meeting each other within the piece, with s and t in the
+    zones, and _part_pair_gap bounds |t - s - d| over all of those: exactly
+    for two rectangles (a convex polygon of contacts), and for a disc by the
+    disc's reach along and across the other's segment, a superset. The max
+    over part pairs, plus _BAND_MARGIN for round-off, is the bound.
+    """
+    parts_a = [sa.parts[int(k)] for k in sa.tree.query(piece, predicate="intersects")]
+    parts_b = [sb.parts[int(k)] for k in sb.tree.query(piece, predicate="intersects")]
+    best = -math.inf
+    for pa in parts_a:
+        ra = _range_on(pa, zone_a)
+        if ra[0] > ra[1]:
+            continue
+        for pb in parts_b:
+            rb = _range_on(pb, zone_b)
+            if rb[0] > rb[1] or not pa.poly.intersection(pb.poly).intersects(piece):
+                continue
+            best = max(best, _part_pair_gap(pa, sa, ra, pb, sb, rb, d))
+    return best + _BAND_MARGIN if math.isfinite(best) else best
+
+
+def _band(sa: _Sweep, sb: _Sweep, piece: Any, zone_a: Interval, zone_b: Interval,
+          stretches: Sequence[_Stretch]) -> Band | None:
+    """The headway band of a piece holding a shared stretch driven the same way by
+    both robots (None otherwise: crossings, head-on stretches, stretches at
+    different offsets, or a band that would not narrow the zone)."""
+    near = [st for st in stretches if piece.distance(st.line) <= _CONTACT_TOL]
+    if not near or not all(st.same for st in near):
+        return None
+    d = near[0].offset
+    if any(abs(st.offset - d) > 1e-9 * (1.0 + abs(d)) for st in near):
+        return None
+    c = _band_half(sa, sb, piece, zone_a, zone_b, d)
+    span = max(zone_b[1] - zone_a[0] - d, d + zone_a[1] - zone_b[0])
+    if not (0.0 < c < span):
+        return None
+    return Band(d, c)
+
+
 def _pair_zones(
     ia: str, sa: _Sweep, ib: str, sb: _Sweep, model: str
 ) -> list[ConflictZone]:
@@ -388,6 +580,7 @@ def _pair_zones(
     collinear: list[Any] = []
     if model == "paper":
         crossings, collinear = _contacts(sa.line, sb.line)
+    stretches = _shared_stretches(sa.line, sb.line)
     zones: list[ConflictZone] = []
     for piece in pieces:
         if model == "paper":
@@ -407,7 +600,9 @@ def _pair_zones(
                         )
                     )
                 continue
-        zones.append(ConflictZone(ia, ib, _zone_on(sa, piece), _zone_on(sb, piece), _representative(piece)))
+        za, zb = _zone_on(sa, piece), _zone_on(sb, piece)
+        band = _band(sa, sb, piece, za, zb, stretches) if stretches else None
+        zones.append(ConflictZone(ia, ib, za, zb, _representative(piece), band))
     zones.sort(key=lambda z: (z.zone_a, z.zone_b))
     return zones
 

@@ -579,16 +579,50 @@ class Plan:
 
 
 @dataclass(frozen=True)
+class Band:
+    """A following zone's headway band (docs/model.md, section 4): in the zone's
+    piece of overlap the footprints of robots a and b can touch only when
+    |p_b - p_a - offset| < half.
+
+    offset: m; on the shared stretch the two centre lines coincide at
+        p_b = p_a + offset (the paths are driven in the same direction there).
+    half: m, > 0; (length_a + length_b) / 2 on a straight shared stretch,
+        wider near a merge or a diverge.
+    """
+
+    offset: float
+    half: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "offset", _finite("band offset", self.offset))
+        if not _finite("band half", self.half) > 0:
+            raise InvalidInput(f"band half must be > 0, got {self.half}")
+
+
+@dataclass(frozen=True)
 class ConflictZone:
     """Where robots a and b can touch: a is in conflict with b only while a's
     position lies in zone_a and b's lies in zone_b (closed intervals of arc
-    length on each path). ``where`` is a representative point (m), for plots."""
+    length on each path). ``where`` is a representative point (m), for plots.
+    ``band``: for a following zone (a shared stretch driven in the same
+    direction) the headway band, else None (crossings, head-on stretches)."""
 
     a: str
     b: str
     zone_a: Interval
     zone_b: Interval
     where: Point = (0.0, 0.0)
+    band: Band | None = None
+
+    def band_for(self, rid: str) -> Band | None:
+        """The band seen from robot ``rid``: the footprints can touch only when
+        |p_rid - p_other - offset| < half (the zone's band, its offset negated
+        for robot a); None for a zone without one."""
+        if rid not in (self.a, self.b):
+            raise KeyError(rid)
+        if self.band is None or rid == self.b:
+            return self.band
+        return Band(-self.band.offset, self.band.half)
 
     def zone_of(self, rid: str) -> Interval:
         if rid == self.a:
