@@ -218,14 +218,20 @@ def test_two_lane_corners() -> None:
 
 
 def test_short_lanes_fall_back_to_connectors() -> None:
-    # a 0.5 m edge between two left turns: both corners would cut it away
+    # a 0.5 m edge between two right turns: the corners would cut it away, and more
+    rm = Roadmap.from_mapping({"a": (0, 0), "b": (10, 0), "c": (10, -0.5), "d": (0, -0.5)},
+                              [Edge("a", "b", lanes=2), Edge("b", "c", lanes=2), Edge("c", "d", lanes=2)])
+    o = LANE_OFFSET
+    path = rm.route_path(["a", "b", "c", "d"]).path
+    # every lane driven forwards: east lane to b, the south lane from its start, the west lane from its start
+    assert same_points(path, [(0.0, -o), (10.0, -o), (10.0 - o, 0.0), (10.0 - o, -0.5), (10.0, o - 0.5),
+                              (0.0, o - 0.5)])
+    Robot("r", path)  # a valid path
+    # left turns only extend the lanes: corners stay
     rm = Roadmap.from_mapping({"a": (0, 0), "b": (10, 0), "c": (10, 0.5), "d": (0, 0.5)},
                               [Edge("a", "b", lanes=2), Edge("b", "c", lanes=2), Edge("c", "d", lanes=2)])
-    path = rm.route_path(["a", "b", "c", "d"]).path
-    robot = Robot("r", path)  # a valid path: positive length, finite
-    assert robot.path_length > 20.0
-    for p, q in zip(path, path[1:]):
-        assert math.dist(p, q) > 0
+    assert same_points(rm.route_path(["a", "b", "c", "d"]).path,
+                       [(0.0, -o), (10.0 + o, -o), (10.0 + o, 0.5 + o), (0.0, 0.5 + o)])
 
 
 def test_speed_limits_follow_the_edges() -> None:
