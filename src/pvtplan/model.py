@@ -7,6 +7,7 @@ Units: metres, seconds, m/s, m/s^2; sigma in m/sqrt(s).
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple, Sequence
 
@@ -40,8 +41,24 @@ TURN_SPEED = 1.0
 TURN_ANGLE = 30.0
 
 
+_SHOWN = reprlib.Repr()
+_SHOWN.maxlevel, _SHOWN.maxstring, _SHOWN.maxother, _SHOWN.maxlong = 3, 60, 60, 40
+_SHOWN.maxlist = _SHOWN.maxtuple = _SHOWN.maxdict = 6
+
+
+def shown(value: object, limit: int = 80) -> str:
+    """``repr(value)`` cut to about ``limit`` characters: a message quotes what
+    an input says, never all of it (a 5 MB string, a 5,000-digit number, a
+    list nested 1,000 deep)."""
+    text = _SHOWN.repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def _finite(name: str, value: float) -> float:
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an int beyond the float range
+        raise InvalidInput(f"{name} is out of range (beyond +-1.8e308), got {shown(value)}") from None
     if not math.isfinite(value):
         raise InvalidInput(f"{name} must be finite, got {value}")
     return value
@@ -59,8 +76,10 @@ def as_interval(name: str, value: float | Sequence[float]) -> Interval:
             items = [float(x) for x in value]
         except (TypeError, ValueError):
             pass
+        except OverflowError:
+            raise InvalidInput(f"{name} is out of range (beyond +-1.8e308), got {shown(value)}") from None
     if items is None or len(items) != 2:
-        raise InvalidInput(f"{name} must be a number or a [lo, hi] pair, got {value!r}")
+        raise InvalidInput(f"{name} must be a number or a [lo, hi] pair, got {shown(value)}")
     lo, hi = _finite(name, items[0]), _finite(name, items[1])
     if lo > hi:
         raise InvalidInput(f"{name} must have lo <= hi, got [{lo}, {hi}]")
@@ -297,14 +316,20 @@ class Robot:
     turn_angle: float = TURN_ANGLE
 
     def __post_init__(self) -> None:
-        pts = tuple((float(x), float(y)) for x, y in self.path)
+        who = f"robot {shown(self.id)}"
+        try:
+            pts = tuple((float(x), float(y)) for x, y in self.path)
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidInput(f"{who}: path must be a sequence of finite (x, y) points, got {shown(self.path)}") from None
         object.__setattr__(self, "path", pts)
-        who = f"robot {self.id!r}"
         if len(pts) < 2:
             raise InvalidInput(f"{who}: path needs at least 2 points, got {len(pts)}")
         if any(not (math.isfinite(x) and math.isfinite(y)) for x, y in pts):
             raise InvalidInput(f"{who}: path points must be finite")
-        if self.path_length <= 0:
+        length = self.path_length
+        if not math.isfinite(length):
+            raise InvalidInput(f"{who}: path length overflows (points too far apart), got {length}")
+        if length <= 0:
             raise InvalidInput(f"{who}: path must have positive length")
         object.__setattr__(self, "v_start", as_interval(f"{who}: v_start", self.v_start))
         if self.v_goal is not None:
@@ -333,7 +358,7 @@ class Robot:
     def _check_presence(self, who: str) -> None:
         for name, allowed in (("at_start", AT_START), ("at_goal", AT_GOAL), ("noise", NOISE_CLOCKS)):
             if getattr(self, name) not in allowed:
-                raise InvalidInput(f"{who}: {name} must be one of {allowed}, got {getattr(self, name)!r}")
+                raise InvalidInput(f"{who}: {name} must be one of {allowed}, got {shown(getattr(self, name))}")
         if self.at_goal == "stay":
             if self.limits.v_min > 0:
                 raise InvalidInput(
@@ -349,9 +374,14 @@ class Robot:
     def _check_speed_limits(self, who: str) -> None:
         limits = tuple(self.speed_limits)
         object.__setattr__(self, "speed_limits", limits)
+        length = self.path_length
         for k, sl in enumerate(limits):
             if not isinstance(sl, SpeedLimit):
                 raise InvalidInput(f"{who}: speed_limits[{k}] must be a SpeedLimit, got {type(sl).__name__}")
+            if not (sl.p_hi > 0.0 and sl.p_lo < length):
+                raise InvalidInput(
+                    f"{who}: speed_limits[{k}].p [{sl.p_lo:g}, {sl.p_hi:g}] lies outside the path [0, {length:g}] m"
+                )
             if not self.limits.v_min < sl.v_max <= self.limits.v_max:
                 raise InvalidInput(
                     f"{who}: speed_limits[{k}].v_max must lie in (v_min, v_max] = "
@@ -447,17 +477,83 @@ def _combine_limits(pieces: Sequence[SpeedLimit], length: float, v_max: float) -
     return tuple(out)
 
 
+def _window(name: str, value: Sequence[float]) -> Interval:
+    """A time window [t0, t1], t0 finite, t1 finite or +inf ("until further notice")."""
+    try:
+        lo, hi = (float(x) for x in value)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidInput(f"{name} must be a [t0, t1] pair of numbers, got {shown(value)}") from None
+    if not math.isfinite(lo):
+        raise InvalidInput(f"{name} must start at a finite time, got {lo}")
+    if math.isnan(hi) or hi == -math.inf:
+        raise InvalidInput(f"{name} must end at a time or at .inf, got {hi}")
+    if lo > hi:
+        raise InvalidInput(f"{name} must have lo <= hi, got [{lo}, {hi}]")
+    return (lo, hi)
+
+
 @dataclass(frozen=True)
 class KnownObstacle:
     """A known moving obstacle in one robot's path-time plane:
-    it occupies path positions p = (lo, hi) during times t = (lo, hi)."""
+    it occupies path positions p = (lo, hi) during times t = (lo, hi).
+
+    ``t[1]`` may be +inf: closed from ``t[0]`` until further notice.
+    world: the index in ``Scenario.world_obstacles`` of the floor polygon
+    this box stands for on the robot's path, or None for a box given on the
+    path itself.
+    """
 
     robot: str
     p: Interval
     t: Interval
+    world: int | None = None
+
+    def __post_init__(self) -> None:
+        what = f"obstacle of robot {shown(self.robot)}"
+        try:
+            lo, hi = self.p
+        except (TypeError, ValueError):
+            raise InvalidInput(f"{what}: p must be a [lo, hi] pair of numbers, got {shown(self.p)}") from None
+        lo, hi = _finite(f"{what}: p", lo), _finite(f"{what}: p", hi)
+        if lo > hi:
+            raise InvalidInput(f"{what}: p must have lo <= hi, got [{lo}, {hi}]")
+        object.__setattr__(self, "p", (lo, hi))
+        object.__setattr__(self, "t", _window(f"{what}: t", self.t))
+        if self.world is not None and (isinstance(self.world, bool) or not isinstance(self.world, int)
+                                       or self.world < 0):
+            raise InvalidInput(f"{what}: world must be an index >= 0 or None, got {shown(self.world)}")
 
     def box(self) -> Box:
         return Box(self.t[0], self.t[1], self.p[0], self.p[1], kind="obstacle", source=self.robot)
+
+
+@dataclass(frozen=True)
+class WorldObstacle:
+    """An area of the floor, closed during ``t`` (``t[1]`` may be +inf: until further notice).
+
+    polygon: its outline in the floor's frame, m, at least 3 points (the last
+    point need not repeat the first). A scenario turns it into one
+    :class:`KnownObstacle` per robot whose footprint can touch it
+    (``pvtplan.geometry.polygon_interval``); those carry ``world`` = this
+    obstacle's index in ``Scenario.world_obstacles``.
+    """
+
+    polygon: tuple[Point, ...]
+    t: Interval
+
+    def __post_init__(self) -> None:
+        try:
+            pts = tuple((float(x), float(y)) for x, y in self.polygon)
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidInput(f"polygon must be a sequence of (x, y) points, got {shown(self.polygon)}") from None
+        if len(pts) > 1 and pts[0] == pts[-1]:
+            pts = pts[:-1]  # a closed ring: the repeated point adds nothing
+        if len(pts) < 3:
+            raise InvalidInput(f"polygon needs at least 3 points, got {len(pts)}")
+        if any(not (math.isfinite(x) and math.isfinite(y)) for x, y in pts):
+            raise InvalidInput("polygon points must be finite")
+        object.__setattr__(self, "polygon", pts)
+        object.__setattr__(self, "t", _window("t", self.t))
 
 
 @dataclass(frozen=True)
@@ -483,6 +579,12 @@ class Safety:
 class Scenario:
     """A fleet, its known obstacles, its safety settings and an optional horizon (s).
 
+    obstacles: boxes in the robots' path-time planes, those given on a path
+    and, after them, those that stand for ``world_obstacles`` (their
+    ``world`` says which).
+    world_obstacles: areas of the floor closed for a time, as the file gives
+    them (kept for figures, animations and for writing the scenario back).
+
     roadmap: the roadmap the robots' paths were routed on, when they were
     (kept for figures and for writing the scenario back), else None.
     """
@@ -493,10 +595,12 @@ class Scenario:
     horizon: float | None = None
     name: str = "scenario"
     roadmap: Roadmap | None = None
+    world_obstacles: tuple[WorldObstacle, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "robots", tuple(self.robots))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        object.__setattr__(self, "world_obstacles", tuple(self.world_obstacles))
         if not self.robots:
             raise InvalidInput("a scenario needs at least one robot")
         seen: set[str] = set()
@@ -506,7 +610,12 @@ class Scenario:
             seen.add(r.id)
         for k, ob in enumerate(self.obstacles):
             if ob.robot not in seen:
-                raise InvalidInput(f"obstacles[{k}]: names unknown robot {ob.robot!r}")
+                raise InvalidInput(f"obstacles[{k}]: names unknown robot {shown(ob.robot)}")
+            if ob.world is not None and ob.world >= len(self.world_obstacles):
+                raise InvalidInput(
+                    f"obstacles[{k}]: world {ob.world} names no world obstacle "
+                    f"(the scenario has {len(self.world_obstacles)})"
+                )
         if self.horizon is not None and not (_finite("horizon", self.horizon) > 0):
             raise InvalidInput(f"horizon must be > 0, got {self.horizon}")
 
