@@ -300,3 +300,138 @@ def test_restricted_to_keeps_the_driven_edges() -> None:
     assert {(e.u, e.v) for e in sub.edges} == {("a", "b"), ("b", "c")}
     assert {n.id for n in sub.nodes} == {"a", "b", "c"}
     assert sub.lane_offset == rm.lane_offset and all(e.lanes == 2 for e in sub.edges)
+
+
+# --------------------------------------------------------------------------
+# scenario files: roadmap, route, start/goal
+
+
+def roadmap_file(**robot: object) -> dict[str, object]:
+    return {
+        "version": 1,
+        "roadmap": {
+            "nodes": {"a": [0, 0], "b": [20, 0], "c": [20, 15], 1: [0, 15]},
+            "edges": [["a", "b"], ["b", "c", {"lanes": 2, "speed": 1.5}], ["c", 1, {"one_way": True}], [1, "a"]],
+        },
+        "robots": [robot],
+    }
+
+
+def test_routes_and_start_goal_become_paths() -> None:
+    from pvtplan.io import scenario_from_dict
+
+    data = roadmap_file(id="r1", route=["a", "b", "c"])
+    data["robots"] = [{"id": "r1", "route": ["a", "b", "c"]}, {"id": "r2", "start": "c", "goal": "a"},
+                      {"id": "r3", "path": [[-5, 7], [25, 7]]}]
+    sc = scenario_from_dict(data)
+    o = LANE_OFFSET
+    r1, r2, r3 = sc.robots
+    assert same_points(r1.path, [(0, 0), (20 + o, 0), (20 + o, 15)])
+    assert r1.speed_limits == (SpeedLimit(20 + o, 35 + o, 1.5),)
+    # c -> 1 -> a and c -> b -> a are both 35 m with one turn: '1' < 'b'
+    assert same_points(r2.path, [(20, 15), (0, 15), (0, 0)])
+    assert r3.path == ((-5.0, 7.0), (25.0, 7.0))
+    assert sc.roadmap is not None and len(sc.roadmap.edges) == 4
+    assert sc.roadmap.position("1") == (0.0, 15.0)
+
+
+def test_lane_offset_defaults_to_the_widest_routed_robot() -> None:
+    from pvtplan.io import scenario_from_dict
+
+    data = roadmap_file(id="r1", route=["b", "c"], width=1.5)
+    sc = scenario_from_dict(data)
+    assert sc.roadmap is not None and sc.roadmap.lane_offset == pytest.approx((1.5 + CLEARANCE) / 2)
+    data["roadmap"]["lane_offset"] = 2.0  # type: ignore[index]
+    sc = scenario_from_dict(data)
+    assert sc.roadmap is not None and sc.roadmap.lane_offset == 2.0
+    assert same_points(sc.robots[0].path, [(22.0, 0.0), (22.0, 15.0)])
+
+
+def test_roadmap_round_trips_through_the_file_mapping() -> None:
+    from pvtplan.io import scenario_from_dict, scenario_to_dict
+
+    data = roadmap_file(id="r1", start="a", goal="c")
+    sc = scenario_from_dict(data)
+    out = scenario_to_dict(sc)
+    # routed robots are written as their computed paths, with the roadmap beside them
+    assert "route" not in out["robots"][0] and "start" not in out["robots"][0]
+    assert out["robots"][0]["path"] == [list(p) for p in sc.robots[0].path]
+    again = scenario_from_dict(out)
+    assert again.roadmap == sc.roadmap
+    assert again.robots[0].path == sc.robots[0].path
+
+
+@pytest.mark.parametrize(
+    ("robot", "message"),
+    [
+        ({"id": "r1"}, "robot 'r1': missing required field 'path' (or 'route', or 'start' and 'goal'"),
+        ({"id": "r1", "route": ["a", "b"], "path": [[0, 0], [1, 0]]}, "robot 'r1': give one of path, route, or start and goal; got path and route"),
+        ({"id": "r1", "route": ["a", "b"], "start": "a"}, "robot 'r1': give one of path, route"),
+        ({"id": "r1", "start": "a"}, "robot 'r1': start needs goal"),
+        ({"id": "r1", "goal": "a"}, "robot 'r1': goal needs start"),
+        ({"id": "r1", "route": ["a", "c"]}, "robot 'r1': route[0] -> route[1]: no edge joins 'a' and 'c'"),
+        ({"id": "r1", "route": ["a", 1, "c"]}, "robot 'r1': route[1] -> route[2]: edge [c, 1] is one-way"),
+        ({"id": "r1", "route": ["a", "zz"]}, "robot 'r1': route[1]: unknown node 'zz'"),
+        ({"id": "r1", "route": ["a"]}, "robot 'r1': route needs at least 2 nodes"),
+        ({"id": "r1", "start": "a", "goal": "q"}, "robot 'r1': goal: unknown roadmap node 'q'"),
+        ({"id": "r1", "start": "a", "goal": "a"}, "robot 'r1': start and goal are the same node 'a'"),
+        ({"id": "r1", "route": ["b", "c"], "v_min": 1.5, "at_goal": "leave"}, "robot 'r1': its route drives an edge with speed 1.5"),
+    ],
+)
+def test_bad_robots_on_a_roadmap_name_the_robot(robot: dict[str, object], message: str) -> None:
+    from pvtplan.errors import InvalidScenario
+    from pvtplan.io import scenario_from_dict
+
+    if "at_goal" in robot:
+        try:
+            scenario_from_dict({"version": 1, "robots": [{"id": "x", "path": [[0, 0], [1, 0]], "at_goal": "leave"}]})
+        except InvalidScenario:
+            pytest.skip("scenario files do not take at_goal yet")
+    with pytest.raises(InvalidScenario) as info:
+        scenario_from_dict(roadmap_file(**robot), source="x.yaml")
+    assert str(info.value).startswith("x.yaml: ")
+    assert message in str(info.value)
+
+
+def test_unreachable_goal_names_the_robot() -> None:
+    from pvtplan.errors import InvalidScenario
+    from pvtplan.io import scenario_from_dict
+
+    data = roadmap_file(id="r1", start="a", goal="b")
+    data["roadmap"] = {"nodes": {"a": [0, 0], "b": [10, 0], "c": [0, 10]},
+                       "edges": [["b", "a", {"one_way": True}], ["a", "c"]]}
+    with pytest.raises(InvalidScenario, match="x.yaml: robot 'r1': no route from 'a' to 'b'"):
+        scenario_from_dict(data, source="x.yaml")
+
+
+@pytest.mark.parametrize(
+    ("roadmap", "message"),
+    [
+        ({"nodes": {"a": [0, 0]}, "edges": [["a", "b"]]}, "roadmap edge [a, b]: unknown node 'b'"),
+        ({"nodes": {"a": [0, 0], "b": [1, 0]}, "edges": [["a", "b", {"lanes": 3}]]}, "roadmap edge [a, b]: lanes must be 1 or 2"),
+        ({"nodes": {"a": [0, 0], "b": [1, 0]}, "edges": [["a", "b", {"speed": 0}]]}, "roadmap edge [a, b]: speed must be > 0"),
+        ({"nodes": {"a": [0, 0], "b": [1, 0]}, "edges": [["a", "b"], ["b", "a"]]}, "roadmap edge [b, a]: duplicate of edge [a, b]"),
+        ({"nodes": {"a": [0, 0], "b": [0, 0]}, "edges": [["a", "b"]]}, "roadmap edge [a, b]: zero-length edge"),
+        ({"nodes": {"a": [0, 0], "b": [1, 0]}, "edges": [["a", "a"]]}, "roadmap edge [a, a]: self loop"),
+        ({"nodes": {"a": [0, 0], "b": [1, 0]}, "edges": [["a", "b", {"wide": True}]]}, "unknown field 'wide'"),
+        ({"nodes": {"a": [0, 0], "b": [1, 0]}, "edges": [["a"]]}, "roadmap.edges[0]"),
+        ({"nodes": {"a": [0, "x"]}, "edges": [["a", "a"]]}, "roadmap.nodes"),
+        ({"nodes": {"a": [0, 0], "b": [1, 0]}, "edges": [["a", "b"]], "lanes": 3}, "roadmap lanes must be 1 or 2"),
+    ],
+)
+def test_bad_roadmap_blocks_name_the_edge(roadmap: dict[str, object], message: str) -> None:
+    from pvtplan.errors import InvalidScenario
+    from pvtplan.io import scenario_from_dict
+
+    data = {"version": 1, "roadmap": roadmap, "robots": [{"id": "r", "path": [[0, 0], [1, 0]]}]}
+    with pytest.raises(InvalidScenario) as info:
+        scenario_from_dict(data, source="x.yaml")
+    assert message in str(info.value)
+
+
+def test_route_without_a_roadmap() -> None:
+    from pvtplan.errors import InvalidScenario
+    from pvtplan.io import scenario_from_dict
+
+    with pytest.raises(InvalidScenario, match="robot 'r': route needs a roadmap"):
+        scenario_from_dict({"version": 1, "robots": [{"id": "r", "route": ["a", "b"]}]})

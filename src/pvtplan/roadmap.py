@@ -42,7 +42,7 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterable, Mapping, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, NamedTuple, Sequence
 
 from .errors import InvalidInput
 from .model import Point, SpeedLimit
@@ -455,6 +455,27 @@ class Roadmap:
         edges = tuple(e for e in self.edges if frozenset((e.u, e.v)) in used)
         keep = {x for e in edges for x in (e.u, e.v)}
         return Roadmap(tuple(n for n in self.nodes if n.id in keep), edges, self.lane_offset)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``roadmap`` mapping of a scenario file (docs/formats.md): nodes,
+        edges as ``[u, v]`` or ``[u, v, {options}]``, the lanes most edges have
+        (when 2) and the lane offset, always written."""
+        lanes = 2 if 2 * sum(1 for e in self.edges if e.lanes == 2) > len(self.edges) else 1
+        edges: list[list[Any]] = []
+        for e in self.edges:
+            options: dict[str, Any] = {}
+            if e.one_way:
+                options["one_way"] = True
+            if e.lanes != lanes:
+                options["lanes"] = e.lanes
+            if e.speed is not None:
+                options["speed"] = e.speed
+            edges.append([e.u, e.v, options] if options else [e.u, e.v])
+        out: dict[str, Any] = {"nodes": {n.id: [n.x, n.y] for n in self.nodes}, "edges": edges}
+        if lanes != 1:
+            out["lanes"] = lanes
+        out["lane_offset"] = self.lane_offset
+        return out
 
     def __repr__(self) -> str:
         return f"Roadmap(nodes={len(self.nodes)}, edges={len(self.edges)}, lane_offset={self.lane_offset:g})"

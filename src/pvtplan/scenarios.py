@@ -241,6 +241,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         out["horizon"] = scenario.horizon
     out["robots"] = robots
     out["obstacles"] = [_obstacle_out(o) for o in scenario.obstacles]
+    if scenario.roadmap is not None:  # routed robots are written as their paths, the roadmap for figures
+        out["roadmap"] = scenario.roadmap.to_dict()
     return out
 
 

@@ -18,6 +18,7 @@ from ..errors import InvalidInput, InvalidScenario
 from ..model import KnownObstacle, Limits, Robot, Safety, Scenario
 from ..scenarios import SCENARIO_VERSION, scenario_to_dict
 from .files import atomic_write_text, dump_yaml, parse, read_text
+from .roadmap import add_edge_speeds, apply_roadmap
 from .schema import RobotFieldsIn, RobotIn, ScenarioIn, first_error
 
 _LIMIT_FIELDS = ("v_min", "v_max", "a_min", "a_max")
@@ -49,6 +50,7 @@ def scenario_from_dict(data: Any, source: str = "<dict>") -> Scenario:
     except InvalidInput as exc:
         raise fail(str(exc)) from None
 
+    spec, routing = apply_roadmap(spec, fail)  # routed robots get their paths
     defaults = spec.defaults
     robots: list[Robot] = []
     first_index: dict[str, int] = {}
@@ -58,6 +60,7 @@ def scenario_from_dict(data: Any, source: str = "<dict>") -> Scenario:
             raise fail(f"robots[{k}]: duplicate id {rs.id!r} (also robots[{first_index[rs.id]}])")
         first_index[rs.id] = k
         robots.append(_build_robot(rs, defaults, who, fail))
+    robots = add_edge_speeds(robots, routing, fail)
 
     obstacles: list[KnownObstacle] = []
     for k, ob in enumerate(spec.obstacles):
@@ -74,6 +77,7 @@ def scenario_from_dict(data: Any, source: str = "<dict>") -> Scenario:
             safety=safety,
             horizon=spec.horizon,
             name=name,
+            roadmap=routing.roadmap,
         )
     except InvalidInput as exc:
         raise fail(str(exc)) from None
@@ -118,7 +122,7 @@ def _build_robot(rs: RobotIn, defaults: RobotFieldsIn, who: str, fail: Any) -> R
     # v_goal: None means "any speed"; an explicit null on the robot overrides a default.
     kwargs["v_goal"] = pick("v_goal")
     try:
-        return Robot(id=rs.id, path=tuple(rs.path), limits=limits, **kwargs)
+        return Robot(id=rs.id, path=tuple(rs.path or ()), limits=limits, **kwargs)
     except InvalidInput as exc:
         raise fail(reword(str(exc))) from None
 

@@ -23,6 +23,8 @@ from pydantic import (
 )
 from pydantic_core import ErrorDetails, PydanticCustomError
 
+from .roadmap import NodeIdIn, RoadmapIn
+
 
 def _is_number(x: object) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
@@ -107,7 +109,11 @@ class RobotFieldsIn(_Strict):
 
 class RobotIn(RobotFieldsIn):
     id: StrictStr
-    path: PathIn
+    # exactly one of path, route, or start and goal (checked in io/roadmap.py)
+    path: PathIn | None = None
+    route: list[NodeIdIn] | None = None
+    start: NodeIdIn | None = None
+    goal: NodeIdIn | None = None
 
 
 class SafetyIn(_Strict):
@@ -130,6 +136,7 @@ class ScenarioIn(_Strict):
     horizon: Num | None = None
     robots: list[RobotIn] = Field(min_length=1)
     obstacles: list[ObstacleIn] = Field(default_factory=list)
+    roadmap: RoadmapIn | None = None
 
 
 class SegmentIn(_Strict):
