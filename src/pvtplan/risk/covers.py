@@ -43,6 +43,11 @@ __all__ = ["COVER_STRATEGIES", "CoverStrategy", "PaperCover", "SafeCover", "Tigh
 #: true largest half-width (m, relative).
 _WIDTH_ATOL = 1e-6
 _WIDTH_RTOL = 1e-4
+#: Half-height of a parking box around a staying robot's goal, m (induced.py,
+#: obstacles.py): far above the planner's touching tolerances
+#: (tolerances.CUT_TOL), far below anything physical, so that it only keeps
+#: the robot from standing at its goal then.
+_PARK_HALF = 1e-4
 
 
 class InducedRegion(Protocol):

@@ -1,10 +1,13 @@
 """The Gaussian drift model and closed-form bounds of its probabilities.
 
 The executed position of a robot is its planned position plus
-``sigma * W(t - t0)``, W a standard Brownian motion and t0 the robot's start
-time, so at time t it is Gaussian with standard deviation
-``s(t) = sigma * sqrt(max(t - t0, 0))`` (drift_std). The chance that it lies
-in the path interval [a, b] while planned at q is (the paper's eq. 3)
+``sigma * W(tau(t))``, W a standard Brownian motion and tau its noise clock
+(docs/model.md, section 3: the elapsed time since its start, frozen once it
+arrives, or the distance it has travelled), so at time t it is Gaussian with
+standard deviation ``s(t) = sigma * sqrt(tau(t))``; drift_std is the
+elapsed-time clock of a robot that has not arrived,
+``sigma * sqrt(max(t - t0, 0))``. The chance that it lies in the path
+interval [a, b] while planned at q is (the paper's eq. 3)
 
     P(q, s) = Phi((b - q) / s) - Phi((a - q) / s),
 
@@ -22,10 +25,12 @@ Everything here is a function of (q, s), not of time:
   the distance d to the centre; in s it falls inside the zone, and rises
   then falls outside it with its peak at s*^2 = d L / ln((d + L/2) /
   (d - L/2))), and so has an upper bound of the half-width over an s range;
+  and the smallest s with which a robot at a fixed point can be inside with
+  probability above a level (_s_entry, for robots parked with a drift
+  anywhere below a bound);
 - second order: a lower bound of (log P)'' along a trajectory over a time
-  interval (_log_curvature_lower), and the bound it gives on a product of
-  probabilities (_quadratic_upper). This one does depend on time: it
-  assumes s = sigma sqrt(t - t0).
+  interval (_log_curvature_lower), for either noise clock, and the bound it
+  gives on a product of probabilities (_quadratic_upper).
 """
 
 from __future__ import annotations
@@ -38,6 +43,10 @@ from scipy.special import erf, log_ndtr, ndtr, ndtri
 
 from ..errors import InvalidInput
 from ._arrays import Array, quiet
+
+#: The noise clock over a batch of intervals, for _log_curvature_lower: tau at
+#: both ends, then the ranges of tau' and of tau'' (each a lo, hi pair).
+Clock = tuple[Array, Array, Array, Array, Array, Array]
 
 __all__ = ["drift_std", "prob_inside", "region_half_width"]
 
@@ -263,32 +272,49 @@ def _trunc_mean(u: Array, w: Array) -> Array:
     return out
 
 
-def _log_curvature_lower(a: Array, b: Array, t0: Array, t1: Array, t2: Array, xl: Array, xh: Array) -> Array:
+def _log_curvature_lower(a: Array, b: Array, xl: Array, xh: Array, clock: Clock) -> Array:
     """A lower bound of d^2/dt^2 log P(t) over [t1, t2] (one segment of the
-    trajectory; -inf or NaN where none is available).
+    trajectory, one piece of the noise clock; -inf or NaN where none is
+    available).
 
-    log P = log int_a^b exp(l_x(t)) dx with l_x = -(x - q)^2 / (2 s^2) - log s,
-    so (log P)'' = E[l_x''] + Var(l_x') >= E[l_x''], the expectation under
-    the normal truncated to the zone; with z = (x - q) / s, s = sigma sqrt(tau),
-    tau = t - t0, v = q', A = q'':
+    xl, xh: rows q, s, v, A (position, std, speed, acceleration) at t1 and t2.
+    clock: (tau_lo, tau_hi, g_lo, g_hi, k_lo, k_hi): the noise clock tau at
+    t1 and t2 (s^2 = sigma^2 tau, tau non-decreasing) and ranges of tau' and
+    tau'' over the interval.
 
-        E[l''] = -v^2/s^2 + E[z] (A/s - 2 v/(tau s)) - E[z^2]/tau^2 + 1/(2 tau^2).
+    Derivation. log P = log int_a^b exp(l_x(t)) dx with the log-density
+    l_x = -(x - q)^2 / (2 s^2) - log s (constants dropped), so
+    (log P)'' = E[l_x''] + Var(l_x') >= E[l_x''], the expectation under the
+    normal truncated to the zone. With D = x - q (D' = -v, D'' = -A),
+    s^2 = sigma^2 tau and z = D / s, differentiating
+    l = -D^2 / (2 sigma^2 tau) - log(tau) / 2 twice gives
+
+        l'' = -v^2/s^2 + z (A/s - 2 v tau'/(s tau))
+              - z^2 ((tau'/tau)^2 - tau''/(2 tau)) + (tau'/tau)^2 / 2 - tau''/(2 tau).
+
+    The elapsed-time clock (tau = t - t0: tau' = 1, tau'' = 0) gives the
+    familiar -v^2/s^2 + z (A/s - 2 v/(tau s)) - z^2/tau^2 + 1/(2 tau^2); the
+    distance clock (tau = q: tau' = v, tau'' = A) gives
+    -v^2/s^2 + z (A/s - 2 v^2/(s q)) - z^2 (v^2/q^2 - A/(2 q)) + v^2/(2 q^2) - A/(2 q);
+    a robot at rest with its clock stopped (parked, or waiting under the
+    distance clock) gives 0. Everything is smooth within one segment and one
+    piece of the clock, where the searches keep their intervals.
 
     Over the interval z ranges within [u, w] = [(a - q)/s, (b - q)/s]; E[z]
     rises with both ends (so its range is the truncated means at the lowest
     and highest corners); E[z^2] <= 1 when u < 0 < w, <= u^2 + 2 when u >= 0
     (z truncated to [u, inf) has E z^2 = 1 + u phi/Q < u^2 + 2, Birnbaum's
     bound on the Mills ratio), symmetrically for w <= 0, and always <=
-    max(u^2, w^2); each term is bounded by interval arithmetic.
+    max(u^2, w^2); E[z^2] >= E[z]^2. Every other factor is bounded by
+    interval arithmetic (v, tau' >= 0 and s, tau > 0 fix most signs).
     """
+    tau_lo, tau_hi, g_lo, g_hi, k_lo, k_hi = clock
     q_lo, q_hi = xl[0], xh[0]
     s_lo, s_hi = xl[1], xh[1]
     v_lo = np.maximum(np.minimum(xl[2], xh[2]), 0.0)
     v_hi = np.maximum(np.maximum(xl[2], xh[2]), 0.0)
     acc_lo = np.minimum(xl[3], xh[3])
     acc_hi = np.maximum(xl[3], xh[3])
-    tau_lo = t1 - t0
-    tau_hi = t2 - t0
     u_min = np.minimum((a - q_hi) / s_lo, (a - q_hi) / s_hi)
     u_max = np.maximum((a - q_lo) / s_lo, (a - q_lo) / s_hi)
     w_min = np.minimum((b - q_hi) / s_lo, (b - q_hi) / s_hi)
@@ -297,21 +323,83 @@ def _log_curvature_lower(a: Array, b: Array, t0: Array, t1: Array, t2: Array, xl
     tm = _trunc_mean(np.concatenate((u_min, u_max)), np.concatenate((w_min, w_max)))
     ez_lo = np.fmax(tm[:m], u_min)
     ez_hi = np.fmin(tm[m:], w_max)
-    ez2 = np.minimum(
+    ez2_hi = np.minimum(
         np.maximum(u_min * u_min, w_max * w_max),
         np.maximum(
             np.maximum(np.where(u_max > 0.0, u_max * u_max + 2.0, 1.0), np.where(w_min < 0.0, w_min * w_min + 2.0, 1.0)),
             1.0,
         ),
     )
+    ez2_lo = np.where(ez_lo > 0.0, ez_lo * ez_lo, np.where(ez_hi < 0.0, ez_hi * ez_hi, 0.0))
     inv_lo, inv_hi = 1.0 / s_hi, 1.0 / s_lo
-    # A/s over A in [acc_lo, acc_hi], 1/s in [inv_lo, inv_hi] (> 0): linear in A
+    itau_lo, itau_hi = 1.0 / tau_hi, 1.0 / tau_lo
+    # r = tau'/tau >= 0, and v r / s >= 0
+    r_lo, r_hi = np.maximum(g_lo, 0.0) * itau_lo, np.maximum(g_hi, 0.0) * itau_hi
+    vr_lo, vr_hi = v_lo * inv_lo * r_lo, v_hi * inv_hi * r_hi
+    # A/s and tau''/(2 tau): a factor of any sign times a positive one
     as_lo = np.minimum(acc_lo * inv_lo, acc_lo * inv_hi)
     as_hi = np.maximum(acc_hi * inv_lo, acc_hi * inv_hi)
-    c_lo = as_lo - 2.0 * v_hi * inv_hi / tau_lo
-    c_hi = as_hi - 2.0 * v_lo * inv_lo / tau_hi
-    t2_lo = np.minimum(np.minimum(ez_lo * c_lo, ez_lo * c_hi), np.minimum(ez_hi * c_lo, ez_hi * c_hi))
-    out: Array = -(v_hi * inv_hi) ** 2 + t2_lo - ez2 / (tau_lo * tau_lo) + 0.5 / (tau_hi * tau_hi)
+    h_lo = 0.5 * np.minimum(k_lo * itau_lo, k_lo * itau_hi)
+    h_hi = 0.5 * np.maximum(k_hi * itau_lo, k_hi * itau_hi)
+    c1_lo = as_lo - 2.0 * vr_hi
+    c1_hi = as_hi - 2.0 * vr_lo
+    t2_lo = np.minimum(np.minimum(ez_lo * c1_lo, ez_lo * c1_hi), np.minimum(ez_hi * c1_lo, ez_hi * c1_hi))
+    r2_lo, r2_hi = r_lo * r_lo, r_hi * r_hi
+    c2_hi = r2_hi - h_lo
+    # -E[z^2] C2 >= -max over E[z^2] in [ez2_lo, ez2_hi] of E[z^2] C2_hi
+    t3_lo = -np.where(c2_hi >= 0.0, ez2_hi, ez2_lo) * c2_hi
+    out: Array = -(v_hi * inv_hi) ** 2 + t2_lo + t3_lo + 0.5 * r2_lo - h_hi
     out[~((tau_lo > 0.0) & (s_lo > 0.0))] = -np.inf
     return out
 
+
+def elapsed_clock(t1: Array, t2: Array, t0: float | Array, t_end: float | Array) -> Clock:
+    """The elapsed-time clock tau = clip(t, t0, t_end) - t0 over intervals
+    [t1, t2] that do not straddle t0 or t_end: tau at the ends, tau' = 1
+    inside [t0, t_end] and 0 outside, tau'' = 0."""
+    tau_lo = np.minimum(np.maximum(t1, t0), t_end) - t0
+    tau_hi = np.minimum(np.maximum(t2, t0), t_end) - t0
+    g = ((t1 >= t0) & (t2 <= t_end)).astype(float)
+    zero = np.zeros(g.shape)
+    return tau_lo, tau_hi, g, g, zero, zero
+
+
+def distance_clock(xl: Array, xh: Array) -> Clock:
+    """The distance clock tau = q over intervals within one segment, from the
+    rows q, s, v, A at their ends: tau' = v, tau'' = A."""
+    return (xl[0], xh[0], np.minimum(xl[2], xh[2]), np.maximum(xl[2], xh[2]),
+            np.minimum(xl[3], xh[3]), np.maximum(xl[3], xh[3]))
+
+
+def _s_entry(d: float, half: float, r: float) -> float | None:
+    """inf{s > 0 : P(d, s) > r} (taken on its low side), the smallest drift
+    std with which a robot standing at distance d from the centre of a zone
+    of half-length ``half`` can be inside it with probability above r; None
+    when P(d, s) <= r for every s > 0 (including the limit s -> 0+).
+
+    P is decreasing in s inside the zone (from 1 as s -> 0+, 1/2 on its
+    edge), and outside rises from 0 to its peak at s* then falls (see
+    _s_peak), so the set {s : P > r} is an interval and its low end is 0
+    inside or found by bisection on the rising branch [0, s*]."""
+    if not 0.0 <= r < 1.0:
+        return None if r >= 1.0 else 0.0
+    if d < half:
+        return 0.0
+    if d == half:
+        return 0.0 if r < 0.5 else None
+    s_star = float(_s_peak(np.array([d]), np.array([0.0]), np.array([math.inf]), half)[0])
+    p_star = float(_prob_d(np.array([d]), np.array([s_star]), half)[0])
+    if not p_star * (1.0 + 1e-12) > r:
+        return None
+    lo, hi = 0.0, s_star
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            break
+        if float(_prob_d(np.array([d]), np.array([mid]), half)[0]) > r:
+            hi = mid
+        else:
+            lo = mid
+        if hi - lo <= 1e-14 * hi:
+            break
+    return lo

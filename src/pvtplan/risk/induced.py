@@ -2,19 +2,38 @@
 
 Given robot i's plan, robot j must not plan to be where the pointwise
 conflict probability would exceed p_eps: the exact region in j's path-time
-plane is {(t, q) : P_i(t) P_j(q, t) > p_eps}. At each t it is an interval
-(c - h(t), c + h(t)) around the centre c of j's zone, where P_j(c +- h, t) =
-p_eps / P_i(t), empty where even the centre is below; it exists only while
-P_i(t) > p_eps (i's active windows, Occupancy.windows). Covers (covers.py)
-turn it into boxes.
+plane is {(t, q) : P_i(t) P_j(q; t) > p_eps}, where P_j(q; t) is the chance
+that j, planned at q at time t, is in its zone, with j's own drift there
+(docs/model.md, sections 2-4). It exists only while P_i(t) > p_eps (i's
+active windows, Occupancy.windows, which already hold i's presence). Covers
+(covers.py) turn it into boxes; how depends on j's noise clock:
 
-Half-widths are searched in probability space: h(t) > H exactly when
-P_i(t) P_j(c + H, t) > p_eps, so the branch and bound needs a root of h only
-at new candidates (from Newton's method on the concave log P, which stays
-above the root). Its bounds are the rectangle bounds of both factors and,
-from the first split on and when i's occupancy allows it, the second-order
-bound of pairs.py (j at distance H from its centre is a robot standing at a
-fixed point).
+- ``distance``: s_j = sigma_j sqrt(max(q, 0)) depends on q alone (j at rest
+  before its start, moving, waiting or parked alike), so over a time range T
+  the region is {q : P_j(q) > p_eps / P_i(t)} for t in T, nested in the
+  level: a box T x (the q-superlevel set at p_eps / max_T P_i) covers it
+  exactly, with a certified max (Occupancy.max_bound) and a certified
+  superlevel set (superlevel.py).
+- ``time``: while j moves (q < L) s_j = sigma_j sqrt(t - t0_j), and before
+  it starts it stands at q = 0 with s_j = 0. At each t the region is an
+  interval (c - h(t), c + h(t)) around the centre c of j's zone, where
+  P_j(c +- h, t) = p_eps / P_i(t), empty where even the centre is below;
+  boxes are as wide as a certified max of h over their time range. A j that
+  stays is parked at q = L from its arrival on with a frozen std anywhere
+  in (0, s_j(t)]: thin parking boxes (t in T) x (L - _PARK_HALF, L +
+  _PARK_HALF) with T = {t : sup_{s in (0, s_j(t)]} P_i(t) P_j(L, s) >
+  p_eps} keep it from parking where a conflict would be possible.
+
+A j that is absent before its start cannot be anywhere then: its boxes start
+at t0_j.
+
+Half-widths (time clock) are searched in probability space: h(t) > H exactly
+when P_i(t) P_j(c + H, t) > p_eps, so the branch and bound needs a root of h
+only at new candidates (from Newton's method on the concave log P, which
+stays above the root). Its bounds are the rectangle bounds of both factors
+and, from the first split on and when i's occupancy allows it, the
+second-order bound of pairs.py (j at distance H from its centre is a robot
+standing at a fixed point).
 """
 
 from __future__ import annotations
@@ -28,23 +47,27 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InvalidInput
 from ..model import Box, Cover, Interval, Trajectory
 from ._arrays import Array, quiet, rep
-from .bnb import _INITIAL_PIECES, _MAX_LEVELS, _T_EPS, _dense_partition, _split
-from .covers import _WIDTH_ATOL, _WIDTH_RTOL, _check_common, _join_equal
+from .bnb import _INITIAL_PIECES, _MAX_LEVELS, _T_EPS, _dense_partition, _level_set, _merge, _split
+from .covers import _PARK_HALF, _WIDTH_ATOL, _WIDTH_RTOL, _check_common, _join_equal
 from .gaussian import (
     _half_width,
     _half_width_upper,
     _log_curvature_lower,
     _prob,
     _prob_d,
+    _prob_lower,
     _prob_upper,
     _quadratic_upper,
+    _s_entry,
     _s_peak,
     drift_std,
     prob_inside,
     region_half_width,
 )
 from .occupancy import Occupancy, OccupancyCache, occupancy_of
-from .pairs import _peak_of, zone_probability
+from .pairs import _peak_of, _Product, zone_probability
+from .presence import PAPER, RobotModel
+from .superlevel import superlevel_hull
 
 __all__ = ["exact_forbidden", "induced_region_cover"]
 
@@ -58,21 +81,34 @@ class _Induced:
     """The region robot i's plan forbids to robot j (covers.InducedRegion)."""
 
     def __init__(self, ti: Occupancy, windows: list[Interval], zone_j: Interval, sigma_j: float, t0_j: float,
-                 p_eps: float, source: str) -> None:
+                 model_j: RobotModel, p_eps: float, source: str) -> None:
         self.ti, self.windows = ti, windows
-        self.sigma_j, self.t0_j, self.p_eps, self.source = sigma_j, t0_j, p_eps, source
+        self.sigma_j, self.t0_j, self.model_j, self.p_eps, self.source = sigma_j, t0_j, model_j, p_eps, source
+        self.zone_j = zone_j
         self.length = zone_j[1] - zone_j[0]
         self.centre = 0.5 * (zone_j[0] + zone_j[1])
+        self.distance = model_j.noise == "distance"
 
     def box(self, t_lo: float, t_hi: float, h: float) -> Box:
         return Box(t_lo, t_hi, self.centre - h, self.centre + h, kind="robot", source=self.source)
 
     def boxes(self, parts: list[Interval]) -> list[Box]:
+        if self.distance:
+            out: list[Box] = []
+            for (lo, hi), m in zip(parts, self.ti.max_bound(parts)):
+                span = superlevel_hull(self.sigma_j, self.zone_j, self.p_eps / m) if m > 0.0 else None
+                if span is not None:
+                    out.append(Box(lo, hi, span[0], span[1], kind="robot", source=self.source))
+            return _join_equal(out)
         hs = _max_half_width(self.ti, parts, self.p_eps, self.sigma_j, self.t0_j, self.length)
         return _join_equal([self.box(p[0], p[1], float(h)) for p, h in zip(parts, hs) if h > 0.0])
 
     def peak_box(self) -> list[Box]:
         t_d, t_u = self.windows[0][0], self.windows[-1][1]
+        if self.distance:
+            # j's drift does not depend on time: the paper's one rectangle,
+            # as wide as the region at i's (certified) peak, is a true cover
+            return self.boxes([(t_d, t_u)])
         t_max, p_max = _argmax_prob(self.ti)
         s_j = drift_std(self.sigma_j, np.array([t_max]), self.t0_j)
         h = float(region_half_width(s_j, self.p_eps / p_max, self.length)[0])
@@ -92,51 +128,151 @@ def induced_region_cover(
     pieces: int = 8,
     source: str = "",
     *,
+    model_i: RobotModel = PAPER,
+    model_j: RobotModel = PAPER,
+    length_j: float | None = None,
     cache: OccupancyCache | None = None,
 ) -> list[Box]:
     """Boxes in robot j's path-time plane covering where j must not plan to be,
     given robot i's plan (paper eq. 12-15).
 
-    tr_i, sigma_i, zone_i: robot i's plan, noise (m/sqrt(s)) and zone on its path.
+    tr_i, sigma_i, zone_i: robot i's plan, noise and zone on its path.
     zone_j, sigma_j, t0_j: robot j's zone on its own path, noise and start time.
     p_eps: bound on the pointwise conflict probability, in (0, 1).
     cover: ``paper`` the text's rectangle: time window from the smallest to the
         largest root of P_i = p_eps (eq. 13), half-width from the single
         instant where P_i peaks, with s_j at that instant (eq. 14-15); not
-        always a cover. ``safe`` one box per connected piece of the active
-        window {P_i > p_eps}, half-width a certified maximum of h(t) over the
-        piece. ``tight`` each piece cut into ``pieces`` equal parts, each with
-        its own certified maximum (an unbounded piece is not cut).
+        always a cover (it is one for a j on the distance clock, whose drift
+        does not change with time). ``safe`` one box per connected piece of
+        the active window {P_i > p_eps}, as wide as the region gets over the
+        piece (certified). ``tight`` each piece cut into ``pieces`` equal
+        parts, each with its own certified width (an unbounded piece is not
+        cut).
     pieces: number of parts per piece for ``tight``.
     source: robot i's id, stored in the boxes (kind is "robot").
+    model_i, model_j: each robot's presence and noise clock (default: the
+        paper's robot).
+    length_j: robot j's path length, m: needed when j stays at its goal on
+        the time clock (its parking boxes; every cover adds them).
     cache: reuse i's occupancy built before (a coordinator's); default none.
 
     Boxes never contain empty parts; the list is empty when P_i never exceeds
     p_eps. With sigma_j = 0 the region is the zone during the window; with
     sigma_i = 0 the window is exactly the time i is in its open zone. A box
-    may reach t = +-inf (i waits in its zone forever with sigma_i = 0).
+    may reach t = +-inf (i stands in its zone before its start or after its
+    arrival).
     """
     strategy = _check_common(sigma_j, p_eps, cover, pieces, who="robot j: ")
-    ti = occupancy_of(tr_i, sigma_i, zone_i, cache=cache, who="robot i: ")
+    if not isinstance(model_j, RobotModel):
+        raise InvalidInput(f"robot j: model must be a RobotModel, got {type(model_j).__name__}")
+    ti = occupancy_of(tr_i, sigma_i, zone_i, model=model_i, cache=cache, who="robot i: ")
     a_j, b_j = float(zone_j[0]), float(zone_j[1])
     if not (math.isfinite(a_j) and math.isfinite(b_j) and a_j < b_j):
         raise InvalidInput(f"robot j: zone must be a finite interval with a < b, got {zone_j!r}")
     if not math.isfinite(t0_j):
         raise InvalidInput(f"robot j: t0 must be finite, got {t0_j!r}")
+    parks = model_j.stays and model_j.noise == "time" and sigma_j > 0.0
+    if parks and not (isinstance(length_j, (int, float)) and math.isfinite(length_j) and length_j > 0.0):
+        raise InvalidInput(f"robot j: length_j must be its path length (> 0) for a robot that stays on the "
+                           f"time clock, got {length_j!r}")
     windows = ti._windows_at(p_eps)
+    if not model_j.present:
+        # j does not exist before its start: nothing to forbid then
+        windows = [(max(lo, t0_j), hi) for lo, hi in windows if hi > t0_j]
     if not windows:
         return []
-    region = _Induced(ti, windows, (a_j, b_j), sigma_j, t0_j, p_eps, source)
+    region = _Induced(ti, windows, (a_j, b_j), sigma_j, t0_j, model_j, p_eps, source)
     if sigma_j == 0.0:
         return [region.box(lo, hi, 0.5 * region.length) for lo, hi in windows]
-    return strategy.induced(region, pieces)
+    boxes = strategy.induced(region, pieces)
+    if parks:
+        assert length_j is not None
+        boxes.extend(_parking_boxes(ti, windows, (a_j, b_j), sigma_j, t0_j, float(length_j), p_eps, source))
+    return boxes
 
 
 def _argmax_prob(ti: Occupancy) -> tuple[float, float]:
     """Where P_i peaks over all t, and the peak."""
-    peak = _peak_of((ti,), atol=1e-15, rtol=1e-7)
+    peak = _peak_of(_Product((ti,)), atol=1e-15, rtol=1e-7)
     assert peak is not None
     return peak.t, peak.p
+
+
+def _parking_boxes(ti: Occupancy, windows: list[Interval], zone_j: Interval, sigma_j: float, t0_j: float,
+                   length_j: float, p_eps: float, source: str) -> list[Box]:
+    """Thin boxes around j's goal L over T = {t >= t0_j : sup_{s in (0, s_j(t)]}
+    P_i(t) P_j(L, s) > p_eps}, s_j(t) = sigma_j sqrt(t - t0_j): the times at
+    which j, parked at L with whatever drift it arrived with (at most s_j(t),
+    since it arrived before t), could conflict with i.
+
+    g(t) = sup_{s in (0, s_j(t)]} P_j(L, s) has a closed form (_s_peak) and
+    is non-decreasing in t. Where P_i is a constant c (i at rest before its
+    start or after its arrival, or i noiseless), T is {t : s_j(t) > s_a} with
+    s_a the smallest std that gives P_j(L, s) > p_eps / c (_s_entry). On
+    [t0_i, t1_i] T is a level set of P_i(t) g(t), found by branch and bound
+    (bounds: P_i's rectangle bounds times g at the interval's ends)."""
+    a_j, b_j = zone_j
+    half = 0.5 * (b_j - a_j)
+    d = abs(length_j - 0.5 * (a_j + b_j))
+    found_lo: list[float] = []
+    found_hi: list[float] = []
+
+    def constant(lo: float, hi: float, c: float) -> None:
+        if not (lo < hi and c > p_eps):
+            return
+        s_a = _s_entry(d, half, p_eps / c)
+        if s_a is not None:
+            start = max(lo, t0_j + (s_a / sigma_j) ** 2)
+            if start < hi:
+                found_lo.append(start)
+                found_hi.append(hi)
+
+    dyn_lo: list[Array] = []
+    dyn_hi: list[Array] = []
+    for w_lo, w_hi in windows:
+        lo = max(w_lo, t0_j)
+        if not lo < w_hi:
+            continue
+        if ti.deterministic:
+            constant(lo, w_hi, 1.0)
+            continue
+        constant(lo, min(w_hi, ti.t0), ti.pre)
+        constant(max(lo, ti.t1), w_hi, ti.post)
+        d_lo, d_hi = max(lo, ti.t0), min(w_hi, ti.t1)
+        if d_lo < d_hi:
+            p_lo, p_hi = _dense_partition(ti.breakpoints(), d_lo, d_hi, _INITIAL_PIECES, t0_j)
+            dyn_lo.append(p_lo)
+            dyn_hi.append(p_hi)
+    if dyn_lo:
+        a, b = ti.a, ti.b
+        dd = np.array([d])
+
+        def g(s_j: Array) -> Array:
+            dv = np.broadcast_to(dd, s_j.shape)
+            return _prob_d(dv, _s_peak(dv, np.zeros(s_j.shape), s_j, half), half)
+
+        def feat(t: Array) -> Array:
+            q, s = ti.eval(t)
+            return np.vstack((q, s, drift_std(sigma_j, t, t0_j)))
+
+        def value(x: Array) -> Array:
+            return _prob(x[0], x[1], a, b) * g(x[2])
+
+        def upper(x_lo: Array, x_hi: Array) -> Array:
+            return _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b) * g(x_hi[2])
+
+        def lower(x_lo: Array, x_hi: Array) -> Array:
+            return _prob_lower(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b) * g(x_lo[2])
+
+        for w in _level_set(feat, value, upper, lower, np.concatenate(dyn_lo), np.concatenate(dyn_hi), p_eps,
+                            t0_j):
+            found_lo.append(w[0])
+            found_hi.append(w[1])
+    if not found_lo:
+        return []
+    spans = _merge(np.array(found_lo), np.array(found_hi))
+    return [Box(lo, hi, length_j - _PARK_HALF, length_j + _PARK_HALF, kind="robot", source=source)
+            for lo, hi in spans]
 
 
 def _max_half_width(
@@ -180,8 +316,7 @@ def _max_half_width(
     group: NDArray[np.int64] = np.concatenate(grp)
     a, b = ti.a, ti.b
     c_i, half_i = 0.5 * (a + b), 0.5 * (b - a)
-    t0_i = ti.t0
-    # the second-order bound needs i noisy and on the elapsed-time clock (j is: it stands still)
+    # the second-order bound needs i noisy and allowing it (j stands still, its std growing)
     second_order_i = not ti.deterministic and ti.second_order
 
     def feat(t: Array) -> Array:
@@ -204,8 +339,12 @@ def _max_half_width(
                         np.concatenate((x_hi[2], zero)), np.concatenate((x_hi[3], zero))))
         cs = np.concatenate((np.full(m, c_i), np.full(m, half)))
         hs = np.concatenate((np.full(m, half_i), np.full(m, half)))
-        t0s = np.concatenate((np.full(m, t0_i), np.full(m, t0_j)))
-        curv = _log_curvature_lower(cs - hs, cs + hs, t0s, rep(lo, 2), rep(hi, 2), xl, xh).reshape(2, m).sum(axis=0)
+        # i on its own clock; j's std grows with the time since its start
+        c_i_clock = ti.clock_over(lo, hi, xl[:, :m], xh[:, :m])
+        one = np.ones(m)
+        c_j_clock = (lo - t0_j, hi - t0_j, one, one, zero, zero)
+        clock = tuple(np.concatenate((u, v)) for u, v in zip(c_i_clock, c_j_clock))
+        curv = _log_curvature_lower(cs - hs, cs + hs, xl, xh, clock).reshape(2, m).sum(axis=0)  # type: ignore[arg-type]
         ends = np.log(_prob_d(np.abs(np.concatenate((xl[0], xh[0])) - rep(cs, 2)), np.concatenate((xl[1], xh[1])), rep(hs, 2)))
         g = ends.reshape(2, 2, m).sum(axis=1)
         return _quadratic_upper(lo, hi, g[0], g[1], curv)
@@ -277,13 +416,27 @@ def exact_forbidden(
     p_eps: float,
     t_grid: ArrayLike,
     q_grid: ArrayLike,
+    *,
+    model_i: RobotModel = PAPER,
+    model_j: RobotModel = PAPER,
 ) -> NDArray[np.bool_]:
     """Brute-force mask [len(t_grid), len(q_grid)] of the exact region
-    {(t, q) : P_i(t) * P_j(q, t) > p_eps} in robot j's plane (tests, plots)."""
+    {(t, q) : P_i(t) * P_j(q; t) > p_eps} in robot j's plane (tests, plots).
+
+    P_j(q; t) uses j's drift at (t, q): sigma_j sqrt(max(q, 0)) on the
+    distance clock, sigma_j sqrt(max(t - t0_j, 0)) on the time clock (j not
+    yet arrived; a staying j parked at its goal with a smaller drift is the
+    line q = L, which a grid does not show). Times before t0_j are left out
+    for a j absent then."""
     tt = np.asarray(t_grid, dtype=float)
     qq = np.asarray(q_grid, dtype=float)
-    p_i = zone_probability(tr_i, sigma_i, zone_i, tt)[:, None]
-    s_j = drift_std(sigma_j, tt, t0_j)[:, None]
+    p_i = zone_probability(tr_i, sigma_i, zone_i, tt, model=model_i)[:, None]
+    if model_j.noise == "distance":
+        s_j = (sigma_j * np.sqrt(np.maximum(qq, 0.0)))[None, :]
+    else:
+        s_j = drift_std(sigma_j, tt, t0_j)[:, None]
     p_j = prob_inside(qq[None, :], s_j, zone_j[0], zone_j[1])
     out: NDArray[np.bool_] = p_i * p_j > p_eps
+    if not model_j.present:
+        out &= (tt >= t0_j)[:, None]
     return out

@@ -1,13 +1,23 @@
 """Known obstacles under noise (the paper's eq. 4-8 and Sec. 4.3).
 
 A known obstacle is a box (t_lo, t_hi) x (p_lo, p_hi) in a robot's path-time
-plane. With drift std s(t), at time t the planned positions q where the
-robot is inside the obstacle with probability > p_eps form an open interval
-(c - w(t), c + w(t)) around the box centre c; its extension beyond the box,
-z(t) = w(t) - (p_hi - p_lo) / 2, grows then shrinks as s(t) grows. Covers
-(covers.py) widen the box by a certified largest z over (parts of) the
-window, clipped at 0: a cover is never smaller than the obstacle. Before the
-robot's start (t < t0) there is no drift and the region is the box itself.
+plane; the region to cover is where the robot, planned at q at time t, is
+inside the obstacle's positions with probability > p_eps. Covers are never
+smaller than the obstacle. How it looks depends on the robot's noise clock
+(docs/model.md, section 3):
+
+- ``time``: with drift std s(t) = sigma sqrt(t - t0), at time t the region is
+  an open interval (c - w(t), c + w(t)) around the box centre c; its
+  extension beyond the box, z(t) = w(t) - (p_hi - p_lo) / 2, grows then
+  shrinks as s(t) grows. Covers (covers.py) widen the box by a certified
+  largest z over (parts of) the window, clipped at 0. Before the robot's
+  start (t < t0) there is no drift and the region is the box itself. A
+  robot that stays is parked at its goal L with a frozen drift anywhere in
+  (0, s(t)]: a thin parking box around L (as in induced.py) over the times
+  at which some such drift makes the obstacle likelier than p_eps.
+- ``distance``: s = sigma sqrt(max(q, 0)) depends on q alone, so the region
+  is the window times one fixed set of positions: one box, its position
+  range the hull of that set (superlevel.py) and of the obstacle.
 """
 
 from __future__ import annotations
@@ -15,11 +25,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+import math
+
+from ..errors import InvalidInput
 from ..model import Box, Cover, Interval
 from ._arrays import Array, quiet
 from .bnb import _maximise
-from .covers import _WIDTH_ATOL, _WIDTH_RTOL, _check_common
-from .gaussian import _half_width, _half_width_upper, drift_std, prob_inside, region_half_width
+from .covers import _PARK_HALF, _WIDTH_ATOL, _WIDTH_RTOL, _check_common
+from .gaussian import _half_width, _half_width_upper, _s_entry, drift_std, prob_inside, region_half_width
+from .presence import PAPER, RobotModel
+from .superlevel import superlevel_hull
 
 __all__ = ["PAPER_SAMPLES", "obstacle_cover", "obstacle_forbidden"]
 
@@ -69,40 +84,79 @@ class _Obstacle:
 
 @quiet
 def obstacle_cover(
-    box: Box, sigma: float, t0: float, p_eps: float, cover: Cover = "safe", pieces: int = 8
+    box: Box, sigma: float, t0: float, p_eps: float, cover: Cover = "safe", pieces: int = 8, *,
+    model: RobotModel = PAPER, length: float | None = None,
 ) -> list[Box]:
     """Boxes covering the planned positions where a known obstacle is hit with
     probability > p_eps (paper eq. 4-8 and Sec. 4.3).
 
     box: the obstacle (t_lo, t_hi) x (p_lo, p_hi) in the robot's path-time plane.
-    sigma: the robot's noise, m/sqrt(s), >= 0; t0: its start time, s.
+    sigma: the robot's noise, >= 0 (its noise clock's units); t0: its start time, s.
     p_eps: probability bound in (0, 1).
     cover: ``paper`` one box widened by the largest extension z over
         PAPER_SAMPLES evenly spaced instants of the window (the paper's
         construction; may miss the true largest z); ``safe`` one box widened by
         a certified upper bound of the largest z; ``tight`` the window cut into
         ``pieces`` equal parts, each widened by its own certified largest z.
+        On the distance clock all three give the one exact box.
     pieces: number of parts for ``tight`` (an unbounded window is not cut).
+    model: the robot's presence and noise clock (default: the paper's robot).
+    length: the robot's path length, m: needed when it stays at its goal on
+        the time clock (its parking box).
 
     z is clipped at 0: a cover is never smaller than the obstacle. sigma = 0
-    (or a window over before t0) returns the box unchanged. Returned boxes
-    keep the obstacle's kind and source.
+    (or, on the time clock, a window over before t0) returns the box
+    unchanged. Returned boxes keep the obstacle's kind and source.
     """
     strategy = _check_common(sigma, p_eps, cover, pieces)
-    if sigma == 0.0 or box.empty or box.t_hi <= t0:
+    if not isinstance(model, RobotModel):
+        raise InvalidInput(f"model must be a RobotModel, got {type(model).__name__}")
+    if sigma == 0.0 or box.empty:
         return [box]
-    return strategy.obstacle(_Obstacle(box, sigma, t0, p_eps), pieces)
+    if model.noise == "distance":
+        span = superlevel_hull(sigma, (box.p_lo, box.p_hi), p_eps)
+        lo, hi = (box.p_lo, box.p_hi) if span is None else (min(span[0], box.p_lo), max(span[1], box.p_hi))
+        return [Box(box.t_lo, box.t_hi, lo, hi, kind=box.kind, source=box.source)]
+    if box.t_hi <= t0:
+        return [box]
+    boxes = strategy.obstacle(_Obstacle(box, sigma, t0, p_eps), pieces)
+    if model.stays:
+        if not (isinstance(length, (int, float)) and math.isfinite(length) and length > 0.0):
+            raise InvalidInput(f"length must be the robot's path length (> 0) for a robot that stays on the "
+                               f"time clock, got {length!r}")
+        boxes.extend(_parking_box(box, sigma, t0, p_eps, float(length)))
+    return boxes
+
+
+def _parking_box(box: Box, sigma: float, t0: float, p_eps: float, length: float) -> list[Box]:
+    """A thin box around the goal L over the times t in the obstacle's window
+    at which a robot parked at L with a drift in (0, s(t)] can be inside the
+    obstacle with probability > p_eps: s(t) above the smallest such drift."""
+    half = 0.5 * (box.p_hi - box.p_lo)
+    s_a = _s_entry(abs(length - 0.5 * (box.p_lo + box.p_hi)), half, p_eps)
+    if s_a is None:
+        return []
+    start = max(box.t_lo, t0 + (s_a / sigma) ** 2)
+    if not start < box.t_hi:
+        return []
+    return [Box(start, box.t_hi, length - _PARK_HALF, length + _PARK_HALF, kind=box.kind, source=box.source)]
 
 
 @quiet
 def obstacle_forbidden(
-    box: Box, sigma: float, t0: float, p_eps: float, t_grid: ArrayLike, q_grid: ArrayLike
+    box: Box, sigma: float, t0: float, p_eps: float, t_grid: ArrayLike, q_grid: ArrayLike, *,
+    model: RobotModel = PAPER,
 ) -> NDArray[np.bool_]:
     """Brute-force mask [len(t_grid), len(q_grid)] of the exact region
-    {(t, q) : t_lo < t < t_hi, P(q, t) > p_eps} of a known obstacle (tests, plots)."""
+    {(t, q) : t_lo < t < t_hi, P(q, t) > p_eps} of a known obstacle (tests,
+    plots), with the drift at (t, q) of the robot's noise clock (on the time
+    clock as for a robot that has not arrived)."""
     tt = np.asarray(t_grid, dtype=float)
     qq = np.asarray(q_grid, dtype=float)
-    s = drift_std(sigma, tt, t0)[:, None]
+    if model.noise == "distance":
+        s = (sigma * np.sqrt(np.maximum(qq, 0.0)))[None, :]
+    else:
+        s = drift_std(sigma, tt, t0)[:, None]
     p = prob_inside(qq[None, :], s, box.p_lo, box.p_hi)
     within = ((tt > box.t_lo) & (tt < box.t_hi))[:, None]
     out: NDArray[np.bool_] = (p > p_eps) & within

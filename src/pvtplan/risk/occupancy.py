@@ -2,18 +2,26 @@
 
 For robot i following its plan q(t) with noise sigma, the chance of being in
 the path interval (a, b) at time t is P(t) = P(q(t), s(t)) (gaussian.py,
-the paper's eq. 3 and 10). :class:`Occupancy` holds that function for one
-(trajectory, sigma, zone) and what the searches need of it: values and
-slopes at arrays of times, the open time interval where the planned position
-is inside (exact, for sigma = 0 and for the time before the start), the
-first time a position is reached, closed-form windows outside which
-P <= level, and the exact active windows {t : P(t) > level}.
+the paper's eq. 3 and 10) while the robot exists, and 0 when it does not
+(docs/model.md, sections 2-3). :class:`Occupancy` holds that function for
+one (trajectory, sigma, zone, robot model) and what the searches need of
+it: values and slopes at arrays of times, the open time interval where the
+planned position is inside (exact, for sigma = 0), the first time a
+position is reached, closed-form windows outside which P <= level, the
+exact active windows {t : P(t) > level} and certified maxima over times.
+
+Three pieces of time. Before the start (t < t0) the robot, if present,
+stands at p = 0 with s = 0: P is a constant, the indicator of 0 in the zone;
+after the arrival (t > t1) it stands at p = L with its drift frozen, if it
+stays: P is a constant again; absent before, gone after, P is 0. Only
+[t0, t1] is searched: every time range the searches meet is finite, and the
+constant pieces are values, not searches to infinity.
 
 Windows first. P > level needs the planned position within k s(t) of the
 zone (k = Phi^-1(1 - level)) and s(t) < L / (level sqrt(2 pi)); with the
-trajectory's first-reach times (and a closed form in the run-out) this gives
-a time interval outside which P <= level (Occupancy.proximity). Every search
-starts on such an interval.
+trajectory's first-reach times this gives a time interval of [t0, t1]
+outside which P <= level (Occupancy.proximity). Every search starts on such
+an interval.
 
 Active windows are level sets found by branch and bound (bnb.py) on the
 rectangle bounds of P, cut first at Newton-located crossings graded outward
@@ -35,6 +43,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -43,8 +52,9 @@ from scipy.special import ndtri
 from ..errors import InvalidInput
 from ..model import Interval, Trajectory
 from ._arrays import Array
-from .bnb import _INITIAL_PIECES, _ROOT_WIDTH, _bracket_roots, _dense_partition, _level_set, _merge
-from .gaussian import _prob, _prob_lower, _prob_upper
+from .bnb import _INITIAL_PIECES, _ROOT_WIDTH, _bracket_roots, _dense_partition, _level_set, _maximise, _merge
+from .gaussian import Clock, _prob, _prob_lower, _prob_upper, distance_clock, elapsed_clock
+from .presence import PAPER, RobotModel
 
 __all__ = ["Occupancy", "OccupancyCache", "occupancy_of"]
 
@@ -52,52 +62,75 @@ __all__ = ["Occupancy", "OccupancyCache", "occupancy_of"]
 class Occupancy:
     """P(t): one robot's chance of being inside (a, b) on its path at time t.
 
-    tr: the planned trajectory (non-decreasing); its t_start is the noise's t0.
-    sigma: noise, m/sqrt(s), finite and >= 0.
+    tr: the planned trajectory (non-decreasing); its t_start is t0, its
+        arrival t1.
+    sigma: noise, finite and >= 0 (m/sqrt(s) on the time clock, sqrt(m) on
+        the distance clock).
     zone: the path interval (a, b), m, finite with a < b.
-    det_tol: with sigma = 0, the zone is taken this much narrower on each
-        side (the pair-check tolerance, tolerances.DET_TOL); covers use 0.
+    model: presence and noise clock (default: the paper's robot).
+    det_tol: a robot without drift (sigma = 0, or a noisy one standing at
+        its start before t0) counts as inside only when this far past the
+        zone's edges (the pair-check tolerance, tolerances.DET_TOL); covers
+        use 0.
     who: prefix of the error messages ("robot i: ").
     second_order: whether the searches may use the second-order bound of
-        gaussian._log_curvature_lower, which assumes s = sigma sqrt(t - t0);
-        off, they rely on the rectangle bounds alone (same guarantees, more
-        splits).
+        gaussian._log_curvature_lower (derived for both clocks); off, they
+        rely on the rectangle bounds alone (same guarantees, more splits).
 
-    Everything reads the robot through two pairs of methods: position(t) /
-    kinematics(t), the planned motion (pvtplan.motion, as Trajectory.at),
-    and std(t) / std_and_rate(t), the noise clock. A presence window (the
-    robot exists only over [t_a, t_b]) changes the motion's run-in and
-    run-out; a robot that is gone can be sent to p = +inf, where P is 0
-    exactly and the rectangle bounds (which need only q non-decreasing)
-    still hold. A noise clock s = sigma sqrt(tau(t)) changes the clock
-    methods (std, std_and_rate, _std_at, _time_std_exceeds, _run_out_exit);
-    the rectangle bounds need only s non-decreasing, while the second-order
-    bound must then be turned off.
+    Everything reads the robot through position(t) / kinematics(t), the
+    planned motion (pvtplan.motion, as Trajectory.at: clamped to p = 0
+    before t0 and p = L after t1), and std(t), the noise clock. These give
+    the robot's state as if it existed at every t: searches keep to
+    ``exists`` (and prob() applies it). The rectangle bounds need only q and
+    s non-decreasing over an interval, which both clocks give.
 
     Windows and proximities are kept per level with the object. The
     evaluation methods are the searches' inner loop and leave numpy's error
-    state alone (s = 0 and t = inf divide by zero on purpose, and the results
-    are right): call them under np.errstate(all="ignore"), as the module
+    state alone (s = 0 divides by zero on purpose, and the results are
+    right): call them under np.errstate(all="ignore"), as the module
     functions do.
     """
 
-    __slots__ = ("tr", "sigma", "t0", "a", "b", "second_order", "_position", "_kinematics", "_first_reach",
-                 "_occ", "_bps", "_windows", "_prox")
+    __slots__ = ("tr", "sigma", "model", "t0", "t1", "length", "a", "b", "second_order", "exists", "pre",
+                 "post", "_distance", "_position", "_kinematics", "_first_reach", "_occ", "_bps", "_windows",
+                 "_prox")
 
-    def __init__(self, tr: Trajectory, sigma: float, zone: Interval, *, det_tol: float = 0.0, who: str = "",
-                 second_order: bool = True) -> None:
+    def __init__(self, tr: Trajectory, sigma: float, zone: Interval, *, model: RobotModel = PAPER,
+                 det_tol: float = 0.0, who: str = "", second_order: bool = True) -> None:
         self.sigma, self.a, self.b = _checked(sigma, zone, det_tol, who)
+        if not isinstance(model, RobotModel):
+            raise InvalidInput(f"{who}model must be a RobotModel, got {type(model).__name__}")
         _check_monotone(tr, who)
         self.tr = tr
+        self.model = model
         self.t0 = tr.t_start
+        self.t1 = tr.arrival_time
+        self.length = tr.path_length
         self.second_order = second_order
+        self._distance = model.noise == "distance"
         # bound once: the searches call these thousands of times
         motion = tr.motion
         self._position = motion.position
         self._kinematics = motion.kinematics
         self._first_reach = motion.first_reach
-        self._occ = (self._first_reach(self.a, strict=True), self._first_reach(self.b, strict=False))
-        bps = [g.t for g in tr.segments] + [tr.arrival_time, self.t0]
+        #: the closed time interval in which the robot exists
+        self.exists: Interval = (-math.inf if model.present else self.t0, math.inf if model.stays else self.t1)
+        # Before t0 a present robot stands at p = 0 without drift, so it is
+        # inside exactly when 0 is det_tol past the edges (for sigma = 0 the
+        # zone is already narrowed).
+        a_d, b_d = self.a, self.b
+        if self.sigma > 0.0 and self.b - self.a > 2.0 * det_tol > 0.0:
+            a_d, b_d = self.a + det_tol, self.b - det_tol
+        #: P before t0 and after t1 (constants: 0 where the robot does not exist)
+        self.pre = 1.0 if model.present and a_d < 0.0 < b_d else 0.0
+        self.post = 0.0
+        if model.stays:
+            s_end = self.sigma * math.sqrt(self.length if self._distance else max(self.t1 - self.t0, 0.0))
+            self.post = float(_prob(np.array([self.length]), np.array([s_end]), self.a, self.b)[0])
+        o_lo = max(self._first_reach(self.a, strict=True), self.exists[0])
+        o_hi = min(self._first_reach(self.b, strict=False), self.exists[1])
+        self._occ = (o_lo, o_hi)
+        bps = [g.t for g in tr.segments] + [self.t1, self.t0]
         bps.extend(x for x in self._occ if math.isfinite(x))
         self._bps = bps
         self._windows: dict[float, list[Interval]] = {}
@@ -116,74 +149,77 @@ class Occupancy:
     def kinematics(self, t: Array) -> tuple[Array, Array, Array, Array]:
         """Planned position, drift std, speed and acceleration at times t (1-D)."""
         q, v, acc = self._kinematics(t)
-        return q, self.std(t), v, acc
+        return q, self._std(t, q), v, acc
 
     def first_reach(self, x: float, strict: bool) -> float:
-        """inf{t : p(t) >= x} (strict: p(t) > x), including the extensions."""
+        """inf{t : p(t) >= x} (strict: p(t) > x) of the clamped motion."""
         return self._first_reach(x, strict)
 
     def time_inside(self) -> Interval:
-        """The open time interval (possibly empty or unbounded) of a < p(t) < b."""
+        """The open time interval (possibly empty or unbounded) in which the
+        robot exists with a < p(t) < b: where P = 1 when sigma = 0."""
         return self._occ
 
     def breakpoints(self) -> list[float]:
         """Times where the motion or the noise changes form: segment starts,
-        arrival, t0, and the ends of time_inside() (searches cut there, so
-        every interval lies within one piece)."""
+        t1, t0, and the ends of time_inside() (searches cut there, so every
+        interval lies within one piece)."""
         return self._bps
 
-    # -- the noise clock: s(t) = sigma sqrt(t - t0) --------------------------
+    # -- the noise clock ----------------------------------------------------------
 
-    def std(self, t: Array) -> Array:
-        """Drift std at times t (1-D), m."""
+    def _std(self, t: Array, q: Array) -> Array:
         if self.sigma == 0.0:
             return np.zeros(t.shape)
-        out: Array = self.sigma * np.sqrt(np.maximum(t - self.t0, 0.0))
+        if self._distance:
+            out: Array = self.sigma * np.sqrt(np.maximum(q, 0.0))
+            return out
+        out = self.sigma * np.sqrt(np.minimum(np.maximum(t, self.t0), self.t1) - self.t0)
         return out
 
+    def std(self, t: Array) -> Array:
+        """Drift std at times t (1-D), m: sigma sqrt(tau(t)), tau the noise
+        clock (0 before t0, frozen after t1)."""
+        return self._std(t, self._position(t) if self._distance else t)
+
     def std_and_rate(self, t: Array) -> tuple[Array, Array]:
-        """Drift std and its time derivative at finite times t > t0 (noisy only)."""
-        s = self.std(t)
-        return s, (0.5 * self.sigma * self.sigma) / s
+        """Drift std and its time derivative at times t in (t0, t1) (noisy only)."""
+        q, v, _ = self._kinematics(t)
+        s = self._std(t, q)
+        rate = (0.5 * self.sigma * self.sigma) / s
+        return s, (rate * v if self._distance else rate)
 
     def _std_at(self, t: float) -> float:
-        return self.sigma * math.sqrt(max(t - self.t0, 0.0))
+        return float(self.std(np.array([t]))[0])
 
-    def _time_std_exceeds(self, level: float) -> float:
-        """A time after which P <= L / (s sqrt(2 pi)) <= level."""
-        return self.t0 + ((self.b - self.a) / (level * self.sigma * math.sqrt(2.0 * math.pi))) ** 2
-
-    def _run_out_exit(self, k: float) -> float | None:
-        """A time after which the run-out has q - k s > b (None: no run-out)."""
-        tr, t0, sigma = self.tr, self.t0, self.sigma
-        ve, ta = tr.v_arrival, tr.arrival_time
-        if not (ve > 0.0 and ta > t0):
-            return None
-        # In the run-out q = L + ve (t - ta): with u = sqrt(t - t0),
-        # q - k s - b = ve u^2 - k sigma u + (L - b - ve (ta - t0)) is
-        # > 0 beyond its larger root (and everywhere when it has none).
-        c = tr.path_length - self.b - ve * (ta - t0)
-        disc = (k * sigma) ** 2 - 4.0 * ve * c
-        t_out = ta
-        if disc >= 0.0:
-            u = (k * sigma + math.sqrt(disc)) / (2.0 * ve)
-            t_out = max(ta, t0 + u * u)
-        return t_out
+    def clock_over(self, t_lo: Array, t_hi: Array, xl: Array, xh: Array) -> Clock:
+        """The noise clock over intervals [t_lo, t_hi] within one piece (xl, xh:
+        rows q, s, v, A at their ends), for the second-order bound."""
+        if self._distance:
+            return distance_clock(xl, xh)
+        return elapsed_clock(t_lo, t_hi, self.t0, self.t1)
 
     # -- probabilities ----------------------------------------------------------
 
     def eval(self, t: Array) -> tuple[Array, Array]:
         """Planned position and drift std at times t (1-D)."""
-        return self._position(t), self.std(t)
+        q = self._position(t)
+        return q, self._std(t, q)
 
     def prob(self, t: ArrayLike) -> Array:
-        """P at time(s) t (any shape)."""
+        """P at time(s) t (any shape): 0 where the robot does not exist."""
         tt = np.asarray(t, dtype=float)
         flat = tt.ravel()
-        return _prob(self._position(flat), self.std(flat), self.a, self.b).reshape(tt.shape)
+        q, s = self.eval(flat)
+        p = _prob(q, s, self.a, self.b)
+        e_lo, e_hi = self.exists
+        gone = (flat < e_lo) | (flat > e_hi)
+        if gone.any():
+            p[gone] = 0.0
+        return p.reshape(tt.shape)
 
     def prob_and_slope(self, t: Array) -> tuple[Array, Array]:
-        """P(t) and dP/dt at finite times t > t0 (1-D; noisy only)."""
+        """P(t) and dP/dt at times t in (t0, t1) (1-D; noisy only)."""
         q, dq, _ = self._kinematics(t)
         s, ds = self.std_and_rate(t)
         u = (self.a - q) / s
@@ -198,26 +234,28 @@ class Occupancy:
 
     def cover_window(self, level: float) -> Interval:
         """An interval outside which P(t) <= level at every t (noisy only):
-        the hull of time_inside() before t0 (s = 0 there) and proximity()."""
-        o_lo, o_hi = self._occ
+        the hull of the constant pieces above the level and proximity()."""
+        lo, hi = math.inf, -math.inf
+        if self.pre > level:
+            lo, hi = -math.inf, self.t0
         p_lo, p_hi = self.proximity(level)
-        pre = o_lo < min(o_hi, self.t0)
-        if p_lo < p_hi:
-            return (min(o_lo, p_lo), p_hi) if pre else (p_lo, p_hi)
-        return (o_lo, min(o_hi, self.t0)) if pre else (math.inf, -math.inf)
+        if p_lo <= p_hi:
+            lo, hi = min(lo, p_lo), max(hi, p_hi)
+        if self.post > level:
+            lo, hi = min(lo, self.t1), math.inf
+        return (lo, hi)
 
     def proximity(self, level: float) -> Interval:
-        """A time interval [lo, hi] within [t0, inf) outside which P(t) <= level
-        for every t >= t0 (closed form, conservative; empty when lo >= hi).
+        """A time interval [lo, hi] within [t0, t1] outside which P(t) <= level
+        for every t in [t0, t1] (closed form, conservative; empty when lo > hi).
 
         P > level needs the planned position within k s(t) of the zone, k =
         Phi^-1(1 - level) (P <= Phi((q - a)/s) and <= Phi((b - q)/s)), and
-        s(t) < L / (level sqrt(2 pi)) (P <= L / (s sqrt(2 pi))). With S an
-        upper bound of s over the candidate times, q(t) < b + k S bounds the
-        last time (iterated, each step only shrinks it) and q(t) > a - k S the
-        first; q is non-decreasing, so both are first-reach times. In the
-        run-out (constant speed) q - k s - b is a quadratic in sqrt(t - t0),
-        so the last time there has a closed form. Memoised per level.
+        s(t) < L / (level sqrt(2 pi)) (P <= L / (s sqrt(2 pi))), which bounds
+        the last time by the clock (s is non-decreasing). With S = s at that
+        time, q(t) < b + k S bounds the last time (iterated, each step only
+        shrinks it) and q(t) > a - k S the first; q is non-decreasing, so
+        both are first-reach times. Memoised per level.
         """
         hit = self._prox.get(level)
         if hit is None:
@@ -225,23 +263,26 @@ class Occupancy:
         return hit
 
     def _proximity(self, level: float) -> Interval:
+        t0, t1 = self.t0, self.t1
         k = max(float(-ndtri(level)), 0.0)
-        t_hi = self._time_std_exceeds(level)
-        t_out = self._run_out_exit(k)
-        if t_out is not None:
-            t_hi = min(t_hi, t_out * (1.0 + 1e-12) + 1e-12)
+        tau_cap = ((self.b - self.a) / (level * self.sigma * math.sqrt(2.0 * math.pi))) ** 2
+        if self._distance:
+            t_hi = min(t1, self._first_reach(tau_cap, strict=False))
+        else:
+            t_hi = min(t1, t0 + tau_cap)
         for _ in range(2):
             t_new = self._first_reach(self.b + k * self._std_at(t_hi), strict=False)
             if not t_new < t_hi:
                 break
             t_hi = t_new
-        t_lo = max(self.t0, self._first_reach(self.a - k * self._std_at(t_hi), strict=True))
+        t_lo = max(t0, self._first_reach(self.a - k * self._std_at(t_hi), strict=True))
         return (t_lo, t_hi)
 
     def windows(self, level: float) -> list[Interval]:
         """The open time intervals where P(t) > level (0 < level < 1), each end
-        on its outer side; ends may be +-inf. With sigma 0 exactly
-        time_inside(). Memoised per level (a fresh list each call)."""
+        on its outer side; ends may be +-inf (a constant piece above the
+        level). With sigma 0 exactly time_inside(). Memoised per level (a
+        fresh list each call)."""
         with np.errstate(all="ignore"):
             return self._windows_at(level)
 
@@ -251,6 +292,56 @@ class Occupancy:
         if hit is None:
             hit = self._windows[level] = _compute_windows(self, level)
         return list(hit)
+
+    def max_bound(self, parts: Sequence[Interval], atol: float = 1e-12, rtol: float = 1e-6) -> Array:
+        """Certified upper bounds of sup P(t) over each time interval of
+        ``parts`` (ends may be infinite), within max(atol, rtol p) of the
+        supremum: the constant pieces' values and a branch and bound over
+        [t0, t1]. Call under np.errstate(all="ignore")."""
+        out = np.zeros(len(parts))
+        if self.deterministic:
+            o_lo, o_hi = self._occ
+            for g, (lo, hi) in enumerate(parts):
+                out[g] = 1.0 if max(lo, o_lo) < min(hi, o_hi) else 0.0
+            return out
+        los: list[Array] = []
+        his: list[Array] = []
+        grp: list[Array] = []
+        for g, (lo, hi) in enumerate(parts):
+            if lo < self.t0:
+                out[g] = max(out[g], self.pre)
+            if hi > self.t1:
+                out[g] = max(out[g], self.post)
+            d_lo, d_hi = max(lo, self.t0), min(hi, self.t1)
+            if d_lo <= d_hi:
+                if d_lo == d_hi:
+                    p_lo, p_hi = np.array([d_lo]), np.array([d_lo])
+                else:
+                    p_lo, p_hi = _dense_partition(self._bps, d_lo, d_hi, _INITIAL_PIECES // 2, self.t0)
+                los.append(p_lo)
+                his.append(p_hi)
+                grp.append(np.full(p_lo.size, g, dtype=np.int64))
+        if not los:
+            return out
+        lo_a, hi_a = np.concatenate(los), np.concatenate(his)
+        group = np.concatenate(grp)
+        single = lo_a == hi_a
+        if single.any():
+            np.maximum.at(out, group[single], self.prob(lo_a[single]))
+        a, b = self.a, self.b
+
+        def feat(t: Array) -> Array:
+            return np.vstack(self.eval(t))
+
+        def value(x: Array) -> Array:
+            return _prob(x[0], x[1], a, b)
+
+        def upper(x_lo: Array, x_hi: Array) -> Array:
+            return _prob_upper(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
+
+        res = _maximise(feat, value, upper, lo_a[~single], hi_a[~single], group[~single], len(parts),
+                        atol=atol, rtol=rtol, t_ref=self.t0)
+        return np.minimum(np.maximum(out, res.bound), 1.0)
 
 
 class OccupancyCache:
@@ -269,7 +360,7 @@ class OccupancyCache:
         if not (isinstance(size, int) and size >= 1):
             raise InvalidInput(f"cache size must be an integer >= 1, got {size!r}")
         self.size = size
-        self._entries: OrderedDict[tuple[int, float, float, float, float], Occupancy] = OrderedDict()
+        self._entries: OrderedDict[tuple[int, float, float, float, float, RobotModel], Occupancy] = OrderedDict()
 
     def __len__(self) -> int:
         return len(self._entries)
@@ -277,28 +368,29 @@ class OccupancyCache:
     def clear(self) -> None:
         self._entries.clear()
 
-    def get(self, tr: Trajectory, sigma: float, zone: Interval, *, det_tol: float = 0.0, who: str = "") -> Occupancy:
-        """Occupancy(tr, sigma, zone, det_tol=det_tol, who=who), built once."""
+    def get(self, tr: Trajectory, sigma: float, zone: Interval, *, model: RobotModel = PAPER, det_tol: float = 0.0,
+            who: str = "") -> Occupancy:
+        """Occupancy(tr, sigma, zone, model=model, det_tol=det_tol, who=who), built once."""
         sigma_f, a, b = _checked(sigma, zone, det_tol, who)
-        key = (id(tr), sigma_f, a, b, tr.t_start)
+        key = (id(tr), sigma_f, a, b, det_tol, model)
         hit = self._entries.get(key)
         if hit is not None and hit.tr is tr:
             self._entries.move_to_end(key)
             return hit
-        occ = Occupancy(tr, sigma, zone, det_tol=det_tol, who=who)
+        occ = Occupancy(tr, sigma, zone, model=model, det_tol=det_tol, who=who)
         self._entries[key] = occ
         if len(self._entries) > self.size:
             self._entries.popitem(last=False)
         return occ
 
 
-def occupancy_of(tr: Trajectory, sigma: float, zone: Interval, *, cache: OccupancyCache | None = None,
-                 det_tol: float = 0.0, who: str = "") -> Occupancy:
+def occupancy_of(tr: Trajectory, sigma: float, zone: Interval, *, model: RobotModel = PAPER,
+                 cache: OccupancyCache | None = None, det_tol: float = 0.0, who: str = "") -> Occupancy:
     """The occupancy of ``zone`` by the robot following ``tr``: from ``cache``
     when one is given, else built afresh."""
     if cache is None:
-        return Occupancy(tr, sigma, zone, det_tol=det_tol, who=who)
-    return cache.get(tr, sigma, zone, det_tol=det_tol, who=who)
+        return Occupancy(tr, sigma, zone, model=model, det_tol=det_tol, who=who)
+    return cache.get(tr, sigma, zone, model=model, det_tol=det_tol, who=who)
 
 
 def _checked(sigma: float, zone: Interval, det_tol: float, who: str) -> tuple[float, float, float]:
@@ -326,23 +418,25 @@ def _check_monotone(tr: Trajectory, who: str) -> None:
             )
 
 
-def _compute_windows(ti: Occupancy, p_eps: float) -> list[Interval]:
-    o_lo, o_hi = ti.time_inside()
+def _compute_windows(ti: Occupancy, level: float) -> list[Interval]:
     if ti.deterministic:
+        o_lo, o_hi = ti.time_inside()
         return [(o_lo, o_hi)] if o_lo < o_hi else []
-    pre: list[Interval] = []
-    if o_lo < min(o_hi, ti.t0):
-        pre = [(o_lo, min(o_hi, ti.t0))]
-    w_lo, w_hi = ti.proximity(p_eps)
-    post = _level_set_of(ti, w_lo, w_hi, p_eps) if w_lo < w_hi else []
-    if not pre:
-        return post
-    allw = pre + post
-    return _merge(np.array([w[0] for w in allw]), np.array([w[1] for w in allw]))
+    found: list[Interval] = []
+    if ti.pre > level:
+        found.append((-math.inf, ti.t0))
+    w_lo, w_hi = ti.proximity(level)
+    if w_lo < w_hi:
+        found.extend(_level_set_of(ti, w_lo, w_hi, level))
+    if ti.post > level:
+        found.append((ti.t1, math.inf))
+    if len(found) < 2:
+        return found
+    return _merge(np.array([w[0] for w in found]), np.array([w[1] for w in found]))
 
 
 def _level_set_of(ti: Occupancy, w_lo: float, w_hi: float, level: float) -> list[Interval]:
-    """{t in [w_lo, w_hi] : P(t) > level} for a noisy occupancy (w_hi finite), as
+    """{t in [w_lo, w_hi] : P(t) > level} for a noisy occupancy ([w_lo, w_hi] within [t0, t1]), as
     merged intervals with each end on its outer side (a cover of the set).
 
     Same decisions as _level_set, reached in about one pass: the window is
