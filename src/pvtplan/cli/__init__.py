@@ -16,6 +16,7 @@ import sys
 # the command modules register their commands on the apps, in --help order
 from . import plan, simulate, figures, demo  # noqa: F401  (registration)
 from . import scenario, bench  # noqa: F401  (registration)
+from . import layouts  # noqa: F401  (registration: scenario warehouse, scenario movingai)
 from .base import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, app, bench_app, scenario_app
 
 app.add_typer(scenario_app, name="scenario")

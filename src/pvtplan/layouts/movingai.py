@@ -1,0 +1,294 @@
+"""MovingAI MAPF benchmark maps and scenarios as pvtplan scenarios.
+
+Formats (the benchmark's public plain-text formats):
+
+- ``.map``: ``type octile``, ``height H``, ``width W``, ``map``, then H rows
+  of W characters; ``.``, ``G`` (ground) and ``S`` (swamp) are passable,
+  ``@``, ``O`` (out of bounds), ``T`` (trees) and ``W`` (water) are not.
+  Row 0 is the top of the map; a cell is (x, y) = (column, row).
+- ``.scen``: ``version 1``, then one agent per line, tab separated: bucket,
+  map file, map width, map height, start x, start y, goal x, goal y, optimal
+  length (in cells, diagonal moves sqrt 2).
+
+The roadmap has a node ``c{x}_{y}`` at the centre of every free cell, at
+(x * cell, (H - 1 - y) * cell) metres (north up), joined to its 8 neighbours
+without corner cutting: a diagonal move needs both cells beside it free. That
+is the move set the benchmark's optimal lengths assume, so every route's
+length can be checked against the file (a mismatch, e.g. a scenario of
+another map, is logged). Each agent is routed by the shortest route
+(:meth:`pvtplan.roadmap.Roadmap.shortest_route`: fewest turns among equals),
+straight runs becoming single segments.
+
+Cell size: 2.5 m by default. A robot's footprint (2 m x 1 m) turning at a
+cell centre stays within hypot(1, 0.5) = 1.12 m of it, so robots standing in
+neighbouring cells (any heading) keep 2.5 - 2 x 1.12 = 0.26 m apart, and
+robots on neighbouring parallel rows keep 2.5 - 1 = 1.5 m apart: only robots
+whose routes share or cross cells can conflict (tests check it with
+pvtplan.geometry).
+
+Presence is MAPF's: agents stand at their start and stay at their goal
+(``present``, ``stay``). Noise: the model's default clock (``distance``),
+sigma 0.1 sqrt(m); p_eps 0.01. The scenario keeps the roadmap of the edges
+its routes drive.
+
+Malformed files raise InvalidInput naming the file and the line.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from pathlib import Path
+from typing import NamedTuple
+
+from ..errors import InvalidInput
+from ..model import Cover, Limits, Robot, Safety, Scenario, ZoneModel
+from ..roadmap import Edge, Node, Roadmap
+
+__all__ = ["CELL", "GridMap", "ScenAgent", "grid_roadmap", "movingai", "movingai_scenario", "parse_map", "parse_scen"]
+
+logger = logging.getLogger(__name__)
+
+CELL = 2.5
+"""Default cell size, m (see the module)."""
+
+PASSABLE = frozenset(".GS")
+BLOCKED = frozenset("@OTW")
+_MAX_BYTES = 64 * 1024 * 1024
+
+
+class GridMap(NamedTuple):
+    """A parsed ``.map``: ``rows[y][x]`` is the character of cell (x, y)."""
+
+    width: int
+    height: int
+    rows: tuple[str, ...]
+    source: str
+
+    def passable(self, x: int, y: int) -> bool:
+        return 0 <= x < self.width and 0 <= y < self.height and self.rows[y][x] in PASSABLE
+
+
+class ScenAgent(NamedTuple):
+    """One agent of a ``.scen`` file; ``line`` is its line number (1-based)."""
+
+    line: int
+    bucket: int
+    map: str
+    width: int
+    height: int
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    optimal: float
+
+
+def _lines(text: str) -> list[str]:
+    return [line.rstrip("\r\n") for line in text.split("\n")]
+
+
+def _header_value(source: str, number: int, line: str, key: str) -> int:
+    parts = line.split()
+    if len(parts) != 2 or parts[0].lower() != key:
+        raise InvalidInput(f"{source}:{number}: expected '{key} N', got {line.strip()!r}")
+    try:
+        value = int(parts[1])
+    except ValueError:
+        raise InvalidInput(f"{source}:{number}: {key} must be an integer, got {parts[1]!r}") from None
+    if value < 1:
+        raise InvalidInput(f"{source}:{number}: {key} must be >= 1, got {value}")
+    return value
+
+
+def parse_map(text: str, source: str = "<map>") -> GridMap:
+    """Parse a MovingAI ``.map`` file's text; InvalidInput names ``source`` and the line."""
+    lines = _lines(text)
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines or lines[0].split() != ["type", "octile"]:
+        got = lines[0].strip() if lines else ""
+        raise InvalidInput(f"{source}:1: expected 'type octile', got {got!r}")
+    sizes: dict[str, int] = {}
+    number = 1
+    for key in ("height", "width"):
+        number += 1
+        if number > len(lines):
+            raise InvalidInput(f"{source}:{number}: expected 'height N' and 'width N', the file ends")
+        word = lines[number - 1].split()[0].lower() if lines[number - 1].split() else ""
+        name = word if word in ("height", "width") and word not in sizes else key
+        sizes[name] = _header_value(source, number, lines[number - 1], name)
+    number += 1
+    if number > len(lines) or lines[number - 1].strip().lower() != "map":
+        got = lines[number - 1].strip() if number <= len(lines) else ""
+        raise InvalidInput(f"{source}:{number}: expected 'map', got {got!r}")
+    height, width = sizes["height"], sizes["width"]
+    body = lines[number:]
+    if len(body) < height:
+        raise InvalidInput(f"{source}:{number + len(body) + 1}: expected {height} map rows, the file has {len(body)}")
+    if len(body) > height:
+        raise InvalidInput(f"{source}:{number + height + 1}: more than the {height} map rows of the header")
+    known = PASSABLE | BLOCKED
+    for k, row in enumerate(body):
+        at = number + k + 1
+        if len(row) != width:
+            raise InvalidInput(f"{source}:{at}: map row {k} has {len(row)} cells, the header says width {width}")
+        bad = next((c for c in row if c not in known), None)
+        if bad is not None:
+            raise InvalidInput(f"{source}:{at}: map row {k}: unknown cell {bad!r} (column {row.index(bad)}); "
+                               "passable: . G S, blocked: @ O T W")
+    return GridMap(width, height, tuple(body), source)
+
+
+def parse_scen(text: str, source: str = "<scen>") -> list[ScenAgent]:
+    """Parse a MovingAI ``.scen`` file's text; InvalidInput names ``source`` and the line."""
+    lines = _lines(text)
+    head = lines[0].split() if lines else []
+    if len(head) != 2 or head[0].lower() != "version" or head[1] not in ("1", "1.0"):
+        raise InvalidInput(f"{source}:1: expected 'version 1', got {lines[0].strip() if lines else ''!r}")
+    agents: list[ScenAgent] = []
+    for k, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        fields = line.split("\t") if "\t" in line else line.split()
+        fields = [f.strip() for f in fields]
+        if len(fields) != 9:
+            raise InvalidInput(f"{source}:{k}: expected 9 fields (bucket, map, width, height, start x, start y, "
+                               f"goal x, goal y, optimal length), got {len(fields)}")
+        try:
+            bucket, width, height, sx, sy, gx, gy = (int(fields[i]) for i in (0, 2, 3, 4, 5, 6, 7))
+        except ValueError:
+            raise InvalidInput(f"{source}:{k}: bucket, width, height and the coordinates must be integers") from None
+        try:
+            optimal = float(fields[8])
+        except ValueError:
+            raise InvalidInput(f"{source}:{k}: optimal length must be a number, got {fields[8]!r}") from None
+        if not (math.isfinite(optimal) and optimal >= 0):
+            raise InvalidInput(f"{source}:{k}: optimal length must be >= 0, got {fields[8]!r}")
+        agents.append(ScenAgent(k, bucket, fields[1], width, height, (sx, sy), (gx, gy), optimal))
+    if not agents:
+        raise InvalidInput(f"{source}: no agents after the version line")
+    return agents
+
+
+def _read(path: str | os.PathLike[str]) -> str:
+    p = Path(path)
+    with p.open("rb") as fh:
+        data = fh.read(_MAX_BYTES + 1)
+    if len(data) > _MAX_BYTES:
+        raise InvalidInput(f"{p}: larger than {_MAX_BYTES // (1024 * 1024)} MiB")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InvalidInput(f"{p}: not a text file ({exc.reason} at byte {exc.start})") from None
+
+
+def _node(x: int, y: int) -> str:
+    return f"c{x}_{y}"
+
+
+def grid_roadmap(grid: GridMap, cell: float = CELL) -> Roadmap:
+    """The free cells' roadmap: 8-connected without corner cutting (see the module)."""
+    if not (math.isfinite(cell) and cell > 0):
+        raise InvalidInput(f"cell must be > 0 m, got {cell!r}")
+    nodes: list[Node] = []
+    edges: list[Edge] = []
+    free = grid.passable
+    for y in range(grid.height):
+        for x in range(grid.width):
+            if not free(x, y):
+                continue
+            nodes.append(Node(_node(x, y), x * cell, (grid.height - 1 - y) * cell))
+            for dx, dy in ((1, 0), (0, 1), (1, 1), (-1, 1)):
+                if not free(x + dx, y + dy):
+                    continue
+                if dx and dy and not (free(x + dx, y) and free(x, y + dy)):
+                    continue  # no corner cutting
+                edges.append(Edge(_node(x, y), _node(x + dx, y + dy)))
+    if not edges:
+        raise InvalidInput(f"{grid.source}: no two neighbouring free cells: nothing to drive on")
+    return Roadmap(tuple(nodes), tuple(edges))
+
+
+def movingai_scenario(
+    grid: GridMap,
+    agents: list[ScenAgent],
+    count: int,
+    *,
+    cell: float = CELL,
+    scen_source: str = "<scen>",
+    sigma: float = 0.1,
+    p_eps: float = 0.01,
+    length: float = 2.0,
+    width: float = 1.0,
+    limits: Limits | None = None,
+    cover: Cover = "safe",
+    zones: ZoneModel = "geometric",
+    name: str | None = None,
+) -> Scenario:
+    """The first ``count`` agents of ``agents`` on ``grid`` as a scenario (see the module).
+
+    InvalidInput names the scen file and line of an agent out of the map, on
+    a blocked cell, sharing a start or goal with an earlier agent, or without
+    a route; and ``agents`` when count is out of range.
+    """
+    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= len(agents):
+        raise InvalidInput(f"agents must be an integer in [1, {len(agents)}] ({scen_source} has {len(agents)}), "
+                           f"got {count!r}")
+    roadmap = grid_roadmap(grid, cell)
+    chosen = agents[:count]
+    starts: dict[tuple[int, int], int] = {}
+    goals: dict[tuple[int, int], int] = {}
+    for a in chosen:
+        where = f"{scen_source}:{a.line}"
+        if (a.width, a.height) != (grid.width, grid.height):
+            raise InvalidInput(f"{where}: the agent's map is {a.width} x {a.height}, {grid.source} is "
+                               f"{grid.width} x {grid.height}")
+        for what, (x, y), seen in (("start", a.start, starts), ("goal", a.goal, goals)):
+            if not (0 <= x < grid.width and 0 <= y < grid.height):
+                raise InvalidInput(f"{where}: {what} ({x}, {y}) is outside the {grid.width} x {grid.height} map")
+            if not grid.passable(x, y):
+                raise InvalidInput(f"{where}: {what} ({x}, {y}) is a blocked cell ({grid.rows[y][x]!r})")
+            if (x, y) in seen:
+                raise InvalidInput(f"{where}: {what} ({x}, {y}) is also the {what} of the agent on line {seen[(x, y)]}")
+            seen[(x, y)] = a.line
+        if a.start == a.goal:
+            raise InvalidInput(f"{where}: start and goal are the same cell {a.start}")
+    lim = limits if limits is not None else Limits()
+    digits = len(str(count))
+    fleet: list[Robot] = []
+    routes: list[tuple[str, ...]] = []
+    for k, a in enumerate(chosen):
+        try:
+            route = roadmap.shortest_route(_node(*a.start), _node(*a.goal))
+        except InvalidInput:
+            raise InvalidInput(f"{scen_source}:{a.line}: no route from {a.start} to {a.goal} on {grid.source}") from None
+        cells = sum(math.dist(roadmap.position(u), roadmap.position(v)) for u, v in zip(route, route[1:])) / cell
+        if a.optimal > 0 and abs(cells - a.optimal) > 1e-6 * max(1.0, a.optimal):
+            logger.warning("%s:%d: route is %.6f cells long, the file's optimal length is %.6f (another map?)",
+                           scen_source, a.line, cells, a.optimal)
+        rp = roadmap.route_path(route)
+        routes.append(route)
+        fleet.append(Robot(f"a{k + 1:0{digits}d}", rp.path, length=length, width=width, limits=lim, sigma=sigma,
+                           at_start="present", at_goal="stay"))
+    label = name if name is not None else f"{Path(grid.source).stem}-n{count}"
+    return Scenario(tuple(fleet), safety=Safety(p_eps=p_eps, cover=cover, zones=zones), name=label,
+                    roadmap=roadmap.restricted_to(routes))
+
+
+def movingai(
+    map_path: str | os.PathLike[str],
+    scen_path: str | os.PathLike[str],
+    agents: int,
+    *,
+    cell: float = CELL,
+    sigma: float = 0.1,
+    p_eps: float = 0.01,
+    name: str | None = None,
+) -> Scenario:
+    """Read a ``.map`` and a ``.scen`` file and build the scenario of their
+    first ``agents`` agents (see :func:`movingai_scenario`). FileNotFoundError
+    when a file is missing; InvalidInput naming the file and line otherwise."""
+    grid = parse_map(_read(map_path), str(map_path))
+    entries = parse_scen(_read(scen_path), str(scen_path))
+    return movingai_scenario(grid, entries, agents, cell=cell, scen_source=str(scen_path), sigma=sigma,
+                             p_eps=p_eps, name=name)
