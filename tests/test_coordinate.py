@@ -14,17 +14,20 @@ from pvtplan import Box, Limits, Robot, Safety, Scenario
 from pvtplan.coordinate import plan
 from pvtplan.coordinate.prioritized import default_order
 from pvtplan.errors import InvalidInput
-from pvtplan.scenarios import grid, random_crossings
+from pvtplan.scenarios import PAPER_MODEL, grid, random_crossings
 from pvtplan.single import plan_motion
 
 LIM = Limits(0.0, 3.0, -3.0, 2.0)
 
 
 def _cross(v_h: float = 0.0, v_v: float = 0.0, sigma: float = 0.0, p_eps: float = 0.01) -> Scenario:
+    """Two robots crossing at (35, 35), the paper's robots (absent before their
+    start, gone at their goal), so that the references below are plain
+    single-robot plans."""
     return Scenario(
         robots=(
-            Robot("h", ((0.0, 35.0), (70.0, 35.0)), limits=LIM, v_start=(v_h, v_h), sigma=sigma),
-            Robot("v", ((35.0, 70.0), (35.0, 0.0)), limits=LIM, v_start=(v_v, v_v), sigma=sigma),
+            Robot("h", ((0.0, 35.0), (70.0, 35.0)), limits=LIM, v_start=(v_h, v_h), sigma=sigma, **PAPER_MODEL),
+            Robot("v", ((35.0, 70.0), (35.0, 0.0)), limits=LIM, v_start=(v_v, v_v), sigma=sigma, **PAPER_MODEL),
         ),
         safety=Safety(p_eps=p_eps, cover="safe", zones="geometric"),
         name="cross",
@@ -162,7 +165,7 @@ def test_time_limit_cuts_a_search_that_needs_longer() -> None:
 
 def test_infeasible_is_a_status() -> None:
     sc = Scenario(
-        robots=(Robot("a", ((0.0, 0.0), (10.0, 0.0)), limits=LIM),),
+        robots=(Robot("a", ((0.0, 0.0), (10.0, 0.0)), limits=LIM, **PAPER_MODEL),),
         obstacles=(),
         horizon=1.0,
         name="short",

@@ -21,9 +21,9 @@ from typing import Any, Sequence
 
 from ..errors import InvalidInput
 from ..geometry import scenario_zones
-from ..model import COVERS, ZONE_MODELS, Plan, Scenario, Trajectory
+from ..model import COVERS, ZONE_MODELS, ConflictZone, Plan, Scenario, Trajectory
 from .contract import Conflict, Counters, Domain
-from .domain import RiskDomain, SinglePlanner
+from .domain import RiskDomain, SinglePlanner, free_duration
 from .prioritized import check_order, default_order
 from .registry import COORDINATORS, Method, register
 from .search import SearchOptions, SearchResult, SearchStats
@@ -113,9 +113,10 @@ def _domain(scenario: Scenario, domain: Domain[Any, Trajectory] | None,
 
 
 def _final_check(domain: Domain[Any, Trajectory], method: Method,
-                 result: SearchResult[Trajectory]) -> dict[str, Any]:
-    """The conflicts left in the answer, looked at afresh, as plan stats."""
+                 result: SearchResult[Trajectory]) -> tuple[dict[str, Any], list[Conflict]]:
+    """The conflicts left in the answer, looked at afresh: as plan stats, and the list."""
     stats: dict[str, Any] = {}
+    remaining: list[Conflict] = []
     if result.trajectories:
         remaining = domain.conflicts(result.trajectories)
         stats["conflicts_remaining"] = len(remaining)
@@ -126,7 +127,54 @@ def _final_check(domain: Domain[Any, Trajectory], method: Method,
                 log.info("%s plan leaves %d pair(s) above p_eps", method.name, len(remaining))
     if result.residual:
         stats["residual"] = _conflict_rows(result.residual)
-    return stats
+    return stats, remaining
+
+
+def _where(c: Conflict) -> str:
+    z = c.where
+    if isinstance(z, ConflictZone):
+        za, zb = z.zone_of(c.a), z.zone_of(c.b)
+        return (f"their zone [{za[0]:.6g}, {za[1]:.6g}] m on {c.a!r}'s path and [{zb[0]:.6g}, {zb[1]:.6g}] m "
+                f"on {c.b!r}'s (near ({z.where[0]:.6g}, {z.where[1]:.6g}))")
+    return "their conflict" if z is None else f"{z}"
+
+
+def _refusal(domain: Domain[Any, Trajectory], method: Method, result: SearchResult[Trajectory],
+             remaining: Sequence[Conflict]) -> str | None:
+    """Why a solved plan is not solved after all: a pair left above p_eps by a
+    method that resolves conflicts, with a cover that is a true cover (every
+    one but ``paper``, which the plan keeps with its conflicts in stats).
+    None when the plan stands."""
+    if result.status != "solved" or not method.resolves or not remaining:
+        return None
+    if getattr(domain, "cover", None) == "paper":
+        return None
+    worst = max(remaining, key=lambda c: c.peak)
+    p_eps = getattr(domain, "p_eps", None)
+    bound = f"p_eps = {p_eps:g}" if isinstance(p_eps, float) else "p_eps"
+    more = f" ({len(remaining)} pairs and zones in all)" if len(remaining) > 1 else ""
+    return (f"the search ended with robots {worst.a!r} and {worst.b!r} above {bound} at {_where(worst)}: "
+            f"peak {worst.peak:.6g} at t = {worst.t:.6g} s{more}; the plan is refused, since its cover should "
+            "have kept every pair below the bound")
+
+
+#: A robot whose planned duration exceeds this many times its obstacle-free
+#: duration gets a warning: it is most likely waiting for something that
+#: never goes (a parked robot, an obstacle closed until further notice).
+SLOW_FACTOR = 1000.0
+
+
+def _slow_warnings(scenario: Scenario, trajectories: dict[str, Trajectory]) -> list[str]:
+    out: list[str] = []
+    for rid, tr in trajectories.items():
+        free = free_duration(scenario.robot(rid))
+        if free is not None and free > 0.0 and tr.duration > SLOW_FACTOR * free:
+            out.append(f"robot {rid!r} takes {tr.duration:.6g} s, {tr.duration / free:.3g} times its "
+                       f"obstacle-free {free:.6g} s: it waits that long for something in its way (a robot "
+                       "parked on its path, an obstacle closed for that long); check the scenario")
+    for text in out:
+        log.warning(text)
+    return out
 
 
 def _stats(scenario: Scenario, domain: Domain[Any, Trajectory], n_zones: int | None, time_zones_s: float,
@@ -181,7 +229,15 @@ def plan(
 
     Never raises for an unsolvable scenario: the plan's ``status`` is
     ``infeasible`` or ``limit``, ``reason`` says why and
-    ``stats["failed_phase"]`` where (root | search | time | nodes).
+    ``stats["failed_phase"]`` where (root | search | time | nodes | check).
+
+    After the search every pair is checked afresh (``stats["conflicts_remaining"]``).
+    A method that resolves conflicts never returns ``solved`` with a pair above
+    p_eps under the ``safe`` or ``tight`` cover: such a plan is ``infeasible``
+    (phase ``check``) with a reason naming the pair, the zone and the peak.
+    Under ``paper`` (not always a cover) the plan stays ``solved`` with its
+    conflicts in stats. A robot whose duration exceeds SLOW_FACTOR times its
+    obstacle-free duration gets a warning in ``stats["warnings"]`` (also logged).
     """
     chosen = _method(method)
     if domain is not None and (cover is not None or zones is not None):
@@ -194,13 +250,23 @@ def plan(
     t_zones = time.perf_counter()
     result: SearchResult[Trajectory] = chosen(searched, options)
     t_end = time.perf_counter()
-    check = _final_check(searched, chosen, result)
+    check, remaining = _final_check(searched, chosen, result)
+    status, reason = result.status, result.reason
+    trajectories = {rid: result.trajectories[rid] for rid in scenario.ids if rid in result.trajectories}
+    refused = _refusal(searched, chosen, result, remaining)
+    if refused is not None:
+        log.warning("%s", refused)
+        status, reason, trajectories = "infeasible", refused, {}
+        check["failed_phase"] = "check"
+    warnings = _slow_warnings(scenario, trajectories)
+    if warnings:
+        check["warnings"] = warnings
     return Plan(
         scenario=scenario.name,
         method=method,
-        status=result.status,
-        trajectories={rid: result.trajectories[rid] for rid in scenario.ids if rid in result.trajectories},
-        reason=result.reason,
+        status=status,
+        trajectories=trajectories,
+        reason=reason,
         compute_time_s=t_end - t_begin,
         stats=_stats(scenario, searched, n_zones, t_zones - t_begin, result, check),
         settings=settings,

@@ -1,24 +1,38 @@
 """pvtplan's conflict model, as a :class:`~.contract.Domain` for the coordinators.
 
 :class:`RiskDomain` implements the Domain contract for pvtplan's Gaussian
-noise model (DESIGN.md sections 3-4): a trajectory is a
+noise model on the real-floor model of docs/model.md (presence before the
+start and after the arrival, a noise clock per robot): a trajectory is a
 :class:`pvtplan.Trajectory`, a constraint a path-time :class:`pvtplan.Box`;
 conflicts are pairs whose per-instant conflict probability P_i(t) P_j(t)
 exceeds p_eps at some zone (the conflict's ``where`` is its
 :class:`pvtplan.ConflictZone`), and a constraint is the cover of the region
-one robot's trajectory forbids to the other.
+one robot's trajectory forbids to the other. Each robot's presence goes to
+the single-robot planner too, and :meth:`RiskDomain.cuts` reads boxes with
+the same presence rules as the planner.
 """
 
 from __future__ import annotations
 
+import inspect
 import logging
+import math
 import time
-from typing import Iterable, Mapping, Protocol, Sequence
+from typing import Any, Callable, Iterable, Mapping, Protocol, Sequence
 
-from ..model import Box, ConflictZone, Limits, Scenario, Trajectory
-from ..risk import OccupancyCache, exceed_window, induced_region_cover, obstacle_cover, pair_conflict, pair_peak
+from ..errors import Infeasible
+from ..model import AtGoal, AtStart, Box, ConflictZone, Limits, Robot, Scenario, Trajectory
+from ..risk import (
+    OccupancyCache,
+    RobotModel,
+    exceed_window,
+    induced_region_cover,
+    obstacle_cover,
+    pair_conflict,
+    pair_peak,
+)
 from ..single import plan_motion
-from ..tolerances import CUT_TOL, REL_TOL
+from ..tolerances import CUT_TOL, POS_TOL, REL_TOL
 from .contract import Conflict, Counters, Domain
 
 log = logging.getLogger(__name__)
@@ -43,11 +57,65 @@ class SinglePlanner(Protocol):
     ) -> Trajectory: ...
 
 
+#: The keyword arguments that carry a robot's presence and speed limits to
+#: the planner (docs/model.md, sections 2 and 5); a planner gets those it accepts.
+_MODEL_KWARGS = ("at_goal", "at_start", "speed_limits")
+
+
+def _accepted(planner: Callable[..., Any]) -> frozenset[str]:
+    """Which of _MODEL_KWARGS ``planner`` takes (all of them with a **kwargs)."""
+    try:
+        params = inspect.signature(planner).parameters
+    except (TypeError, ValueError):
+        return frozenset()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return frozenset(_MODEL_KWARGS)
+    return frozenset(k for k in _MODEL_KWARGS if k in params)
+
+
+#: What pvtplan.single.plan_motion takes, looked up once.
+_PLAN_MOTION_KWARGS = _accepted(plan_motion)
+
+
+def planner_kwargs(robot: Robot, accepted: Iterable[str] = _PLAN_MOTION_KWARGS) -> dict[str, Any]:
+    """The single-robot planner's arguments for ``robot`` (without obstacles):
+    its limits, start and goal speeds (0 for a robot that stays), start time,
+    and of its presence and speed limits those in ``accepted``."""
+    kwargs: dict[str, Any] = {
+        "v_start": robot.v_start,
+        "v_goal": robot.goal_speed,
+        "t_start": robot.t_start,
+    }
+    extra: dict[str, Any] = {
+        "at_goal": robot.at_goal,
+        "at_start": robot.at_start,
+        "speed_limits": tuple((s.p_lo, s.p_hi, s.v_max) for s in robot.effective_speed_limits),
+    }
+    for key in _MODEL_KWARGS:
+        if key in accepted and (key != "speed_limits" or extra[key]):
+            kwargs[key] = extra[key]
+    return kwargs
+
+
+def free_duration(robot: Robot) -> float | None:
+    """How long ``robot`` takes alone, without obstacles or horizon (s), as
+    :func:`pvtplan.single.plan_motion` plans it; None when it cannot reach
+    its goal even so."""
+    try:
+        return plan_motion(robot.path_length, robot.limits, (), **planner_kwargs(robot)).duration
+    except Infeasible:
+        return None
+
+
 class RiskDomain:
     """pvtplan's domain: Gaussian drift, conflict zones from geometry, cover boxes.
 
     zones: the conflict zones of each pair (:func:`pvtplan.geometry.scenario_zones`).
     planner: the single-robot planner (default :func:`pvtplan.single.plan_motion`).
+
+    Each robot's presence and noise clock (``Robot.at_start``, ``at_goal``,
+    ``noise``) go to the risk model and, with its speed limits, to the
+    planner, when it takes them (:data:`_MODEL_KWARGS`).
 
     Results of the two costly primitives (a pair's peak probability and the
     region one trajectory induces) are cached by trajectory identity:
@@ -64,6 +132,9 @@ class RiskDomain:
         self.p_eps = scenario.safety.p_eps
         self.cover = scenario.safety.cover
         self._robots = {r.id: r for r in scenario.robots}
+        self._models = {r.id: RobotModel.of(r) for r in scenario.robots}
+        accepted = _PLAN_MOTION_KWARGS if planner is plan_motion else _accepted(planner)
+        self._single_kwargs = {r.id: planner_kwargs(r, accepted) for r in scenario.robots}
         self._order = {rid: k for k, rid in enumerate(self.ids)}
         # zones between each ordered pair, keyed both ways for lookup
         self._zones: dict[tuple[str, str], tuple[ConflictZone, ...]] = {}
@@ -83,7 +154,8 @@ class RiskDomain:
         for r in scenario.robots:
             boxes: list[Box] = []
             for ob in scenario.obstacles_of(r.id):
-                boxes.extend(obstacle_cover(ob.box(), r.sigma, r.t_start, self.p_eps, self.cover))
+                boxes.extend(obstacle_cover(ob.box(), r.sigma, r.t_start, self.p_eps, self.cover,
+                                            model=self._models[r.id], length=r.path_length))
             self._static[r.id] = tuple(boxes)
         # keyed by id(); each entry holds its trajectories so no id is reused
         self._peak_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float]]] = {}
@@ -108,10 +180,8 @@ class RiskDomain:
                 r.path_length,
                 r.limits,
                 obstacles=(*self._static[rid], *constraints),
-                v_start=r.v_start,
-                v_goal=r.v_goal,
-                t_start=r.t_start,
                 horizon=self.scenario.horizon,
+                **self._single_kwargs[rid],
             )
         finally:
             self.counters.low_level_time_s += time.perf_counter() - t0
@@ -123,7 +193,8 @@ class RiskDomain:
         if hit is not None:
             return hit[2]
         ra, rb = self._robots[zone.a], self._robots[zone.b]
-        t_peak, peak = pair_peak(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b, cache=self._occupancies)
+        t_peak, peak = pair_peak(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b, model_i=self._models[ra.id],
+                                 model_j=self._models[rb.id], cache=self._occupancies)
         result = (float(t_peak), float(peak))
         self._peak_cache[key] = (ta, tb, result)
         return result
@@ -134,7 +205,8 @@ class RiskDomain:
         key = (id(zone), rid, id(traj))
         hit = self._window_cache.get(key)
         if hit is None:
-            w = exceed_window(traj, self._robots[rid].sigma, zone.zone_of(rid), self.p_eps, cache=self._occupancies)
+            w = exceed_window(traj, self._robots[rid].sigma, zone.zone_of(rid), self.p_eps,
+                              model=self._models[rid], cache=self._occupancies)
             hit = self._window_cache[key] = (traj, w)
         return hit[1]
 
@@ -150,7 +222,8 @@ class RiskDomain:
             return None
         ra, rb = self._robots[zone.a], self._robots[zone.b]
         found = pair_conflict(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b,
-                              self.p_eps * (1.0 + REL_TOL), cache=self._occupancies)
+                              self.p_eps * (1.0 + REL_TOL), model_i=self._models[ra.id],
+                              model_j=self._models[rb.id], cache=self._occupancies)
         result = None if found is None else (float(found[0]), float(found[1]))
         self._conflict_cache[key] = (ta, tb, result)
         return result
@@ -201,6 +274,9 @@ class RiskDomain:
                     self.p_eps,
                     cover=self.cover,
                     source=other,
+                    model_i=self._models[other],
+                    model_j=self._models[rid],
+                    length_j=me.path_length,
                     cache=self._occupancies,
                 )
             )
@@ -211,8 +287,10 @@ class RiskDomain:
 
 
     def cuts(self, rid: str, constraints: Sequence[Box], traj: Trajectory) -> bool:
-        """Whether ``traj`` passes through the interior of any of the boxes."""
-        return enters(traj, constraints)
+        """Whether ``traj`` violates any of the boxes, read as the planner reads
+        them for this robot's presence (see :func:`enters`)."""
+        r = self._robots[rid]
+        return enters(traj, constraints, at_start=r.at_start, at_goal=r.at_goal)
 
     def cost(self, solution: Mapping[str, Trajectory]) -> tuple[float, float]:
         """(makespan, sum of arrival times), s."""
@@ -220,17 +298,48 @@ class RiskDomain:
         return (max(arrivals), sum(arrivals))
 
 
-def enters(traj: Trajectory, boxes: Iterable[Box], tol: float = CUT_TOL) -> bool:
+def enters(traj: Trajectory, boxes: Iterable[Box], tol: float = CUT_TOL, *, at_start: AtStart = "absent",
+           at_goal: AtGoal = "leave") -> bool:
     """Whether ``traj`` passes through the interior of any box by more than ``tol``
-    (the before/after rule: p is non-decreasing)."""
+    (the before/after rule: p is non-decreasing), with the robot's presence
+    (docs/model.md, sections 2 and 6), as :func:`pvtplan.single.plan_motion`
+    reads boxes:
+
+    - boxes without positions in (0, L) never matter;
+    - a robot ``present`` before its start stands at p = 0: a box over a time
+      before t_start that covers p = 0 cuts it; an ``absent`` one does not
+      exist then, so a box counts only from t_start on;
+    - a robot that leaves is gone at its goal: boxes are clipped to p <= L; one
+      that stays stands at p = L forever: a box across L cuts it unless it
+      arrives after the box ends (the trajectory's clamped position is L from
+      its arrival on).
+    """
+    length, t_start = traj.path_length, traj.t_start
+    present, stay = at_start == "present", at_goal == "stay"
     for b in boxes:
-        if b.empty:
+        if b.empty or b.p_hi <= 0.0 or b.p_lo >= length:
             continue
-        p_lo_t = float(traj.position(b.t_lo))
+        covers_start = b.p_lo < -POS_TOL and b.p_hi > POS_TOL
+        if present and covers_start and b.t_lo < t_start:
+            return True  # standing in it before the start
+        if b.t_hi <= t_start:
+            continue
+        if covers_start and b.t_lo <= t_start:
+            return True  # starting inside it
+        p_hi = b.p_hi
+        if not (stay and b.p_lo < length - POS_TOL and p_hi > length + POS_TOL):
+            p_hi = min(p_hi, length)
+        if p_hi - b.p_lo <= POS_TOL:
+            continue
+        t_lo = max(b.t_lo, t_start)
+        if b.t_hi == math.inf and p_hi > length:
+            return True  # parked inside it forever
+        p_lo_t = float(traj.position(t_lo))
         p_hi_t = float(traj.position(b.t_hi))
-        if not (p_lo_t >= b.p_hi - tol or p_hi_t <= b.p_lo + tol):
+        if not (p_lo_t >= p_hi - tol or p_hi_t <= b.p_lo + tol):
             return True
     return False
 
 
-__all__ = ["Conflict", "Counters", "Domain", "REL_TOL", "RiskDomain", "SinglePlanner", "enters"]
+__all__ = ["Conflict", "Counters", "Domain", "REL_TOL", "RiskDomain", "SinglePlanner", "enters", "free_duration",
+           "planner_kwargs"]
