@@ -1,0 +1,430 @@
+"""Layouts: the warehouse generator and MovingAI files (pvtplan.layouts), and their CLI commands."""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from pathlib import Path
+
+import networkx as nx
+import pytest
+from shapely.geometry import LineString
+from shapely.geometry import Point as ShapelyPoint
+from typer.testing import CliRunner
+
+from pvtplan import geometry
+from pvtplan.cli import app
+from pvtplan.errors import InvalidInput
+from pvtplan.io import load_scenario, save_scenario
+from pvtplan.layouts import (grid_roadmap, movingai, movingai_scenario, parse_map, parse_scen, warehouse,
+                             warehouse_roadmap, warehouse_spots)
+from pvtplan.layouts.warehouse import min_spacing
+from pvtplan.model import Robot, Scenario
+from pvtplan.roadmap import CLEARANCE, LANE_OFFSET, Roadmap
+
+runner = CliRunner()
+
+
+def centre_graph(roadmap: Roadmap) -> nx.DiGraph:
+    """The roadmap's drivable directions with centre-line lengths, built here from the edges."""
+    g = nx.DiGraph()
+    for e in roadmap.edges:
+        w = roadmap.edge_length(e)
+        g.add_edge(e.u, e.v, w=w)
+        if not e.one_way:
+            g.add_edge(e.v, e.u, w=w)
+    return g
+
+
+def node_at(roadmap: Roadmap, point: tuple[float, float], within: float) -> str:
+    near = [n.id for n in roadmap.nodes if math.dist((n.x, n.y), point) <= within + 1e-9]
+    assert len(near) == 1, (point, near)
+    return near[0]
+
+
+# --------------------------------------------------------------------------
+# warehouse
+
+
+@pytest.mark.parametrize("lanes", [1, 2])
+def test_warehouse_roadmap_shape(lanes: int) -> None:
+    R, C, S = 4, 3, 8.0
+    rm = warehouse_roadmap(R, C, S, lanes)
+    # intersections, aisle midpoints and cross-aisle midpoints; each aisle segment is two half edges
+    assert len(rm.nodes) == R * C + R * (C - 1) + C * (R - 1)
+    assert len(rm.edges) == 2 * (R * (C - 1) + C * (R - 1))
+    assert all(e.lanes == lanes and not e.one_way for e in rm.edges)
+    assert all(rm.edge_length(e) == pytest.approx(S / 2) for e in rm.edges)
+    xs = sorted({n.x for n in rm.nodes})
+    ys = sorted({n.y for n in rm.nodes})
+    assert xs[0] == 0 and xs[-1] == (C - 1) * S and ys[-1] == (R - 1) * S
+    assert rm.lane_offset == pytest.approx(LANE_OFFSET)
+
+
+def test_reference_layout_spots() -> None:
+    # 10 x 6, 8 m: 60 intersections, 10 * 5 + 6 * 9 = 104 midpoints; two lanes: a spot per lane at a midpoint
+    assert len(warehouse_spots(warehouse_roadmap(10, 6, 8.0, 1))) == 60 + 104
+    assert len(warehouse_spots(warehouse_roadmap(10, 6, 8.0, 2))) == 60 + 2 * 104
+
+
+@pytest.mark.parametrize(("lanes", "spacing"), [(1, 8.0), (2, 8.0), (1, 4.0), (2, 4.0), (1, 2.0), (2, 3.5)])
+def test_spots_keep_a_clearance(lanes: int, spacing: float) -> None:
+    spots = warehouse_spots(warehouse_roadmap(4, 4, spacing, lanes))
+    assert spots
+    for a, b in itertools.combinations(spots, 2):
+        assert a.shape.distance(b.shape) >= CLEARANCE - 1e-9, (a.node, b.node)
+    if lanes == 1:
+        # on one lane the rule is the centre distance: >= footprint length + clearance
+        rm = warehouse_roadmap(4, 4, spacing, lanes)
+        pts = [rm.position(s.node) for s in spots]
+        for p, q in itertools.combinations(pts, 2):
+            if p[0] == q[0] or p[1] == q[1]:
+                assert math.dist(p, q) >= 2.0 + CLEARANCE - 1e-9
+
+
+def footprints_apart(robots: tuple[Robot, ...], at_goal: bool) -> float:
+    shapes = [geometry.footprint(r, r.path_length if at_goal else 0.0) for r in robots]
+    return min(a.distance(b) for a, b in itertools.combinations(shapes, 2))
+
+
+@pytest.mark.parametrize("lanes", [1, 2])
+def test_warehouse_robots_start_and_end_apart_and_are_routed(lanes: int) -> None:
+    sc = warehouse(4, 3, 8.0, lanes, robots=12, seed=3)
+    rm = sc.roadmap
+    assert rm is not None and len(sc.robots) == 12
+    # the footprints where they start (and where they end) keep the clearance
+    assert footprints_apart(sc.robots, at_goal=False) >= CLEARANCE - 1e-9
+    assert footprints_apart(sc.robots, at_goal=True) >= CLEARANCE - 1e-9
+    g = centre_graph(rm)
+    off = rm.lane_offset if lanes == 2 else 0.0
+    for r in sc.robots:
+        start = node_at(rm, r.path[0], off)
+        goal = node_at(rm, r.path[-1], off)
+        assert start != goal
+        if lanes == 1:
+            # on centre lines the path is a shortest route (its length, by networkx here)
+            assert r.path_length == pytest.approx(nx.dijkstra_path_length(g, start, goal, weight="w"))
+        else:
+            # right-hand traffic: the robot starts off its node to the right of its first heading
+            (x0, y0), (x1, y1) = r.path[0], r.path[1]
+            d = math.hypot(x1 - x0, y1 - y0)
+            right = ((y1 - y0) / d, -(x1 - x0) / d)
+            nx_, ny_ = rm.position(start)
+            side = (x0 - nx_) * right[0] + (y0 - ny_) * right[1]
+            assert side == pytest.approx(off)
+
+
+def test_warehouse_is_reproducible_by_seed() -> None:
+    a = warehouse(4, 3, 8.0, 2, robots=8, seed=11)
+    b = warehouse(4, 3, 8.0, 2, robots=8, seed=11)
+    c = warehouse(4, 3, 8.0, 2, robots=8, seed=12)
+    assert a == b
+    assert [r.path for r in a.robots] != [r.path for r in c.robots]
+
+
+def test_warehouse_presence_noise_and_parking() -> None:
+    sc = warehouse(4, 3, 8.0, 2, robots=5, seed=0)
+    for r in sc.robots:
+        assert (r.at_start, r.at_goal, r.noise, r.sigma) == ("absent", "leave", "distance", 0.1)
+    assert sc.safety.p_eps == 0.01
+    parked = warehouse(4, 3, 8.0, 2, robots=5, seed=0, park=True)
+    assert all((r.at_start, r.at_goal) == ("present", "stay") for r in parked.robots)
+    assert [r.path for r in parked.robots] == [r.path for r in sc.robots]
+
+
+def test_warehouse_refusals_name_the_parameter() -> None:
+    spots = len(warehouse_spots(warehouse_roadmap(2, 2, 8.0, 1)))
+    with pytest.raises(InvalidInput, match=f"robots: {spots + 1} robots need {spots + 1} start spots"):
+        warehouse(2, 2, 8.0, 1, robots=spots + 1)
+    assert min_spacing(2) == pytest.approx(2 * (1.0 + CLEARANCE))
+    with pytest.raises(InvalidInput, match="spacing 2.9 m is too small for two lanes"):
+        warehouse(3, 3, 2.9, 2, robots=2)
+    warehouse(3, 3, 2.9, 1, robots=2)  # one lane fits
+    with pytest.raises(InvalidInput, match="aisles must be an integer >= 2"):
+        warehouse(1, 3)
+    with pytest.raises(InvalidInput, match="lanes must be 1 or 2"):
+        warehouse(3, 3, 8.0, 3)
+
+
+def test_warehouse_opposite_lanes_do_not_touch() -> None:
+    rm = warehouse_roadmap(3, 4, 8.0, 2)
+    aisle = ["r1c0", "r1c0e", "r1c1", "r1c1e", "r1c2", "r1c2e", "r1c3"]
+    east = Robot("east", rm.route_path(aisle).path)
+    west = Robot("west", rm.route_path(aisle[::-1]).path)
+    assert geometry.conflict_zones(east, west) == []
+    one = warehouse_roadmap(3, 4, 8.0, 1)
+    east1 = Robot("east", one.route_path(aisle).path)
+    west1 = Robot("west", one.route_path(aisle[::-1]).path)
+    assert len(geometry.conflict_zones(east1, west1)) == 1  # one lane: head-on over the whole aisle
+
+
+def test_warehouse_file_round_trip(tmp_path: Path) -> None:
+    sc = warehouse(4, 3, 8.0, 2, robots=8, seed=0)
+    target = tmp_path / "w.yaml"
+    save_scenario(sc, target)
+    back = load_scenario(target)
+    assert back.roadmap == sc.roadmap
+    assert [r.path for r in back.robots] == [r.path for r in sc.robots]
+
+
+def test_cli_warehouse(tmp_path: Path) -> None:
+    import inspect
+
+    from pvtplan.cli import layouts as cli_layouts
+
+    # the CLI's defaults are the library's, and the issue's reference layout
+    assert (cli_layouts.AISLES, cli_layouts.CROSS, cli_layouts.SPACING, cli_layouts.LANES) == (10, 6, 8.0, 2)
+    params = inspect.signature(warehouse).parameters
+    for name, value in [("aisles", cli_layouts.AISLES), ("cross", cli_layouts.CROSS), ("spacing", cli_layouts.SPACING),
+                        ("lanes", cli_layouts.LANES), ("robots", cli_layouts.ROBOTS), ("sigma", cli_layouts.SIGMA),
+                        ("p_eps", cli_layouts.P_EPS)]:
+        assert params[name].default == value, name
+    assert inspect.signature(movingai).parameters["cell"].default == cli_layouts.CELL
+    out = tmp_path / "w.yaml"
+    result = runner.invoke(app, ["scenario", "warehouse", "--robots", "30", "--seed", "4", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    sc = load_scenario(out)
+    assert len(sc.robots) == 30 and sc.roadmap is not None
+    assert sc.robots[0].path == warehouse(robots=30, seed=4).robots[0].path
+    for args, flag in [
+        (["--aisles", "1"], "--aisles"),
+        (["--lanes", "3"], "--lanes"),
+        (["--spacing", "2", "--lanes", "2"], "--spacing 2 is too small for --lanes 2"),
+        (["--robots", "0"], "--robots"),
+        (["--robots", "300"], "--robots: 300 robots need 300 start spots"),
+        (["--sigma", "-1"], "--sigma"),
+        (["--p-eps", "1"], "--p-eps"),
+        (["--seed", "-2"], "--seed"),
+    ]:
+        result = runner.invoke(app, ["scenario", "warehouse", *args, "-o", str(tmp_path / "bad.yaml")])
+        assert result.exit_code == 2, (args, result.output)
+        assert flag in result.output, (args, result.output)
+        assert not (tmp_path / "bad.yaml").exists()
+
+
+# --------------------------------------------------------------------------
+# MovingAI
+
+ROOM = """type octile
+height 5
+width 7
+map
+.......
+.@@@.@.
+...@...
+.T.@.G.
+.......
+"""
+
+
+def write(tmp_path: Path, name: str, text: str) -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def octile_length(rows: list[str], start: tuple[int, int], goal: tuple[int, int]) -> float:
+    """Shortest 8-connected path length without corner cutting, in cells: the
+    benchmark's own rule, written here independently of pvtplan."""
+    h, w = len(rows), len(rows[0])
+
+    def free(x: int, y: int) -> bool:
+        return 0 <= x < w and 0 <= y < h and rows[y][x] in ".GS"
+
+    dist = {start: 0.0}
+    heap = [(0.0, start)]
+    while heap:
+        d, (x, y) = heapq.heappop(heap)
+        if (x, y) == goal:
+            return d
+        if d > dist[(x, y)]:
+            continue
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                if (dx, dy) == (0, 0) or not free(x + dx, y + dy):
+                    continue
+                if dx and dy and not (free(x + dx, y) and free(x, y + dy)):
+                    continue
+                nd = d + (math.sqrt(2) if dx and dy else 1.0)
+                if nd < dist.get((x + dx, y + dy), math.inf):
+                    dist[(x + dx, y + dy)] = nd
+                    heapq.heappush(heap, (nd, (x + dx, y + dy)))
+    return math.inf
+
+
+def scen_text(rows: list[str], pairs: list[tuple[tuple[int, int], tuple[int, int]]]) -> str:
+    lines = ["version 1"]
+    for (sx, sy), (gx, gy) in pairs:
+        opt = octile_length(rows, (sx, sy), (gx, gy))
+        lines.append(f"0\troom.map\t{len(rows[0])}\t{len(rows)}\t{sx}\t{sy}\t{gx}\t{gy}\t{opt:.8f}")
+    return "\n".join(lines) + "\n"
+
+
+def test_parse_map_and_roadmap() -> None:
+    grid = parse_map(ROOM, "room.map")
+    assert (grid.width, grid.height) == (7, 5)
+    assert grid.passable(0, 0) and not grid.passable(1, 1) and not grid.passable(1, 3) and grid.passable(5, 3)
+    rm = grid_roadmap(grid, cell=2.5)
+    free = sum(row.count(".") + row.count("G") for row in grid.rows)
+    assert len(rm.nodes) == free
+    # north up: row 0 is the top, y = (H - 1 - row) * cell
+    assert rm.position("c0_0") == (0.0, 10.0) and rm.position("c6_4") == (15.0, 0.0)
+    ids = {frozenset((e.u, e.v)) for e in rm.edges}
+    assert frozenset(("c0_0", "c1_0")) in ids
+    assert frozenset(("c0_1", "c1_2")) not in ids  # beside it (1, 1) is blocked: no corner cutting
+    assert frozenset(("c0_2", "c0_3")) in ids and not rm.has_node("c1_3")  # (1, 3) is a tree
+    assert frozenset(("c4_2", "c5_3")) in ids  # both cells beside it are free
+
+
+def test_routes_match_the_benchmark_lengths() -> None:
+    rows = ROOM.splitlines()[4:]
+    pairs = [((0, 0), (6, 4)), ((0, 4), (6, 0)), ((2, 2), (4, 2)), ((0, 2), (6, 2)), ((4, 1), (2, 4))]
+    grid = parse_map(ROOM, "room.map")
+    agents = parse_scen(scen_text(rows, pairs), "room.scen")
+    assert [a.line for a in agents] == [2, 3, 4, 5, 6]
+    sc = movingai_scenario(grid, agents, len(agents), cell=2.5)
+    for robot, agent in zip(sc.robots, agents):
+        # path length in cells equals the independent octile reference (and so the file's optimal length)
+        assert robot.path_length / 2.5 == pytest.approx(agent.optimal, abs=1e-7)
+        assert robot.path[0] == (agent.start[0] * 2.5, (4 - agent.start[1]) * 2.5)
+        assert (robot.at_start, robot.at_goal) == ("present", "stay")
+        # straight runs are single segments: no three consecutive collinear points
+        for p, q, r in zip(robot.path, robot.path[1:], robot.path[2:]):
+            cross = (q[0] - p[0]) * (r[1] - q[1]) - (q[1] - p[1]) * (r[0] - q[0])
+            assert abs(cross) > 1e-9
+    # the scenario keeps the edges its routes drive: each lies on some robot's path
+    assert sc.roadmap is not None and len(sc.roadmap.edges) < len(grid_roadmap(grid).edges)
+    lines = [LineString(r.path) for r in sc.robots]
+    for e in sc.roadmap.edges:
+        (ux, uy), (vx, vy) = sc.roadmap.position(e.u), sc.roadmap.position(e.v)
+        mid = ShapelyPoint((ux + vx) / 2, (uy + vy) / 2)
+        assert min(line.distance(mid) for line in lines) < 1e-9, e
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "message"),
+    [
+        ("type tiles\nheight 1\nwidth 1\nmap\n.\n", 1, "expected 'type octile'"),
+        ("type octile\nheight x\nwidth 1\nmap\n.\n", 2, "height must be an integer"),
+        ("type octile\nheight 1\nwide 1\nmap\n.\n", 3, "expected 'width N'"),
+        ("type octile\nheight 1\nwidth 1\ngrid\n.\n", 4, "expected 'map'"),
+        ("type octile\nheight 2\nwidth 3\nmap\n...\n..\n", 6, "map row 1 has 2 cells, the header says width 3"),
+        ("type octile\nheight 2\nwidth 3\nmap\n...\n.x.\n", 6, "unknown cell 'x'"),
+        ("type octile\nheight 3\nwidth 3\nmap\n...\n...\n", 7, "expected 3 map rows, the file has 2"),
+        ("type octile\nheight 1\nwidth 3\nmap\n...\n...\n", 6, "more than the 1 map rows"),
+        ("type octile\nheight 0\nwidth 3\nmap\n", 2, "height must be >= 1"),
+    ],
+)
+def test_malformed_maps_name_the_line(text: str, line: int, message: str) -> None:
+    with pytest.raises(InvalidInput) as info:
+        parse_map(text, "bad.map")
+    assert str(info.value).startswith(f"bad.map:{line}: ")
+    assert message in str(info.value)
+
+
+def test_width_and_height_in_either_order() -> None:
+    grid = parse_map("type octile\nwidth 3\nheight 1\nmap\n.@.\n", "x.map")
+    assert (grid.width, grid.height) == (3, 1)
+
+
+@pytest.mark.parametrize(
+    ("scen", "line", "message"),
+    [
+        ("version 2\n", 1, "expected 'version 1'"),
+        ("version 1\n0\troom.map\t7\t5\t0\t0\n", 2, "expected 9 fields"),
+        ("version 1\n0\troom.map\t7\t5\t0\tzero\t6\t4\t1\n", 2, "must be integers"),
+        ("version 1\n0\troom.map\t7\t5\t0\t0\t6\t4\tfar\n", 2, "optimal length must be a number"),
+    ],
+)
+def test_malformed_scens_name_the_line(scen: str, line: int, message: str) -> None:
+    with pytest.raises(InvalidInput) as info:
+        parse_scen(scen, "bad.scen")
+    assert str(info.value).startswith(f"bad.scen:{line}: ")
+    assert message in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("rows", "message"),
+    [
+        ("0\troom.map\t7\t5\t0\t0\t6\t4\t1\n0\troom.map\t7\t5\t1\t1\t6\t0\t1\n", "start (1, 1) is a blocked cell ('@')"),
+        ("0\troom.map\t7\t5\t0\t0\t6\t4\t1\n0\troom.map\t7\t5\t0\t4\t1\t3\t1\n", "goal (1, 3) is a blocked cell ('T')"),
+        ("0\troom.map\t7\t5\t0\t0\t6\t4\t1\n0\troom.map\t7\t5\t0\t9\t6\t0\t1\n", "start (0, 9) is outside the 7 x 5 map"),
+        ("0\troom.map\t7\t5\t0\t0\t6\t4\t1\n0\troom.map\t7\t5\t0\t0\t6\t0\t1\n", "start (0, 0) is also the start of the agent on line 2"),
+        ("0\troom.map\t7\t5\t0\t0\t6\t4\t1\n0\troom.map\t8\t5\t2\t0\t6\t0\t1\n", "the agent's map is 8 x 5"),
+        ("0\troom.map\t7\t5\t0\t0\t6\t4\t1\n0\troom.map\t7\t5\t2\t0\t2\t0\t1\n", "start and goal are the same cell"),
+    ],
+)
+def test_bad_agents_name_the_scen_line(rows: str, message: str) -> None:
+    grid = parse_map(ROOM, "room.map")
+    agents = parse_scen("version 1\n" + rows, "room.scen")
+    with pytest.raises(InvalidInput) as info:
+        movingai_scenario(grid, agents, 2, scen_source="room.scen")
+    assert str(info.value).startswith("room.scen:3: ")
+    assert message in str(info.value)
+
+
+def test_agent_without_a_route() -> None:
+    walled = "type octile\nheight 3\nwidth 5\nmap\n..@..\n..@..\n..@..\n"
+    grid = parse_map(walled, "walled.map")
+    agents = parse_scen("version 1\n0\tw.map\t5\t3\t0\t0\t1\t2\t2.4\n0\tw.map\t5\t3\t0\t1\t4\t1\t4\n", "w.scen")
+    with pytest.raises(InvalidInput, match=r"^w\.scen:3: no route from \(0, 1\) to \(4, 1\)"):
+        movingai_scenario(grid, agents, 2, scen_source="w.scen")
+    assert len(movingai_scenario(grid, agents, 1).robots) == 1
+    with pytest.raises(InvalidInput, match=r"agents must be an integer in \[1, 2\]"):
+        movingai_scenario(grid, agents, 3)
+
+
+def test_cell_size_and_the_geometry() -> None:
+    """At the default 2.5 m, robots in neighbouring rows or cells never touch;
+    rows closer than the 1 m robot width do, as the geometry says."""
+    open_map = "type octile\nheight 3\nwidth 6\nmap\n......\n......\n......\n"
+    grid = parse_map(open_map, "open.map")
+    # two agents driving along neighbouring rows, opposite ways
+    scen = "version 1\n0\to\t6\t3\t0\t0\t5\t0\t5\n0\to\t6\t3\t5\t1\t0\t1\t5\n"
+    agents = parse_scen(scen, "o.scen")
+    wide = movingai_scenario(grid, agents, 2, cell=2.5)
+    a, b = wide.robots
+    assert geometry.conflict_zones(a, b) == []
+    assert geometry.swept_area(a).distance(geometry.swept_area(b)) == pytest.approx(2.5 - 1.0)
+    touching = movingai_scenario(grid, agents, 2, cell=1.0)  # side by side, touching: no conflict
+    assert geometry.conflict_zones(*touching.robots) == []
+    narrow = movingai_scenario(grid, agents, 2, cell=0.9)
+    assert geometry.conflict_zones(*narrow.robots) != []
+    # parked in neighbouring cells, any heading: within hypot(1, 0.5) of their centres, 2 x 1.118 < 2.5
+    r = math.hypot(1.0, 0.5)
+    assert 2 * r < 2.5
+
+
+def test_cli_movingai(tmp_path: Path) -> None:
+    rows = ROOM.splitlines()[4:]
+    mp = write(tmp_path, "room.map", ROOM)
+    sp = write(tmp_path, "room.scen", scen_text(rows, [((0, 0), (6, 4)), ((0, 4), (6, 0)), ((4, 2), (0, 2))]))
+    out = tmp_path / "room.yaml"
+    result = runner.invoke(app, ["scenario", "movingai", str(mp), str(sp), "--agents", "3", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    sc = load_scenario(out)
+    assert len(sc.robots) == 3 and sc.roadmap is not None
+    assert sc.robots[0].path == movingai(mp, sp, 3).robots[0].path
+
+    bad_map = write(tmp_path, "bad.map", "type octile\nheight 2\nwidth 3\nmap\n...\n.?.\n")
+    bad_scen = write(tmp_path, "bad.scen", "version 1\n0\troom.map\t7\t5\t1\t1\t6\t0\t1\n")
+    cases = [
+        ([str(bad_map), str(sp), "--agents", "1"], f"{bad_map}:6: map row 1: unknown cell '?'"),
+        ([str(mp), str(bad_scen), "--agents", "1"], f"{bad_scen}:2: start (1, 1) is a blocked cell"),
+        ([str(mp), str(sp), "--agents", "4"], "--agents must be an integer in [1, 3]"),
+        ([str(mp), str(sp), "--agents", "1", "--cell", "0"], "--cell"),
+        ([str(tmp_path / "none.map"), str(sp), "--agents", "1"], "none.map"),
+    ]
+    for args, message in cases:
+        result = runner.invoke(app, ["scenario", "movingai", *args, "-o", str(tmp_path / "bad.yaml")])
+        assert result.exit_code == 2, (args, result.output)
+        assert message in result.output, (args, result.output)
+        assert not (tmp_path / "bad.yaml").exists()
+    result = runner.invoke(app, ["scenario", "movingai", str(mp), str(sp), "--agents", "1", "-o", str(mp)])
+    assert result.exit_code == 2 and mp.read_text() == ROOM
+
+
+def test_scenario_keeps_its_roadmap_type() -> None:
+    sc = warehouse(2, 2, 8.0, 1, robots=2, seed=0)
+    assert isinstance(sc, Scenario) and isinstance(sc.roadmap, Roadmap)
