@@ -1,11 +1,20 @@
 """Monte Carlo execution (pvtplan.simulate) on hand-built plans whose
-per-instant conflict probability is known in closed form."""
+per-instant conflict probability is known in closed form, and against
+verify's analytic peaks on the model of docs/model.md (presence, parking,
+noise clocks, headway bands).
+
+The older tests here were written for the paper's model and keep it
+explicitly (``PAPER``): robots default to present / stay / the distance clock
+since docs/model.md, which the tests further down exercise."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
+import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -19,8 +28,12 @@ V = 2.0
 L = 20.0
 
 
-def robot(rid: str, sigma: float, t0: float = 0.0) -> Robot:
-    return Robot(rid, ((0.0, 0.0), (L, 0.0)), v_start=(V, V), sigma=sigma, t_start=t0)
+PAPER: dict[str, Any] = {"at_start": "absent", "at_goal": "leave", "noise": "time", "turn_speed": None}
+
+
+def robot(rid: str, sigma: float, t0: float = 0.0, **kw: Any) -> Robot:
+    """A robot cruising the straight 20 m path, in the paper's model unless ``kw`` says otherwise."""
+    return Robot(rid, ((0.0, 0.0), (L, 0.0)), sigma=sigma, t_start=t0, **{"v_start": (V, V), **PAPER, **kw})
 
 
 def cruise(t0: float) -> Trajectory:
@@ -131,10 +144,12 @@ def test_peak_well_above_p_eps_is_a_violation_and_at_p_eps_is_not() -> None:
         peak = float(np.max(closed_form(t, 0.3, 0.0) * closed_form(t, 0.3, mid)))
         lo_lag, hi_lag = (mid, hi_lag) if peak > 0.01 else (lo_lag, mid)
     sc, plan, zones = crossing(0.3, 0.3, hi_lag, p_eps=0.01)
-    # seed 11 is one of the ~7 % of runs in which the largest of ~300 per-instant
-    # frequencies has its pointwise lower bound above p_eps by chance; the
-    # family-wise bound does not call that a violation
-    rep = simulate(sc, plan, samples=10000, seed=11, zones=zones)
+    # seed 16 is one of the ~5 % of runs (2 of seeds 0-39 on the event-based
+    # grid; seed 11 was one on the old regular grid) in which the largest of
+    # ~300 per-instant frequencies has its pointwise lower bound above p_eps by
+    # chance; the family-wise bound does not call that a violation (none of
+    # seeds 0-39 does)
+    rep = simulate(sc, plan, samples=10000, seed=16, zones=zones)
     row = rep.pairs[0]
     assert row.analytic_peak == pytest.approx(0.01, rel=1e-3)
     assert row.ci_lo > 0.01 > row.ci_lo_family
@@ -230,24 +245,30 @@ def test_bad_arguments_are_rejected() -> None:
         simulate(sc, plan, zones=bad_zone)
 
 
-def test_analytic_peak_after_the_last_arrival_is_sampled() -> None:
-    # both rest at their goals (arrival t = 11 s) while their drift grows; the
-    # zones lie just past the goals, so the conflict probability peaks near t = 100 s
+def test_parked_robots_keep_the_drift_they_arrived_with() -> None:
+    # both brake to rest at their goals (arrival t = 10.5 s) and stay; the zones
+    # lie just past the goals. Under the paper's old reading the drift kept
+    # growing and the peak came near t = 100 s; in docs/model.md a parked robot
+    # keeps the drift it arrived with, so the curve is constant from 10.5 s on
+    # and one instant stands for all of it
     beyond = (L + 0.5, L + 2.0)
     stop = Trajectory((Segment(0.0, 0.0, V, 0.0, 9.5), Segment(9.5, 19.0, V, -2.0, 1.0)))
-    sc = Scenario(
-        (Robot("a", ((0, 0), (L, 0)), v_start=(V, V), sigma=0.1), Robot("b", ((0, 0), (L, 0)), v_start=(V, V), sigma=0.1))
-    )
+    park = {"at_goal": "stay"}
+    sc = Scenario((robot("a", 0.3, **park), robot("b", 0.3, **park)))
     plan = Plan("hand", "hand", "solved", {"a": stop, "b": stop})
     zones = {("a", "b"): [ConflictZone("a", "b", beyond, beyond)]}
     rep = simulate(sc, plan, samples=20000, seed=8, zones=zones)
     row = rep.pairs[0]
-    s = 0.1 * np.sqrt(row.analytic_t_peak)
+    s = 0.3 * math.sqrt(10.5)
     one = float(ndtr((beyond[1] - L) / s) - ndtr((beyond[0] - L) / s))
-    assert row.analytic_t_peak > 50.0 > rep.window[1]
+    assert row.analytic_t_peak >= 10.5 - 1e-9
     assert row.analytic_peak == pytest.approx(one * one, rel=1e-9)
-    lo, hi = row.zones[0].ci_at_analytic_peak
+    lo, hi = wilson(int(round(row.zones[0].freq_at_analytic_peak * rep.samples)), rep.samples, 0.999)
     assert lo <= row.analytic_peak <= hi
+    # after the arrival every tested instant sees the same executed positions
+    after = rep.times > 10.5
+    counts = row.zones[0].counts[after]
+    assert counts.size >= 1 and np.all(counts == counts[0])
     assert row.exceeds  # the peak, about 0.08, is far above p_eps = 0.01
 
 
@@ -255,11 +276,15 @@ def _digest(a: np.ndarray, dtype: str) -> str:
     return hashlib.sha256(np.ascontiguousarray(a, dtype=dtype).tobytes()).hexdigest()[:16]
 
 
-def test_report_is_bit_for_bit_the_one_recorded_before_the_refactor() -> None:
-    # Recorded with simulate.py as it was at commit f2b9c6a, before simulate()
-    # was split into named steps (three robots, one noiseless, four zones, one
-    # out of reach, several chunks). The draws follow the documented stream
-    # rule, so any change here changes what a seed means: it must be deliberate.
+def test_report_is_bit_for_bit_the_one_recorded() -> None:
+    # First recorded at commit f2b9c6a, before simulate() was split into named
+    # steps (three robots, one noiseless, four zones, one out of reach, several
+    # chunks). The draws follow the documented stream rule, so any change here
+    # changes what a seed means: it must be deliberate. Re-recorded once, on
+    # purpose, for docs/model.md: the grid became event-based (instants only
+    # where a zone can be reached, a few more near the ends of each elementary
+    # interval: 575 -> 585 instants, 363 -> 587 tested cells) and increments
+    # follow the noise clock, so the same seed draws other paths.
     sc = Scenario((robot("a", 0.3), robot("b", 0.25, 1.0), robot("c", 0.0, 0.5)))
     plan = Plan("hand", "hand", "solved", {"a": cruise(0.0), "b": cruise(1.0), "c": cruise(0.5)})
     zones = {
@@ -269,16 +294,16 @@ def test_report_is_bit_for_bit_the_one_recorded_before_the_refactor() -> None:
     }
     n = 1500
     rep = simulate(sc, plan, samples=n, seed=2024, chunk=300, zones=zones)
-    assert (rep.times.size, _digest(rep.times, "<f8")) == (575, "2d649469d5e341f4")
-    assert (round(rep.fleet_p_any * n), rep.tests) == (1405, 363)
+    assert (rep.times.size, _digest(rep.times, "<f8")) == (585, "090f924b067bbba0")
+    assert (round(rep.fleet_p_any * n), rep.tests) == (1403, 587)
     got = [
         (p.a, p.b, round(p.p_any * n), [(round(z.peak_freq * n), round(z.p_any * n), _digest(z.counts, "<i8")) for z in p.zones])
         for p in rep.pairs
     ]
     assert got == [
-        ("a", "b", 714, [(343, 714, "6f958a8869e833c3")]),
-        ("a", "c", 1405, [(1315, 1405, "fe0ac07eb6037599"), (0, 0, "efdadc212be2db63")]),
-        ("b", "c", 0, [(0, 0, "efdadc212be2db63")]),
+        ("a", "b", 765, [(404, 765, "d6eb6c1ebed26854")]),
+        ("a", "c", 1403, [(1297, 1403, "2a14d9ab9f759852"), (0, 0, "8e2bd3192e1592ce")]),
+        ("b", "c", 0, [(0, 0, "8e2bd3192e1592ce")]),
     ]
 
 
@@ -289,3 +314,198 @@ def test_report_repr_is_one_line_without_the_curves() -> None:
     assert "\n" not in r and len(r) < 160 and "ZoneStats(" not in r and "array" not in r
     assert r.startswith(f"SimulationReport(samples=500, pairs=1, violation={rep.violation}, ")
     assert f"fleet_p_any={rep.fleet_p_any:.4g}" in r and f"peak_freq={rep.pairs[0].peak_freq:.4g}" in r
+
+
+# --------------------------------------------------------------------------- the model, against verify's analytic peaks
+
+
+def in_wilson(row_zone: Any, samples: int, value: float) -> bool:
+    """``value`` lies in the 99.9 % Wilson interval of the frequency at the analytic peak."""
+    k = int(round(row_zone.freq_at_analytic_peak * samples))
+    lo, hi = wilson(k, samples, 0.999)
+    return bool(lo <= value <= hi)
+
+
+def test_a_present_robot_standing_in_a_zone_before_its_start() -> None:
+    # b (no noise) stands at its start, inside its zone [-1, 1.5], until it
+    # starts at 20 s; a crosses its own zone at 4.5-5.5 s with noise: the pair's
+    # probability is a's chance of being in its zone, 1 - 2 Phi(-1 / s) at the centre
+    zones = {("a", "b"): [ConflictZone("a", "b", ZONE, (-1.0, 1.5))]}
+    present = Scenario((robot("a", 0.3), robot("b", 0.0, 20.0, at_start="present")))
+    plan = Plan("hand", "hand", "solved", {"a": cruise(0.0), "b": cruise(20.0)})
+    rep = simulate(present, plan, samples=4000, seed=3, zones=zones)
+    row = rep.pairs[0]
+    t = np.linspace(0.0, 10.0, 200001)
+    assert row.analytic_peak == pytest.approx(float(closed_form(t, 0.3, 0.0).max()), rel=1e-8)
+    assert in_wilson(row.zones[0], rep.samples, row.analytic_peak)
+    # the same robot absent before its start cannot conflict
+    absent = Scenario((robot("a", 0.3), robot("b", 0.0, 20.0)))
+    rep = simulate(absent, plan, samples=4000, seed=3, zones=zones)
+    assert rep.pairs[0].peak_freq == 0.0 and rep.pairs[0].analytic_peak == 0.0 and rep.tests == 1
+
+
+def test_a_robot_parked_in_a_zone() -> None:
+    # a brakes to rest at its goal (20 m) at 10.5 s and stays, inside its zone
+    # [19, 21], with the drift it arrived with (distance clock: sigma sqrt(20 m));
+    # b crosses its zone at 24.5-25.5 s without noise
+    stop = Trajectory((Segment(0.0, 0.0, V, 0.0, 9.5), Segment(9.5, 19.0, V, -2.0, 1.0)))
+    zones = {("a", "b"): [ConflictZone("a", "b", (19.0, 21.0), ZONE)]}
+    sc = Scenario((robot("a", 0.3, at_goal="stay", noise="distance"), robot("b", 0.0, 20.0)))
+    plan = Plan("hand", "hand", "solved", {"a": stop, "b": cruise(20.0)})
+    rep = simulate(sc, plan, samples=4000, seed=4, zones=zones)
+    row = rep.pairs[0]
+    s = 0.3 * math.sqrt(L)
+    assert row.analytic_peak == pytest.approx(1.0 - 2.0 * float(ndtr(-1.0 / s)), rel=1e-9)
+    assert 24.5 <= row.analytic_t_peak <= 25.5
+    assert in_wilson(row.zones[0], rep.samples, row.analytic_peak)
+    # b inside (24.5, 25.5) while a is parked: a's frozen position decides for the whole second
+    cnt = row.zones[0].counts[(rep.times > 24.5 + 1e-3) & (rep.times < 25.5 - 1e-3)]
+    assert cnt.size > 10 and np.all(cnt == cnt[0])
+
+
+def waiting_pair(noise: str, wait: float = 42.0) -> tuple[Scenario, Plan, dict[tuple[str, str], list[ConflictZone]]]:
+    """a drives to 8 m (1 m short of its zone 9-11 m), waits, then drives on;
+    b, without noise, stands at its start inside its zone until it starts at
+    45 s and has left it at 46 s (the plan of tests/test_verify.py)."""
+    end = 5.0 + wait
+    a = Trajectory(
+        (Segment(0.0, 0.0, 0.0, 2.0, 1.0), Segment(1.0, 1.0, 2.0, 0.0, 3.0), Segment(4.0, 7.0, 2.0, -2.0, 1.0),
+         Segment(5.0, 8.0, 0.0, 0.0, wait), Segment(end, 8.0, 0.0, 2.0, 1.0), Segment(end + 1.0, 9.0, 2.0, 0.0, 5.5))
+    )
+    b = Trajectory((Segment(end - 2.0, 0.0, 0.0, 2.0, 1.0), Segment(end - 1.0, 1.0, 2.0, 0.0, 9.5)))
+    sc = Scenario((robot("a", 0.3, noise=noise, v_start=0.0),
+                   robot("b", 0.0, end - 2.0, at_start="present", v_start=0.0)))
+    plan = Plan("hand", "hand", "solved", {"a": a, "b": b})
+    return sc, plan, {("a", "b"): [ConflictZone("a", "b", ZONE, (-1.0, 1.0))]}
+
+
+def test_a_distance_clock_robot_waiting_next_to_a_zone_keeps_its_drift() -> None:
+    sc, plan, zones = waiting_pair("distance")
+    rep = simulate(sc, plan, samples=4000, seed=5, zones=zones)
+    row = rep.pairs[0]
+    s = 0.3 * math.sqrt(8.0)
+    assert row.analytic_peak == pytest.approx(float(ndtr(3.0 / s) - ndtr(1.0 / s)), rel=1e-9)
+    assert in_wilson(row.zones[0], rep.samples, row.analytic_peak)
+    # its drift does not grow while it waits: the same samples are inside all along
+    waiting = (rep.times > 5.0 + 1e-6) & (rep.times < 46.0 - 1e-6)
+    cnt = row.zones[0].counts[waiting]
+    assert cnt.size >= 1 and np.all(cnt == cnt[0])
+    # with the time clock it does grow, and the frequencies follow the closed form
+    sc, plan, zones = waiting_pair("time")
+    rep = simulate(sc, plan, samples=4000, seed=5, zones=zones)
+    row = rep.pairs[0]
+    assert in_wilson(row.zones[0], rep.samples, row.analytic_peak)
+    live = (rep.times > 6.0) & (rep.times < 45.0)
+    t = rep.times[live]
+    st = 0.3 * np.sqrt(t)
+    ref = ndtr(3.0 / st) - ndtr(1.0 / st)
+    c_lo, c_hi = wilson(row.zones[0].counts[live], rep.samples, 0.999)
+    assert t.size > 5 and np.mean((c_lo <= ref) & (ref <= c_hi)) > 0.95
+    assert len(set(row.zones[0].counts[live].tolist())) > 1
+
+
+def test_a_leaving_robot_cannot_conflict_after_its_arrival() -> None:
+    # a arrives at its goal (20 m, inside its zone [19, 21]) at 10 s; b stands
+    # in its zone until 30 s. Leaving, a exists up to its arrival instant only;
+    # staying, it stands there with its drift for as long as b does
+    zones = {("a", "b"): [ConflictZone("a", "b", (19.0, 21.0), (-1.0, 1.0))]}
+    plan = Plan("hand", "hand", "solved", {"a": cruise(0.0), "b": cruise(30.0)})
+    b = robot("b", 0.0, 30.0, at_start="present")
+    leave = simulate(Scenario((robot("a", 0.3), b)), plan, samples=2000, seed=6, zones=zones)
+    z = leave.pairs[0].zones[0]
+    assert np.all(z.counts[leave.times > 10.0] == 0)
+    assert z.counts[leave.times <= 10.0].max() > 0  # on its way in it does conflict
+    t = np.linspace(9.0, 10.0, 100001)
+    st = 0.3 * np.sqrt(t)
+    ref = float(np.max(ndtr((21.0 - V * t) / st) - ndtr((19.0 - V * t) / st)))
+    assert leave.pairs[0].analytic_peak == pytest.approx(ref, rel=1e-8)
+    assert in_wilson(z, leave.samples, leave.pairs[0].analytic_peak)
+    # staying is an arrival at speed: a plan 'stay' robots cannot have, but the
+    # sampler only reads positions; with it, conflicts go on after the arrival
+    stay = simulate(Scenario((robot("a", 0.3, at_goal="stay"), b)), plan, samples=2000, seed=6, zones=zones)
+    assert stay.pairs[0].zones[0].counts[stay.times > 10.0].max() > 0
+
+
+def test_headway_band_counts_only_close_gaps() -> None:
+    # b drives 3 m behind a on the same lane: both are in the long zone at once,
+    # but the band (offset 0, half 2 m) admits a conflict only at gaps below 2 m
+    long_zone = ConflictZone("a", "b", (2.0, 18.0), (2.0, 18.0))
+    banded = _with_band(long_zone, _band(0.0, 2.0))
+    plan = Plan("hand", "hand", "solved", {"a": cruise(0.0), "b": cruise(1.5)})
+    quiet = Scenario((robot("a", 0.0), robot("b", 0.0, 1.5)))
+    assert simulate(quiet, plan, samples=200, seed=0, zones={("a", "b"): [long_zone]}).pairs[0].peak_freq == 1.0
+    assert simulate(quiet, plan, samples=200, seed=0, zones={("a", "b"): [banded]}).pairs[0].peak_freq == 0.0
+    # with noise the frequency estimates P(both in, |gap| < 2), which the
+    # analytic min(P_a P_b, P(|gap| < 2)) bounds from above
+    noisy = Scenario((robot("a", 0.4), robot("b", 0.4, 1.5)))
+    rep = simulate(noisy, plan, samples=4000, seed=2, zones={("a", "b"): [banded]})
+    row = rep.pairs[0]
+    lo, _ = wilson(int(round(row.peak_freq * rep.samples)), rep.samples, 0.999)
+    assert 0.0 < row.peak_freq and lo <= row.analytic_peak
+    # and the gap alone, far from the zone ends, is a plain Gaussian: at t = 8 s
+    # both are inside (2, 18) with certainty and the gap is N(-3, 0.4^2 (8 + 6.5))
+    k = int(np.argmin(np.abs(rep.times - 8.0)))
+    t8 = float(rep.times[k])
+    sd = 0.4 * math.sqrt(t8 + (t8 - 1.5))
+    ref = float(ndtr((2.0 + 3.0) / sd) - ndtr((-2.0 + 3.0) / sd))
+    c_lo, c_hi = wilson(int(row.zones[0].counts[k]), rep.samples, 0.999)
+    assert abs(t8 - 8.0) < 0.05 and c_lo <= ref <= c_hi
+
+
+def _band(offset: float, half: float) -> Any:
+    from pvtplan import model
+
+    if hasattr(model, "Band"):
+        return model.Band(offset, half)
+    return _StandInBand(offset, half)
+
+
+@dataclasses.dataclass(frozen=True)
+class _StandInBand:
+    offset: float
+    half: float
+
+
+@dataclasses.dataclass(frozen=True)
+class _BandZone(ConflictZone):
+    band: Any = None
+
+
+def _with_band(zone: ConflictZone, band: Any) -> ConflictZone:
+    if any(f.name == "band" for f in dataclasses.fields(ConflictZone)):
+        return dataclasses.replace(zone, band=band)  # type: ignore[call-arg]
+    return _BandZone(zone.a, zone.b, zone.zone_a, zone.zone_b, zone.where, band)
+
+
+# --------------------------------------------------------------------------- plans that once crashed or took minutes
+
+
+def test_the_grid_does_not_grow_with_idle_time() -> None:
+    sc, plan, zones = crossing(0.3, 0.3, 1.0)
+    base = simulate(sc, plan, samples=200, seed=0, zones=zones)
+    # the same crossing a day later
+    late = 86400.0
+    sc_late = Scenario((robot("a", 0.3, late), robot("b", 0.3, late + 1.0)))
+    plan_late = Plan("hand", "hand", "solved", {"a": cruise(late), "b": cruise(late + 1.0)})
+    far = simulate(sc_late, plan_late, samples=200, seed=0, zones=zones)
+    assert abs(far.times.size - base.times.size) <= 2 and far.tests == base.tests
+    # a robot waiting a million seconds next to its zone: bounded columns
+    t0 = time.perf_counter()
+    sc, plan, zones = waiting_pair("time", wait=1e6)
+    rep = simulate(sc, plan, samples=500, seed=0, zones=zones)
+    assert rep.times.size < 5000 and time.perf_counter() - t0 < 30.0
+    assert rep.pairs[0].analytic_peak == pytest.approx(
+        float(ndtr(3.0 * math.sqrt(math.log(3.0)) / 2.0) - ndtr(math.sqrt(math.log(3.0)) / 2.0)), rel=1e-9
+    )
+
+
+def test_round_off_arrival_speed_does_not_crash() -> None:
+    # the last segment brakes to -4.4e-16 m/s: the old grid ran out to 1e16 s
+    dt = 1.0 + 2.2e-16
+    stop = Trajectory((Segment(0.0, 0.0, V, 0.0, 9.5), Segment(9.5, 19.0, V, -2.0, dt)))
+    assert stop.v_arrival < 0
+    sc = Scenario((robot("a", 0.2, at_goal="stay"), robot("b", 0.2, 5.0)))
+    plan = Plan("hand", "hand", "solved", {"a": stop, "b": cruise(5.0)})
+    zones = {("a", "b"): [ConflictZone("a", "b", ZONE, (15.0, 17.0))]}
+    rep = simulate(sc, plan, samples=300, seed=0, zones=zones)
+    assert rep.times.size < 5000 and rep.pairs[0].analytic_peak < 1e-6

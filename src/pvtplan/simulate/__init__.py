@@ -1,31 +1,44 @@
 """Monte Carlo execution of a plan, and its safety statistics.
 
-Each sample executes the plan under the noise model of DESIGN.md section 1:
-robot i is at p_i(t) + sigma_i W_i(t - t0_i), with W_i independent standard
-Brownian motions and t0_i its trajectory's start. Brownian paths are exact at
-the instants of a time grid (cumulative sums of N(0, sigma_i^2 dt_k)
-increments). A pair conflicts at an instant when, at one of its zones, a is
-strictly inside zone_a and b strictly inside zone_b (a robot without noise is
-inside (lo, hi) when lo + DET_TOL < p < hi - DET_TOL, DET_TOL = 1e-6 m from
-:mod:`pvtplan.tolerances`, as in :mod:`pvtplan.verify`).
+Each sample executes the plan under the model of docs/model.md (sections
+2-4): robot i is at X_i(t) = p_i(t) + sigma_i W_i(tau_i(t)) while it exists,
+with W_i independent standard Brownian motions and tau_i its noise clock
+(``time``: clamp(t, t_start, arrival) - t_start; ``distance``: p_i(t)); a
+``present`` robot stands at p = 0 without drift before its start, one that
+``stay``s stands at p = L after its arrival with the drift it arrived with,
+an ``absent`` or ``leave`` robot does not exist then and cannot conflict.
+Brownian paths are exact at the instants of a time grid: cumulative sums of
+N(0, sigma_i^2 delta tau) increments, which are zero while the clock stands
+still (a ``distance`` robot waiting, every robot parked); nothing is drawn at
+instants where a robot does not exist. A pair conflicts at an instant when,
+at one of its zones, a is strictly inside zone_a and b strictly inside zone_b
+(and, for a zone with a headway band, |X_b - X_a - offset| < half); a robot
+without drift at that instant is inside (lo, hi) when lo + DET_TOL < p <
+hi - DET_TOL, DET_TOL = 1e-6 m from :mod:`pvtplan.tolerances`, as in
+:mod:`pvtplan.verify`.
 
 The report gives, per pair, the largest per-instant conflict frequency over
 the grid with its Wilson confidence interval, the analytic per-instant peak
 (computed independently of the planner by :func:`pvtplan.verify.analytic_pair_peak`),
 the frequency at the analytic peak instant, and the probability of any
-conflict during the motion; for the fleet, the probability that any pair
+conflict observed on the grid; for the fleet, the probability that any pair
 conflicts.
 
-Time grid. A regular step ``dt`` (default 0.02 s) over [earliest start,
-last arrival + tail], merged with: every start time (so each Brownian motion
-starts exactly on the grid), every analytic peak instant (so the frequency
-there is an unbiased estimate of the analytic peak, even when that instant
-lies after the last arrival), and every instant at which a planned position
-crosses a zone end or centre plus the midpoints between them (so a short
-noiseless overlap is never stepped over). "Any conflict during the motion"
-is observed at the grid instants only, so it is a slight under-estimate that
-tends to the continuous value as dt -> 0; after the last arrival (plus
-``tail``) only those isolated instants are observed.
+Time grid. Instants are placed only where something can happen: per zone,
+inside every elementary interval between its events (segment breakpoints,
+starts, arrivals, crossings of the zone's ends and centre) in which both
+robots exist and are within reach of it (8 drift standard deviations), a
+regular step ``dt`` (default 0.02 s), at most
+:data:`~.sampling.MAX_PER_INTERVAL` instants and at least the midpoint (so a
+short noiseless overlap is never stepped over), a few instants near both
+ends, and the events themselves; one instant where nothing moves and no clock
+runs (both waiting, both parked: each sample's state is constant there);
+plus every analytic peak instant, so the frequency there is an unbiased
+estimate of the analytic peak. The grid's size therefore depends on the
+number of zone crossings, not on the length of time: long waits, late starts
+and far-future tails cost nothing. "Any conflict" is observed at the grid
+instants only, so it is a slight under-estimate that tends to the continuous
+value as dt -> 0.
 
 Random numbers and chunking. Samples are cut into fixed blocks of 100
 (:data:`BLOCK`); block b of robot i draws its increments from its own stream,
@@ -33,8 +46,7 @@ Random numbers and chunking. Samples are cut into fixed blocks of 100
 a whole number of blocks, so the draws of every sample, and hence every count
 in the report, do not depend on ``chunk``; and a robot's noise does not depend
 on the other robots. Memory is O(chunk x grid instants) whatever ``samples``
-is. Columns where a zone is out of reach (either robot more than 8 drift
-standard deviations outside its zone, probability < 1e-15) are skipped.
+is.
 
 Violation. ``violation`` is True when some zone's per-instant frequency is
 above p_eps with 95 % confidence *simultaneously over every instant and zone
@@ -62,14 +74,27 @@ from scipy.special import ndtri
 from ..errors import InvalidInput, InvalidPlan
 from ..model import ConflictZone, Interval, Plan, Scenario, Trajectory
 from ..tolerances import DET_TOL
-from ..verify import analytic_pair_peak, plan_window, zones_list
+from ..verify import Peak, analytic_pair_peak, zone_band, zones_list
 from .results import CONFIDENCE, PairStats, SimulationReport, ZoneStats, wilson
-from .sampling import BLOCK, Fleet, Tally, ZoneJob, noise_columns, sample_chunks, tested_cells, time_grid, zone_jobs
+from .sampling import (
+    BLOCK,
+    MAX_PER_INTERVAL,
+    Fleet,
+    Grid,
+    Tally,
+    ZoneJob,
+    noise_columns,
+    sample_chunks,
+    tested_cells,
+    time_grid,
+    zone_jobs,
+)
 
 __all__ = [
     "BLOCK",
     "CONFIDENCE",
     "DEFAULT_DT",
+    "MAX_PER_INTERVAL",
     "PairStats",
     "SimulationReport",
     "ZoneStats",
@@ -99,42 +124,45 @@ def simulate(
     chunk: int = 2000,
     zones: Zones | None = None,
     progress: Callable[[int, int], None] | None = None,
-    *,
-    tail: float = 0.0,
-    analytic_dt: float = 0.005,
 ) -> SimulationReport:
     """Execute ``plan`` ``samples`` times under the scenario's noise and report conflicts.
 
-    scenario: fleet (sigma per robot) and safety (p_eps).
+    scenario: fleet (sigma, noise clock, presence per robot) and safety (p_eps).
     plan: must hold a trajectory for every robot of the scenario (else InvalidPlan).
     samples: number of executions (default 10000).
     seed: int >= 0, SeedSequence or numpy Generator (one draw of it seeds everything).
-    dt: regular grid step, s (default 0.02); see the module docstring for the extra instants.
+    dt: regular grid step inside zone crossings, s (default 0.02); see the module docstring.
     chunk: samples processed at once (default 2000): rounded up to whole blocks of
         100 and lowered if its working set would pass ~32 MB; results do not depend on it.
     zones: conflict zones per pair; None asks ``pvtplan.geometry.scenario_zones``.
     progress: called as progress(done, samples) after each chunk.
-    tail: seconds simulated after the last arrival (default 0).
-    analytic_dt: grid step of the analytic peak search, s (default 0.005).
     """
-    samples, step = _check_arguments(samples, chunk, dt, tail, analytic_dt)
+    samples, step = _check_arguments(samples, chunk, dt)
     entropy = _entropy(seed)
     fleet = Fleet.of(scenario, _trajectories(scenario, plan))
-    window = plan_window(plan, tail)
     zone_list = zones_list(scenario, zones)
-    analytic = [_analytic_peak(fleet, z, analytic_dt) for _key, _k, z in zone_list]
-    grid = time_grid(fleet, window, step, zone_list, analytic)
+    analytic = [_analytic_peak(fleet, z) for _key, _k, z in zone_list]
+    grid = time_grid(fleet, step, zone_list, analytic)
     jobs = zone_jobs(fleet, grid, zone_list, analytic)
     noise = noise_columns(fleet, grid, jobs)
     tally = sample_chunks(fleet, grid, jobs, noise, samples, chunk, entropy, progress)
-    return _report(jobs, tally, grid.times, samples, step, window, scenario.safety.p_eps)
+    return _report(jobs, tally, grid.times, samples, step, _window(fleet, grid, jobs), scenario.safety.p_eps)
 
 
-def _analytic_peak(fleet: Fleet, z: ConflictZone, analytic_dt: float) -> tuple[float, float]:
+def _analytic_peak(fleet: Fleet, z: ConflictZone) -> Peak:
     """The zone's analytic per-instant peak and its instant (pvtplan.verify's, independent of the planner)."""
-    ia, ib = fleet.index[z.a], fleet.index[z.b]
-    tr, sig = fleet.traj, fleet.sigma
-    return analytic_pair_peak(tr[ia], sig[ia], z.zone_a, tr[ib], sig[ib], z.zone_b, analytic_dt, DET_TOL)
+    a, b = fleet.tracks[fleet.index[z.a]], fleet.tracks[fleet.index[z.b]]
+    return analytic_pair_peak(a, z.zone_a, b, z.zone_b, zone_band(z), DET_TOL)
+
+
+def _window(fleet: Fleet, grid: Grid, jobs: Sequence[ZoneJob]) -> Interval:
+    """(first, last) instant tested at some zone; the plan's span from the
+    earliest start to the last arrival when no zone is ever within reach."""
+    tested = [j.cols for j in jobs if j.cols.size]
+    if tested:
+        cols = np.concatenate(tested)
+        return (float(grid.times[cols.min()]), float(grid.times[cols.max()]))
+    return (min(t.traj.t_start for t in fleet.tracks), max(t.traj.arrival_time for t in fleet.tracks))
 
 
 # --------------------------------------------------------------------------- set-up
@@ -168,7 +196,7 @@ def _trajectories(scenario: Scenario, plan: Plan) -> dict[str, Trajectory]:
     return dict(plan.trajectories)
 
 
-def _check_arguments(samples: int, chunk: int, dt: float | None, tail: float, analytic_dt: float) -> tuple[int, float]:
+def _check_arguments(samples: int, chunk: int, dt: float | None) -> tuple[int, float]:
     """The sample count and the grid step, once both are known to be usable."""
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise InvalidInput(f"samples must be an int >= 1, got {samples!r}")
@@ -177,10 +205,6 @@ def _check_arguments(samples: int, chunk: int, dt: float | None, tail: float, an
     step = DEFAULT_DT if dt is None else float(dt)
     if not (step > 0 and math.isfinite(step)):
         raise InvalidInput(f"dt must be finite and > 0, got {dt}")
-    if not (tail >= 0 and math.isfinite(tail)):
-        raise InvalidInput(f"tail must be finite and >= 0, got {tail}")
-    if not (analytic_dt > 0 and math.isfinite(analytic_dt)):
-        raise InvalidInput(f"analytic_dt must be finite and > 0, got {analytic_dt}")
     return int(samples), step
 
 
@@ -235,9 +259,9 @@ def _zone_stats(
         ci_lo=lo,
         ci_hi=hi,
         ci_lo_family=lo_f,
-        t_peak=float(times[col]) if k > 0 else job.analytic[1],
-        analytic_peak=job.analytic[0],
-        analytic_t_peak=job.analytic[1],
+        t_peak=float(times[col]) if k > 0 else job.analytic.t,
+        analytic_peak=job.analytic.value,
+        analytic_t_peak=job.analytic.t,
         freq_at_analytic_peak=k_at / samples,
         ci_at_analytic_peak=wilson(k_at, samples),
         p_any=k_any / samples,

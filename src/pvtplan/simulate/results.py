@@ -145,7 +145,7 @@ class SimulationReport:
     violation: some pair's per-instant frequency exceeds p_eps with 95 %
         family-wise confidence (see the module docstring).
     samples, dt: sample count and regular grid step, s.
-    window: (first, last) grid instant, s.
+    window: (first, last) instant tested at some zone, s (the plan's span when none is).
     tests: m, the number of (zone, instant) cells tested (Bonferroni divisor).
     p_eps: the scenario's bound.
     times: the grid instants (not in to_dict unless asked).
@@ -161,7 +161,7 @@ class SimulationReport:
     tests: int
     p_eps: float
     confidence: float = CONFIDENCE
-    analytic_source: str = "pvtplan.verify.analytic_pair_peak (fine grid + bounded refinement)"
+    analytic_source: str = "pvtplan.verify.analytic_pair_peak (event-based bounded search)"
     times: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
 
     def __repr__(self) -> str:

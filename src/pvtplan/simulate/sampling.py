@@ -16,17 +16,26 @@ from numpy.typing import NDArray
 
 from ..model import ConflictZone, Interval, Scenario, Trajectory
 from ..tolerances import DET_TOL
-from ..verify import drift_sigma, event_times, fine_grid
+from ..verify import BandLike, Peak, Track, pair_events, zone_band
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+IndexArray = NDArray[np.intp]
 ZoneItems = Sequence[tuple[tuple[str, str], int, ConflictZone]]
 
 #: Samples per random stream; a chunk is a whole number of blocks.
 BLOCK = 100
 
+#: Most regular grid instants inside one elementary interval of a zone (so a
+#: robot crawling through a zone, or a long wait while the drift grows, costs
+#: a bounded number of columns, not one per dt).
+MAX_PER_INTERVAL = 1000
+
 _REACH = 8.0  # drift standard deviations beyond which a zone is out of reach
 _CHUNK_BYTES = 32 * 2**20  # working-set target of one chunk
+#: Fractions of an elementary interval at which instants are added near both
+#: ends, where a drift growing from zero changes fastest and robots appear.
+_NEAR_ENDS = np.concatenate([10.0 ** -np.arange(1.0, 7.0), 1.0 - 10.0 ** -np.arange(1.0, 7.0)])
 
 
 @dataclass(frozen=True)
@@ -34,54 +43,62 @@ class Fleet:
     """The robots in scenario order (robot k is index k everywhere below)."""
 
     index: dict[str, int]
-    sigma: list[float]
-    traj: list[Trajectory]
+    tracks: list[Track]
 
     @staticmethod
     def of(scenario: Scenario, trajs: Mapping[str, Trajectory]) -> "Fleet":
         robots = scenario.robots
-        return Fleet({r.id: k for k, r in enumerate(robots)}, [r.sigma for r in robots], [trajs[r.id] for r in robots])
+        return Fleet({r.id: k for k, r in enumerate(robots)}, [Track(r, trajs[r.id]) for r in robots])
+
+    @property
+    def sigma(self) -> list[float]:
+        return [tr.sigma for tr in self.tracks]
 
 
 @dataclass(frozen=True)
 class Grid:
-    """The time grid, and per robot its planned positions and drift standard
-    deviations there, and the first column at or after its start."""
+    """The time grid and, per robot, at each instant: whether it exists, its
+    planned position, its noise clock and its drift standard deviation."""
 
     times: FloatArray
+    exists: list[BoolArray]
     q: list[FloatArray]
+    tau: list[FloatArray]
     s: list[FloatArray]
-    start_col: list[int]
 
 
 @dataclass
 class _Side:
-    """One robot's half of one zone, restricted to the zone's reachable columns."""
+    """One robot's half of one zone."""
 
     robot: int
     lo: float
     hi: float
-    c0: int
-    c1: int
 
 
 @dataclass
 class ZoneJob:
+    """One zone: its sides, its band, and the grid columns at which both robots
+    exist and are within reach of it (empty: never; no samples drawn for it)."""
+
     key: tuple[str, str]
     index: int
     zone: ConflictZone
-    sides: tuple[_Side, _Side] | None  # None: out of reach during the whole window
-    analytic: tuple[float, float]
+    band: BandLike | None
+    sides: tuple[_Side, _Side]
+    cols: IndexArray
+    analytic: Peak
     peak_col: int
 
 
 @dataclass(frozen=True)
 class Noise:
-    """Per noisy robot, the grid columns its Brownian path is drawn at and the
-    standard deviation of each increment (from its start to the first, then
-    between consecutive columns)."""
+    """Per noisy robot, the grid columns its Brownian path is drawn at (those
+    where some zone needs it and it exists) and the standard deviation of each
+    increment: sigma sqrt(tau) to the first, then sigma sqrt(delta tau) between
+    consecutive columns (zero while its clock stands still)."""
 
-    cols: dict[int, NDArray[np.intp]]
+    cols: dict[int, IndexArray]
     step_sd: dict[int, FloatArray]
 
 
@@ -97,86 +114,130 @@ class Tally:
 
 
 def _reach(q: FloatArray, s: FloatArray, lo: float, hi: float) -> BoolArray:
+    """Where a robot at q with drift s can be inside (lo, hi) with probability above ~1e-15."""
     noisy = s > 0
     near = (q > lo - _REACH * s) & (q < hi + _REACH * s)
     exact = (q > lo + DET_TOL) & (q < hi - DET_TOL)
     return np.asarray(np.where(noisy, near, exact), dtype=bool)
 
 
-def time_grid(
-    fleet: Fleet,
-    window: Interval,
-    step: float,
-    zone_list: ZoneItems,
-    analytic: Sequence[tuple[float, float]],
-) -> Grid:
-    """The regular grid over the window merged with the starts, the analytic
-    peak instants and every zone crossing (see the module docstring)."""
-    tr, sig = fleet.traj, fleet.sigma
-    extra: list[FloatArray] = [np.array([t.t_start for t in tr], dtype=float)]
+def _interval_reach(q0: FloatArray, q1: FloatArray, s1: FloatArray, lo: float, hi: float) -> BoolArray:
+    """Whether a robot moving monotonically from q0 to q1 with drift at most s1
+    can come within reach of (lo, hi) during an interval."""
+    qa, qb = np.minimum(q0, q1), np.maximum(q0, q1)
+    noisy = (qb + _REACH * s1 > lo) & (qa - _REACH * s1 < hi)
+    exact = (qb > lo + DET_TOL) & (qa < hi - DET_TOL)
+    return np.asarray(np.where(s1 > 0, noisy, exact), dtype=bool)
+
+
+def _zone_instants(a: Track, zone_a: Interval, b: Track, zone_b: Interval, band: BandLike | None, step: float) -> FloatArray:
+    """Candidate instants for one zone: its events, one instant in each
+    constant tail, and inside every elementary interval in which both robots
+    exist and can reach their zone a regular step of at most ``step`` (at most
+    :data:`MAX_PER_INTERVAL` instants, at least the midpoint; one midpoint when
+    nothing moves and no clock runs there), plus a few near its ends."""
+    ev = pair_events(a, zone_a, b, zone_b, band)
+    if ev.size == 0:
+        return np.zeros(0)
+    tails = [ev[0] - max(1.0, abs(float(ev[0]))), ev[-1] + max(1.0, abs(float(ev[-1])))]
+    out: list[FloatArray] = [ev, np.array([t for t in tails if math.isfinite(t)])]
+    if ev.size < 2:
+        return np.concatenate(out)
+    u, w = ev[:-1], ev[1:]
+    mid = 0.5 * u + 0.5 * w
+    live = np.ones(u.shape, dtype=bool)
+    still = np.ones(u.shape, dtype=bool)
+    for tr, (lo, hi) in ((a, zone_a), (b, zone_b)):
+        q0, q1 = tr.position(u), tr.position(w)
+        t0, t1 = tr.clock(u), tr.clock(w)
+        s1 = tr.sigma * np.sqrt(t1)
+        live &= tr.exists(mid) & _interval_reach(q0, q1, s1, lo, hi)
+        still &= (q0 == q1) & (t0 == t1)
+    for k in np.flatnonzero(live):
+        uk, wk = float(u[k]), float(w[k])
+        if still[k]:
+            out.append(np.array([mid[k]]))
+            continue
+        n = int(min(max(2.0, math.ceil((wk - uk) / step)), MAX_PER_INTERVAL))
+        frac = np.concatenate([np.arange(1, n) / n, _NEAR_ENDS])
+        out.append(uk + frac * (wk - uk))
+    return np.concatenate(out)
+
+
+def time_grid(fleet: Fleet, step: float, zone_list: ZoneItems, analytic: Sequence[Peak]) -> Grid:
+    """The instants at which the samples are observed: per zone its candidate
+    instants (:func:`_zone_instants`) and its analytic peak instant, so the
+    frequency there estimates the analytic peak without bias. Nothing is
+    placed where no zone can be reached, so long waits, late starts and idle
+    tails cost nothing."""
+    parts: list[FloatArray] = [np.zeros(0)]
     for (_key, _k, z), peak in zip(zone_list, analytic):
-        ia, ib = fleet.index[z.a], fleet.index[z.b]
-        extra.append(np.array([peak[1]]))
-        extra.append(event_times([(tr[ia], z.zone_a), (tr[ib], z.zone_b)]))
-    times = fine_grid(window[0], window[1], step, np.concatenate(extra))
-    return Grid(
-        times,
-        [t.position(times) for t in tr],
-        [drift_sigma(sig[i], tr[i].t_start, times) for i in range(len(tr))],
-        [int(np.searchsorted(times, t.t_start)) for t in tr],
-    )
+        a, b = fleet.tracks[fleet.index[z.a]], fleet.tracks[fleet.index[z.b]]
+        parts.append(_zone_instants(a, z.zone_a, b, z.zone_b, zone_band(z), step))
+        parts.append(np.array([peak.t]))
+    times = np.concatenate(parts)
+    times = np.asarray(np.unique(times[np.isfinite(times)]), dtype=float)
+    exists, q, tau, s = [], [], [], []
+    for tr in fleet.tracks:
+        exists.append(tr.exists(times))
+        qq = tr.position(times)
+        cl = tr.clock(times)
+        q.append(qq)
+        tau.append(cl)
+        s.append(np.asarray(tr.sigma * np.sqrt(cl), dtype=float))
+    return Grid(times, exists, q, tau, s)
 
 
-def zone_jobs(
-    fleet: Fleet,
-    grid: Grid,
-    zone_list: ZoneItems,
-    analytic: Sequence[tuple[float, float]],
-) -> list[ZoneJob]:
-    """Per zone, the columns where both robots can be inside it (a zone whose
-    robots are never both within reach gets no columns and no samples)."""
+def zone_jobs(fleet: Fleet, grid: Grid, zone_list: ZoneItems, analytic: Sequence[Peak]) -> list[ZoneJob]:
+    """Per zone, the columns at which both robots exist and can be inside it
+    (and, with a band, can be within its gap); a zone without any gets no samples."""
     jobs: list[ZoneJob] = []
     for (key, k, z), peak in zip(zone_list, analytic):
         ia, ib = fleet.index[z.a], fleet.index[z.b]
-        both = _reach(grid.q[ia], grid.s[ia], *z.zone_a) & _reach(grid.q[ib], grid.s[ib], *z.zone_b)
-        cols = np.flatnonzero(both)
-        sides = None
-        if cols.size:
-            c0, c1 = int(cols[0]), int(cols[-1]) + 1
-            sides = (_Side(ia, z.zone_a[0], z.zone_a[1], c0, c1), _Side(ib, z.zone_b[0], z.zone_b[1], c0, c1))
-        jobs.append(ZoneJob(key, k, z, sides, peak, int(np.searchsorted(grid.times, peak[1]))))
+        band = zone_band(z)
+        both = grid.exists[ia] & grid.exists[ib]
+        both &= _reach(grid.q[ia], grid.s[ia], *z.zone_a) & _reach(grid.q[ib], grid.s[ib], *z.zone_b)
+        if band is not None:
+            gap = grid.q[ib] - grid.q[ia] - float(band.offset)
+            c = float(band.half)
+            both &= _reach(gap, np.hypot(grid.s[ia], grid.s[ib]), -c, c)
+        sides = (_Side(ia, z.zone_a[0], z.zone_a[1]), _Side(ib, z.zone_b[0], z.zone_b[1]))
+        peak_col = int(np.searchsorted(grid.times, peak.t))
+        jobs.append(ZoneJob(key, k, z, band, sides, np.flatnonzero(both), peak, min(peak_col, grid.times.size - 1)))
     return jobs
 
 
 def noise_columns(fleet: Fleet, grid: Grid, jobs: Sequence[ZoneJob]) -> Noise:
-    """Each noisy robot's Brownian path is drawn only at the columns some zone
-    needs (from its start on): a first N(0, t - t0) draw, then independent
-    increments between needed columns -- exact in law at those instants, and
+    """Each noisy robot's Brownian motion W(tau) is drawn only at the columns
+    some zone needs: a first N(0, sigma^2 tau) draw, then independent
+    increments N(0, sigma^2 delta tau) between needed columns -- exact in law
+    at those instants, nothing drawn while the robot does not exist, and
     always the same count per sample."""
-    needed: dict[int, list[NDArray[np.intp]]] = {}
+    needed: dict[int, list[IndexArray]] = {}
     for job in jobs:
-        if job.sides is None:
+        if job.cols.size == 0:
             continue
         for sd in job.sides:
-            first = max(sd.c0, grid.start_col[sd.robot])
-            if fleet.sigma[sd.robot] > 0 and sd.c1 > first:
-                needed.setdefault(sd.robot, []).append(np.arange(first, sd.c1))
-    cols_of = {i: np.unique(np.concatenate(parts)) for i, parts in needed.items()}
-    tr, sig, times = fleet.traj, fleet.sigma, grid.times
-    step_sd = {i: np.sqrt(np.diff(np.concatenate([[tr[i].t_start], times[c]]))) * sig[i] for i, c in cols_of.items()}
+            if fleet.tracks[sd.robot].sigma > 0:
+                needed.setdefault(sd.robot, []).append(job.cols)
+    cols_of = {i: np.asarray(np.unique(np.concatenate(parts)), dtype=np.intp) for i, parts in needed.items()}
+    step_sd: dict[int, FloatArray] = {}
+    for i, c in cols_of.items():
+        tau = grid.tau[i][c]
+        # tau is non-decreasing in time; clip round-off so no variance is negative
+        inc = np.maximum(np.diff(np.concatenate([[0.0], tau])), 0.0)
+        step_sd[i] = np.asarray(fleet.tracks[i].sigma * np.sqrt(inc), dtype=float)
     return Noise(cols_of, step_sd)
 
 
 def tested_cells(jobs: Sequence[ZoneJob]) -> int:
     """m, the number of (zone, instant) cells sampled: the Bonferroni divisor."""
-    return max(1, sum(j.sides[0].c1 - j.sides[0].c0 for j in jobs if j.sides is not None))
+    return max(1, sum(int(j.cols.size) for j in jobs))
 
 
 def _blocks_per_chunk(chunk: int, noise: Noise, jobs: Sequence[ZoneJob]) -> int:
     """Whole blocks per chunk: ``chunk`` rounded up, lowered to keep the working set near _CHUNK_BYTES."""
-    per_sample = 8 * (3 * max([c.size for c in noise.cols.values()], default=1)) + sum(
-        2 * (j.sides[0].c1 - j.sides[0].c0) for j in jobs if j.sides is not None
-    )
+    per_sample = 8 * sum(c.size for c in noise.cols.values()) + sum(19 * int(j.cols.size) for j in jobs)
     return max(1, min(math.ceil(chunk / BLOCK), _CHUNK_BYTES // max(1, per_sample * BLOCK)))
 
 
@@ -193,49 +254,25 @@ def sample_chunks(
     """Draw the samples chunk by chunk and count their conflicts."""
     pair_keys = list(dict.fromkeys(j.key for j in jobs))
     tally = Tally([np.zeros(grid.times.size, dtype=np.int64) for _ in jobs], [0] * len(jobs), {k: 0 for k in pair_keys})
-    noiseless = _noiseless_inside(fleet, grid, jobs)
     blocks_per_chunk = _blocks_per_chunk(chunk, noise, jobs)
     n_blocks = math.ceil(samples / BLOCK)
     done = 0
     for first_block in range(0, n_blocks, blocks_per_chunk):
         blocks = range(first_block, min(n_blocks, first_block + blocks_per_chunk))
         sizes = [min(BLOCK, samples - b * BLOCK) for b in blocks]
-        inside = _noisy_sides(grid, jobs, noise, blocks, sizes, entropy, noiseless)
-        _tally_chunk(tally, jobs, inside, sum(sizes))
+        drift = _draw(noise, blocks, sizes, entropy)
+        _tally_chunk(tally, jobs, [_conflicts(grid, job, noise, drift) for job in jobs], sum(sizes))
         done += sum(sizes)
         if progress is not None:
             progress(done, samples)
     return tally
 
 
-def _noiseless_inside(fleet: Fleet, grid: Grid, jobs: Sequence[ZoneJob]) -> dict[tuple[int, int], BoolArray]:
-    """(zone, side) -> inside over the zone's columns, one row for every sample,
-    for the sides whose robot has no noise there (the same in every chunk)."""
-    out: dict[tuple[int, int], BoolArray] = {}
-    for zi, job in enumerate(jobs):
-        if job.sides is None:
-            continue
-        for side_no, sd in enumerate(job.sides):
-            if fleet.sigma[sd.robot] == 0 or sd.c1 <= grid.start_col[sd.robot]:
-                qq = grid.q[sd.robot][sd.c0 : sd.c1]
-                out[(zi, side_no)] = ((qq > sd.lo + DET_TOL) & (qq < sd.hi - DET_TOL))[None, :]
-    return out
-
-
-def _noisy_sides(
-    grid: Grid,
-    jobs: Sequence[ZoneJob],
-    noise: Noise,
-    blocks: range,
-    sizes: Sequence[int],
-    entropy: int | Sequence[int],
-    noiseless: Mapping[tuple[int, int], BoolArray],
-) -> dict[tuple[int, int], BoolArray]:
-    """(zone, side) -> inside, samples x zone columns, for one chunk: each noisy
-    robot's drift drawn block by block from its own stream, then every side of
-    that robot read off it."""
+def _draw(noise: Noise, blocks: range, sizes: Sequence[int], entropy: int | Sequence[int]) -> dict[int, FloatArray]:
+    """Per noisy robot, its drift at its columns for one chunk (samples x columns):
+    block b of robot i from its own stream, always the same count of draws."""
     n = sum(sizes)
-    inside: dict[tuple[int, int], BoolArray] = dict(noiseless)
+    out: dict[int, FloatArray] = {}
     for i, cols in noise.cols.items():
         w = np.empty((n, cols.size))
         row = 0
@@ -245,30 +282,53 @@ def _noisy_sides(
             row += nb
         w *= noise.step_sd[i]
         np.cumsum(w, axis=1, out=w)
-        for zi, job in enumerate(jobs):
-            if job.sides is None:
-                continue
-            for side_no, sd in enumerate(job.sides):
-                if sd.robot != i or (zi, side_no) in inside:
-                    continue
-                inside[(zi, side_no)] = _noisy_inside(grid.q[i], w, cols, sd)
-        del w
-    return inside
+        out[i] = w
+    return out
 
 
-def _tally_chunk(tally: Tally, jobs: Sequence[ZoneJob], inside: Mapping[tuple[int, int], BoolArray], n: int) -> None:
-    """Add one chunk's conflicts (both sides inside at once) to the tally."""
+def _executed(grid: Grid, noise: Noise, drift: Mapping[int, FloatArray], robot: int, cols: IndexArray) -> FloatArray:
+    """The executed positions of one robot at some columns: samples x columns,
+    or one row when it has no noise."""
+    q = grid.q[robot][cols]
+    if robot not in drift:
+        return np.asarray(q[None, :], dtype=float)
+    k = np.searchsorted(noise.cols[robot], cols)
+    return np.asarray(q[None, :] + drift[robot][:, k], dtype=float)
+
+
+def _conflicts(grid: Grid, job: ZoneJob, noise: Noise, drift: Mapping[int, FloatArray]) -> BoolArray:
+    """Samples (or one row when both are noiseless) x the zone's columns: both
+    robots inside their zone intervals, and with a band, their gap within it.
+    A robot whose drift is zero at an instant counts as inside only strictly,
+    by DET_TOL, as in :mod:`pvtplan.verify`."""
+    cols = job.cols
+    inside: list[BoolArray] = []
+    xs: list[FloatArray] = []
+    for sd in job.sides:
+        x = _executed(grid, noise, drift, sd.robot, cols)
+        margin = np.where(grid.s[sd.robot][cols] > 0, 0.0, DET_TOL)
+        inside.append(np.asarray((x > sd.lo + margin) & (x < sd.hi - margin), dtype=bool))
+        xs.append(x)
+    hit = inside[0] & inside[1]
+    if job.band is not None:
+        ia, ib = job.sides[0].robot, job.sides[1].robot
+        margin = np.where((grid.s[ia][cols] > 0) | (grid.s[ib][cols] > 0), 0.0, DET_TOL)
+        gap = xs[1] - xs[0] - float(job.band.offset)
+        hit &= np.abs(gap) < float(job.band.half) - margin
+    return np.asarray(hit, dtype=bool)
+
+
+def _tally_chunk(tally: Tally, jobs: Sequence[ZoneJob], hits: Sequence[BoolArray], n: int) -> None:
+    """Add one chunk's conflicts to the tally."""
     chunk_pair = {key: np.zeros(n, dtype=bool) for key in tally.pair_any}
-    for zi, job in enumerate(jobs):
-        if job.sides is None:
+    for zi, (job, c) in enumerate(zip(jobs, hits)):
+        if job.cols.size == 0:
             continue
-        c = inside[(zi, 0)] & inside[(zi, 1)]
-        c0, c1 = job.sides[0].c0, job.sides[0].c1
         if c.shape[0] == 1:  # both noiseless: one row stands for every sample
-            tally.counts[zi][c0:c1] += c[0].astype(np.int64) * n
+            tally.counts[zi][job.cols] += c[0].astype(np.int64) * n
             hit: BoolArray = np.full(n, bool(c.any()))
         else:
-            tally.counts[zi][c0:c1] += c.sum(axis=0)
+            tally.counts[zi][job.cols] += c.sum(axis=0)
             hit = np.asarray(c.any(axis=1), dtype=bool)
         tally.zone_any[zi] += int(hit.sum())
         chunk_pair[job.key] |= hit
@@ -277,18 +337,3 @@ def _tally_chunk(tally: Tally, jobs: Sequence[ZoneJob], inside: Mapping[tuple[in
         tally.pair_any[key] += int(hit.sum())
         chunk_fleet |= hit
     tally.fleet_any += int(chunk_fleet.sum())
-
-
-def _noisy_inside(q: FloatArray, w: FloatArray, cols: NDArray[np.intp], sd: _Side) -> BoolArray:
-    """Which samples of a noisy robot are inside (lo, hi) over columns [c0, c1);
-    ``w[:, k]`` is its drift at grid column ``cols[k]``; before ``cols[0]`` (its
-    start) it has none."""
-    n = w.shape[0]
-    x = np.empty((n, sd.c1 - sd.c0))
-    split = min(max(int(cols[0]), sd.c0), sd.c1)
-    if split > sd.c0:
-        x[:, : split - sd.c0] = q[sd.c0 : split]
-    if sd.c1 > split:
-        k = int(np.searchsorted(cols, split))
-        x[:, split - sd.c0 :] = q[split : sd.c1] + w[:, k : k + sd.c1 - split]
-    return np.asarray((x > sd.lo) & (x < sd.hi), dtype=bool)

@@ -2,34 +2,46 @@
 
 :func:`verify_plan` reads nothing but the scenario, the plan's segments and the
 conflict zones, and recomputes every requirement the planners are meant to
-meet: kinematics (contiguity, start and goal, speed and acceleration bounds,
-horizon), known obstacles (the raw box and the per-instant probability of
-being inside it), and the per-instant conflict probability of every pair at
-every zone (DESIGN.md section 3, the paper's eq. 9-11):
+meet, as docs/model.md defines them:
 
-    P_a(t) * P_b(t) <= p_eps for all t,   P_i(t) = P(l_i < q_i(t) + sigma_i W_i(t - t0_i) < h_i),
+- kinematics (contiguity, start and goal, the goal speed 0 of a robot that
+  stays, speed and acceleration bounds, speed limits and turn speeds along
+  the path, the horizon);
+- known obstacles: the raw box (the robot, while it exists, passes before or
+  after it) and the per-instant probability of being inside it;
+- every pair at every zone (sections 2-4): for all t,
 
-with t0_i the robot's start and q_i extended before its start and after its
-arrival as :class:`~pvtplan.model.Trajectory` does (the same "all t" that the
-planners guard).
+      P_ab(t) <= p_eps,   P_ab = P_a P_b   (min(P_a P_b, P(|X_b - X_a - d| < c))
+                                            for a zone with a headway band),
+
+  with P_i(t) = P(lo_i < p_i(t) + sigma_i W_i(tau_i(t)) < hi_i) while robot i
+  exists (0 when it does not): before its start only if it is ``present``
+  (at rest at p = 0, no drift), after its arrival only if it ``stay``s (at
+  rest at p = L, its drift frozen), and tau_i its noise clock (``time``:
+  clamp(t, t_start, arrival) - t_start; ``distance``: p_i(t)).
 
 It deliberately shares no code with the planner, the covers or ``risk``: the
-Gaussian is a private helper here, and maxima over time are found on a fine
-grid (``grid_dt``) that also holds every segment breakpoint and every instant
-at which the planned position crosses a zone or obstacle boundary (so a
-deterministic overlap, however short, is sampled), then refined by a bounded
-scalar maximiser around the largest grid maxima.
+Gaussian, the existence masks and the clocks are written out again in
+:mod:`.analytic`. Positions come from :meth:`pvtplan.model.Trajectory.at`,
+the data definition of a plan. Maxima over time are found from events
+(segment breakpoints, boundary crossings, starts, arrivals, window ends) by a
+bounded search per elementary interval (:func:`.analytic.bounded_peak`), so
+the cost depends on the number of segments and events, not on the length of
+time: late starts, far-future windows and obstacles closed until further
+notice (``t: [t0, .inf]``) cost what prompt ones do.
 
 Tolerances: ``tol`` is absolute for positions (m), speeds (m/s),
 accelerations (m/s^2) and times (s), and relative for probabilities
 (a probability passes when it is <= p_eps * (1 + tol)). A robot without noise
-counts as inside an interval (lo, hi) only when lo + tol < q < hi - tol, so
-trajectories that touch a zone or an obstacle within round-off pass.
+(no sigma, or before its noise clock has run) counts as inside an interval
+(lo, hi) only when lo + tol < q < hi - tol, so trajectories that touch a zone
+or an obstacle within round-off pass, and round-off in the data (an arrival
+speed of -4e-16 m/s) is read as what it stands for.
 
 Layout: :mod:`.kinematics` (per-robot checks of the segments),
-:mod:`.analytic` (Gaussian inside-probabilities, event instants, grids and
-maxima; :mod:`pvtplan.simulate` uses it for its analytic column),
-:mod:`.report` (the result types); this module runs the checks.
+:mod:`.analytic` (the model: tracks, Gaussian inside-probabilities, events
+and bounded maxima; :mod:`pvtplan.simulate` uses it for its analytic column
+and its grid), :mod:`.report` (the result types); this module runs the checks.
 """
 
 from __future__ import annotations
@@ -38,43 +50,49 @@ import logging
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..errors import InvalidInput
-from ..model import ConflictZone, Interval, Plan, Robot, Scenario, Trajectory
+from ..model import ConflictZone, Interval, KnownObstacle, Plan, Scenario
 from .analytic import (
+    BandLike,
     FloatArray,
+    Peak,
+    Track,
     Zones,
     analytic_pair_peak,
+    bounded_peak,
     crossing_times,
-    curve_peak,
-    drift_sigma,
-    event_times,
-    fine_grid,
     gaussian_inside,
-    inside_probability,
     pair_curve,
-    plan_window,
+    pair_events,
+    robot_events,
+    tracks,
+    zone_band,
     zones_list,
 )
 from .kinematics import check_robot
-from .report import KINDS, PeakCheck, VerifyReport, Violation, num, prob
+from .report import KINDS, PeakCheck, VerifyReport, Violation, num, nums, probs, when
 
 __all__ = [
     "KINDS",
+    "BandLike",
+    "Peak",
     "PeakCheck",
+    "Track",
     "VerifyReport",
     "Violation",
     "Zones",
     "analytic_pair_peak",
+    "bounded_peak",
     "crossing_times",
-    "curve_peak",
-    "drift_sigma",
-    "event_times",
-    "fine_grid",
     "gaussian_inside",
-    "inside_probability",
     "pair_curve",
-    "plan_window",
+    "pair_events",
+    "robot_events",
+    "tracks",
     "verify_plan",
+    "zone_band",
     "zones_list",
 ]
 
@@ -84,20 +102,13 @@ log = logging.getLogger(__name__)
 # --------------------------------------------------------------------------- entry point
 
 
-def verify_plan(
-    scenario: Scenario,
-    plan: Plan,
-    zones: Zones | None = None,
-    tol: float = 1e-6,
-    grid_dt: float = 0.005,
-) -> VerifyReport:
+def verify_plan(scenario: Scenario, plan: Plan, zones: Zones | None = None, tol: float = 1e-6) -> VerifyReport:
     """Re-check ``plan`` against ``scenario`` from the plan's data alone.
 
     scenario: the fleet, its obstacles, safety (p_eps) and horizon.
     plan: the plan to check; an unsolved plan yields one ``status`` violation.
     zones: conflict zones per pair; None asks ``pvtplan.geometry.scenario_zones``.
     tol: absolute tolerance on p, v, a, t; relative on probabilities (default 1e-6).
-    grid_dt: step of the fine time grid for probability maxima, s (default 0.005).
 
     Pairs are checked only when the plan is solved and has every robot.
     Returns a :class:`VerifyReport`; it never raises on a bad plan, only on
@@ -105,14 +116,13 @@ def verify_plan(
     """
     if not (tol >= 0 and math.isfinite(tol)):
         raise InvalidInput(f"tol must be finite and >= 0, got {tol}")
-    if not (grid_dt > 0 and math.isfinite(grid_dt)):
-        raise InvalidInput(f"grid_dt must be finite and > 0, got {grid_dt}")
     found = _Findings()
     missing = _check_membership(scenario, plan, found)
     broken = _check_robots(scenario, plan, tol, found)
-    _check_obstacles(scenario, plan, broken, tol, grid_dt, found)
+    fleet = {rid: tr for rid, tr in tracks(scenario, plan.trajectories).items() if rid not in broken}
+    _check_obstacles(scenario, fleet, tol, found)
     if plan.solved and not missing and not broken and plan.trajectories:
-        _check_zones(scenario, plan, zones, tol, grid_dt, found)
+        _check_zones(scenario, fleet, zones, tol, found)
     log.debug("verify_plan %s: %d violations, checked %s", plan.scenario, len(found.violations), found.checked)
     return VerifyReport(tuple(found.violations), found.checked, tuple(found.obstacles), tuple(found.pairs))
 
@@ -165,17 +175,16 @@ def _check_robots(scenario: Scenario, plan: Plan, tol: float, found: _Findings) 
     return broken
 
 
-def _check_obstacles(
-    scenario: Scenario, plan: Plan, broken: set[str], tol: float, grid_dt: float, found: _Findings
-) -> None:
+# --------------------------------------------------------------------------- known obstacles
+
+
+def _check_obstacles(scenario: Scenario, fleet: dict[str, Track], tol: float, found: _Findings) -> None:
     p_eps = scenario.safety.p_eps
     for index, ob in enumerate(scenario.obstacles):
-        traj = plan.trajectories.get(ob.robot)
-        if traj is None or ob.robot in broken:
+        track = fleet.get(ob.robot)
+        if track is None:
             continue
-        ob_found, check, n_t = _check_obstacle(
-            scenario.robot(ob.robot), traj, index, ob.p, ob.t, p_eps, tol, grid_dt
-        )
+        ob_found, check, n_t = _check_obstacle(track, index, ob, p_eps, tol)
         found.violations.extend(ob_found)
         if check is not None:
             found.checked["obstacles"] += 1
@@ -183,79 +192,119 @@ def _check_obstacles(
             found.obstacles.append(check)
 
 
+def _existence(track: Track) -> Interval:
+    """The closed span of time in which the robot exists (docs/model.md section 2)."""
+    r, tr = track.robot, track.traj
+    return (
+        -math.inf if r.at_start == "present" else tr.t_start,
+        math.inf if r.at_goal == "stay" else tr.arrival_time,
+    )
+
+
+def _obstacle_text(index: int, ob: KnownObstacle) -> str:
+    (p_lo, p_hi), (t_lo, t_hi) = ob.p, ob.t
+    return f"known obstacle {index} (p {num(p_lo)}-{num(p_hi)} m, t {when(t_lo)}-{when(t_hi)} s)"
+
+
 def _check_obstacle(
-    robot: Robot, traj: Trajectory, index: int, p: Interval, t: Interval, p_eps: float, tol: float, grid_dt: float
+    track: Track, index: int, ob: KnownObstacle, p_eps: float, tol: float
 ) -> tuple[list[Violation], PeakCheck | None, int]:
-    """One known obstacle: the raw box (before/after rule) and the largest
-    probability of being inside it; also the number of instants examined."""
-    who = f"robot {robot.id!r}"
-    rid = (robot.id,)
-    (p_lo, p_hi), (t_lo, t_hi) = p, t
+    """One known obstacle: the raw box (before/after rule, over the part of
+    its window in which the robot exists) and the largest probability of
+    being inside it; also the number of instants examined."""
+    who, rid = f"robot {track.id!r}", (track.id,)
+    (p_lo, p_hi), (t_lo, t_hi) = ob.p, ob.t
     if not (t_lo < t_hi and p_lo < p_hi):
         return [], None, 0  # an empty open box holds nothing
     out: list[Violation] = []
-    desc = f"known obstacle {index} (p {num(p_lo)}-{num(p_hi)} m, t {t_lo:.2f}-{t_hi:.2f} s)"
-    q_lo = float(traj.position(t_lo))
-    q_hi = float(traj.position(t_hi))
-    if not (q_lo >= p_hi - tol or q_hi <= p_lo + tol):
-        out.append(
-            Violation(
-                "obstacle", rid,
-                f"{who}: enters {desc}: p(t_lo)={num(q_lo)} m is below p_hi and "
-                f"p(t_hi)={num(q_hi)} m is above p_lo",
-                value=q_lo, t=t_lo,
+    desc = _obstacle_text(index, ob)
+    e_lo, e_hi = _existence(track)
+    u_lo, u_hi = max(t_lo, e_lo), min(t_hi, e_hi)
+    if u_lo < u_hi or (u_lo == u_hi and t_lo < u_lo < t_hi):
+        q_lo = float(track.position(_array(u_lo))[0])
+        q_hi = float(track.position(_array(u_hi))[0])
+        if not (q_lo >= p_hi - tol or q_hi <= p_lo + tol):
+            a_txt, b_txt = nums(q_lo, p_hi)
+            c_txt, d_txt = nums(q_hi, p_lo)
+            out.append(
+                Violation(
+                    "obstacle", rid,
+                    f"{who}: enters {desc}: p={a_txt} m at t={when(u_lo)} s is below p_hi {b_txt} m and "
+                    f"p={c_txt} m at t={when(u_hi)} s is above p_lo {d_txt} m",
+                    value=q_lo, t=u_lo,
+                )
             )
-        )
+    if not u_lo <= u_hi:
+        return out, PeakCheck(rid, index, 0.0, t_lo, p_eps, tol), 0
 
     def fn(tt: FloatArray) -> FloatArray:
-        return inside_probability(traj, robot.sigma, p, tt, tol)
+        return track.inside(ob.p, tt, tol)
 
-    times = fine_grid(t_lo, t_hi, grid_dt, event_times([(traj, p)], t_lo, t_hi))
-    peak, t_peak = curve_peak(fn, times)
-    check = PeakCheck(rid, index, peak, t_peak, p_eps)
-    if peak > p_eps * (1.0 + tol) and robot.sigma > 0:
+    peak = bounded_peak(fn, robot_events(track, ob.p), u_lo, u_hi)
+    check = PeakCheck(rid, index, peak.value, peak.t, p_eps, tol)
+    noisy_there = float(track.drift_sd(_array(peak.t))[0]) > 0
+    if peak.value > p_eps * (1.0 + tol) and noisy_there:
+        got, bound = probs(peak.value, p_eps)
         out.append(
             Violation(
                 "obstacle_risk", rid,
-                f"{who}: probability {prob(peak)} of being inside {desc} at t={t_peak:.2f} s, "
-                f"above p_eps {prob(p_eps)}",
-                value=peak, t=t_peak, limit=p_eps,
+                f"{who}: probability {got} of being inside {desc} at t={when(peak.t)} s"
+                f"{_doing(track, peak.t)}, above p_eps {bound}",
+                value=peak.value, t=peak.t, limit=p_eps,
             )
         )
-    return out, check, int(times.size)
+    return out, check, peak.evaluations
 
 
-def _check_zones(
-    scenario: Scenario, plan: Plan, zones: Zones | None, tol: float, grid_dt: float, found: _Findings
-) -> None:
+def _array(t: float) -> FloatArray:
+    return np.array([t], dtype=float)
+
+
+def _doing(track: Track, t: float) -> str:
+    what = track.situation(t)
+    return f" (it {what})" if what else ""
+
+
+# --------------------------------------------------------------------------- pairs
+
+
+def _check_zones(scenario: Scenario, fleet: dict[str, Track], zones: Zones | None, tol: float, found: _Findings) -> None:
     """Every pair's per-instant conflict probability at every zone."""
     p_eps = scenario.safety.p_eps
     for _key, k, z in zones_list(scenario, zones):
-        ra, rb = scenario.robot(z.a), scenario.robot(z.b)
-        ta, tb = plan.trajectories[z.a], plan.trajectories[z.b]
-        fn, times = pair_curve(ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, grid_dt, tol)
-        peak, t_peak = curve_peak(fn, times)
+        a, b = fleet[z.a], fleet[z.b]
+        band = zone_band(z)
+        peak = analytic_pair_peak(a, z.zone_a, b, z.zone_b, band, tol)
         found.checked["zones"] += 1
-        found.checked["instants"] += int(times.size)
-        found.pairs.append(PeakCheck((z.a, z.b), k, peak, t_peak, p_eps))
-        if peak > p_eps * (1.0 + tol):
-            found.violations.append(_zone_violation(z, k, ra.sigma == 0 and rb.sigma == 0, peak, t_peak, p_eps))
+        found.checked["instants"] += peak.evaluations
+        found.pairs.append(PeakCheck((z.a, z.b), k, peak.value, peak.t, p_eps, tol))
+        if peak.value > p_eps * (1.0 + tol):
+            found.violations.append(_zone_violation(z, k, a, b, band, peak, p_eps))
 
 
-def _zone_violation(z: ConflictZone, k: int, noiseless: bool, peak: float, t_peak: float, p_eps: float) -> Violation:
+def _zone_violation(z: ConflictZone, k: int, a: Track, b: Track, band: BandLike | None, peak: Peak, p_eps: float) -> Violation:
     where = (
         f"zone {k} of the pair (on {z.a!r}: {num(z.zone_a[0])}-{num(z.zone_a[1])} m, "
-        f"on {z.b!r}: {num(z.zone_b[0])}-{num(z.zone_b[1])} m)"
+        f"on {z.b!r}: {num(z.zone_b[0])}-{num(z.zone_b[1])} m"
     )
+    if band is not None:
+        where += f", headway band {num(float(band.offset))} +- {num(float(band.half))} m"
+    where += ")"
+    doing = [f"{t.id!r} {t.situation(peak.t)}" for t in (a, b) if t.situation(peak.t)]
+    context = f" ({'; '.join(doing)})" if doing else ""
+    t_arr = _array(peak.t)
+    noiseless = float(a.drift_sd(t_arr)[0]) == 0 and float(b.drift_sd(t_arr)[0]) == 0
     if noiseless:
         return Violation(
             "pair_conflict", (z.a, z.b),
-            f"robots {z.a!r} and {z.b!r} are both inside {where} at t={t_peak:.2f} s",
-            value=peak, t=t_peak, limit=p_eps,
+            f"robots {z.a!r} and {z.b!r} are both inside {where} at t={when(peak.t)} s{context}",
+            value=peak.value, t=peak.t, limit=p_eps,
         )
+    got, bound = probs(peak.value, p_eps)
     return Violation(
         "pair_risk", (z.a, z.b),
-        f"robots {z.a!r} and {z.b!r}: conflict probability {prob(peak)} at t={t_peak:.2f} s "
-        f"in {where}, above p_eps {prob(p_eps)}",
-        value=peak, t=t_peak, limit=p_eps,
+        f"robots {z.a!r} and {z.b!r}: conflict probability {got} at t={when(peak.t)} s{context} "
+        f"in {where}, above p_eps {bound}",
+        value=peak.value, t=peak.t, limit=p_eps,
     )
+

@@ -1,34 +1,75 @@
-"""The analytic core of the checks: Gaussian inside-probabilities, event
-instants, fine grids and bounded maxima over time.
+"""The analytic core of the checks: where a robot is and how sure we are of it
+(docs/model.md sections 2-4), event instants, and bounded maxima over time.
 
-Shared with :mod:`pvtplan.simulate` (its analytic column) but with nothing
-in the planner, the covers or ``risk``: the Gaussian is computed here.
+Shared with :mod:`pvtplan.simulate` (its analytic column and its time grid)
+but with nothing in the planner, the covers or ``risk``: the Gaussian is
+computed here, and the model's three rules (existence, noise clock, pair
+probability) are written out again from docs/model.md.
+
+Maxima over all time are found from events, never from a grid in time.
+Between two consecutive events (segment breakpoints, starts, arrivals,
+crossings of a zone's ends and centre, crossings of a headway band's edges
+and centre, a window's ends) every robot's position is one parabola, its
+noise clock is monotone and its existence is constant, so the curve is smooth
+there. :func:`bounded_peak` evaluates it at both ends and a fixed set of
+seeds per elementary interval (uniform, and clustered geometrically towards
+both ends, where the drift grows from zero or an indicator switches), then
+refines the best local seed maxima by a fixed number of golden-section steps.
+Before the first event and after the last nothing moves and no clock runs
+(every robot is at rest at its start or its goal, or does not exist), so each
+tail is one evaluation. The cost is per interval, whatever the length of time:
+a robot that starts 1e6 s late, or an obstacle closed until further notice,
+costs what a prompt one does.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import minimize_scalar
 from scipy.special import ndtr
 
 from ..errors import InvalidInput
-from ..model import ConflictZone, Interval, Plan, Scenario, Trajectory
+from ..model import ConflictZone, Interval, Robot, Scenario, Trajectory
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 Zones = Mapping[tuple[str, str], Sequence[ConflictZone]]
+CurveFn = Callable[[FloatArray], FloatArray]
 
-_REFINE_TOP = 4  # grid maxima refined by the bounded maximiser
-_TAIL_POINTS = 400  # log-spaced instants after the last event of a pair
+#: Seeds per elementary interval, as fractions of its length: 17 uniform ones
+#: and 12 per end at 10^-k of the length from it, where a drift that starts
+#: from zero rises like sqrt and where indicators switch.
+_SEEDS = np.unique(
+    np.concatenate([np.linspace(0.0, 1.0, 17), 10.0 ** -np.arange(1.0, 13.0), 1.0 - 10.0 ** -np.arange(1.0, 13.0)])
+)
+_REFINE_PER_INTERVAL = 2  # local seed maxima refined per elementary interval
+_GOLDEN_STEPS = 48  # brackets shrink by 0.618^48 ~ 1e-10 of two seed spacings
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 
-def drift_sigma(sigma: float, t0: float, t: ArrayLike) -> FloatArray:
-    """Standard deviation of the drift at time(s) t of a robot whose noise starts at t0."""
-    tt = np.asarray(t, dtype=float)
-    return np.asarray(sigma * np.sqrt(np.maximum(tt - t0, 0.0)), dtype=float)
+class BandLike(Protocol):
+    """A following zone's headway band (docs/model.md section 4): the robots can
+    touch there only when |p_b - p_a - offset| < half (a is the zone's ``a``)."""
+
+    @property
+    def offset(self) -> float: ...
+    @property
+    def half(self) -> float: ...
+
+
+def zone_band(zone: ConflictZone) -> BandLike | None:
+    """The zone's headway band, or None for a crossing zone (zones gain the
+    ``band`` field with the following-zone geometry; until then every zone is
+    a crossing)."""
+    band: BandLike | None = getattr(zone, "band", None)
+    return band
+
+
+# --------------------------------------------------------------------------- one robot
 
 
 def gaussian_inside(q: ArrayLike, s: ArrayLike, lo: float, hi: float, tol: float = 0.0) -> FloatArray:
@@ -38,164 +79,308 @@ def gaussian_inside(q: ArrayLike, s: ArrayLike, lo: float, hi: float, tol: float
     ss = np.broadcast_to(np.asarray(s, dtype=float), qq.shape)
     noisy = ss > 0
     safe = np.where(noisy, ss, 1.0)
-    z_lo = (lo - qq) / safe
-    z_hi = (hi - qq) / safe
-    gauss = np.where(z_lo > 0, ndtr(-z_lo) - ndtr(-z_hi), ndtr(z_hi) - ndtr(z_lo))
+    with np.errstate(invalid="ignore", over="ignore"):
+        z_lo = (lo - qq) / safe
+        z_hi = (hi - qq) / safe
+        gauss = np.where(z_lo > 0, ndtr(-z_lo) - ndtr(-z_hi), ndtr(z_hi) - ndtr(z_lo))
     exact = ((qq > lo + tol) & (qq < hi - tol)).astype(float)
-    return np.asarray(np.where(noisy, np.clip(gauss, 0.0, 1.0), exact), dtype=float)
+    return np.asarray(np.where(noisy, np.clip(np.nan_to_num(gauss), 0.0, 1.0), exact), dtype=float)
 
 
-def inside_probability(
-    traj: Trajectory, sigma: float, interval: Interval, t: ArrayLike, tol: float = 0.0
-) -> FloatArray:
-    """Probability that the executed robot is inside ``interval`` at time(s) t;
-    its noise starts at the trajectory's start."""
-    tt = np.asarray(t, dtype=float)
-    q = traj.position(tt)
-    return gaussian_inside(q, drift_sigma(sigma, traj.t_start, tt), interval[0], interval[1], tol)
+@dataclass(frozen=True)
+class Track:
+    """One robot's planned motion as the checks read it (docs/model.md 2-3).
+
+    Existence: a robot ``present`` at its start exists before ``t_start``
+    (at rest at p = 0), an ``absent`` one from ``t_start`` on; one that
+    ``stay``s exists after its arrival (at rest at p = L), one that ``leave``s
+    until its arrival, inclusive. Noise clock tau: ``time`` is
+    clamp(t, t_start, arrival) - t_start, ``distance`` is p(t); so the drift
+    is frozen while a ``distance`` robot waits and after every arrival, and
+    is zero before the start. The drift's standard deviation is sigma sqrt(tau).
+    """
+
+    robot: Robot
+    traj: Trajectory
+
+    @property
+    def id(self) -> str:
+        return self.robot.id
+
+    @property
+    def sigma(self) -> float:
+        return self.robot.sigma
+
+    def exists(self, t: FloatArray) -> BoolArray:
+        out = np.ones(np.shape(t), dtype=bool)
+        if self.robot.at_start == "absent":
+            out &= t >= self.traj.t_start
+        if self.robot.at_goal == "leave":
+            out &= t <= self.traj.arrival_time
+        return out
+
+    def position(self, t: FloatArray) -> FloatArray:
+        return np.asarray(self.traj.position(t), dtype=float)
+
+    def _clock(self, t: FloatArray, q: FloatArray) -> FloatArray:
+        if self.robot.noise == "time":
+            t0 = self.traj.t_start
+            return np.asarray(np.clip(t, t0, self.traj.arrival_time) - t0, dtype=float)
+        return np.asarray(np.maximum(q, 0.0), dtype=float)  # round-off can dip a hair below 0
+
+    def clock(self, t: FloatArray) -> FloatArray:
+        """The noise clock tau(t): s for ``time``, m for ``distance``."""
+        return self._clock(t, self.position(t))
+
+    def state(self, t: FloatArray) -> tuple[BoolArray, FloatArray, FloatArray]:
+        """(exists, planned position, drift standard deviation) at times t."""
+        q = self.position(t)
+        s = np.asarray(self.sigma * np.sqrt(self._clock(t, q)), dtype=float)
+        return self.exists(t), q, s
+
+    def drift_sd(self, t: FloatArray) -> FloatArray:
+        return self.state(t)[2]
+
+    def inside(self, interval: Interval, t: FloatArray, tol: float = 0.0) -> FloatArray:
+        """Probability that the executed robot exists and lies in ``interval`` at times t."""
+        e, q, s = self.state(t)
+        return np.asarray(np.where(e, gaussian_inside(q, s, interval[0], interval[1], tol), 0.0), dtype=float)
+
+    def breakpoints(self) -> FloatArray:
+        """Segment starts and the arrival: where the parabola, the clock or the existence changes."""
+        return np.array([g.t for g in self.traj.segments] + [self.traj.arrival_time], dtype=float)
+
+    def situation(self, t: float) -> str:
+        """What the robot is doing at t, for messages ('' while it drives)."""
+        if t < self.traj.t_start:
+            return "waits at its start"
+        if t > self.traj.arrival_time:
+            return "is parked at its goal"
+        return ""
 
 
-def crossing_times(traj: Trajectory, level: float, t_lo: float, t_hi: float) -> FloatArray:
-    """Every time in [t_lo, t_hi] at which the planned position equals ``level``,
-    solved exactly per constant-acceleration piece (and on the straight
-    extensions before the start and after the arrival)."""
-    out: list[float] = []
-    for seg in traj.segments:
-        d = level - seg.p
-        taus: list[float] = []
-        if seg.a == 0.0:
-            if seg.v != 0.0:
-                taus = [d / seg.v]
-        else:
-            # a/2 tau^2 + v tau - d = 0, in the form without cancellation
-            disc = seg.v * seg.v + 2.0 * seg.a * d
-            if disc >= 0:
-                qq = -0.5 * (seg.v + math.copysign(math.sqrt(disc), seg.v))
-                if qq != 0.0:
-                    taus = [qq / (0.5 * seg.a), -d / qq]
-                else:
-                    taus = [0.0]
-        out.extend(seg.t + tau for tau in taus if 0.0 <= tau <= seg.dt)
-    if traj.v_start != 0.0:
-        tb = traj.t_start + level / traj.v_start
-        if tb < traj.t_start:
-            out.append(tb)
-    if traj.v_arrival != 0.0:
-        ta = traj.arrival_time + (level - traj.path_length) / traj.v_arrival
-        if ta > traj.arrival_time:
-            out.append(ta)
-    arr = np.asarray(out, dtype=float)
-    return arr[(arr >= t_lo) & (arr <= t_hi)]
+def tracks(scenario: Scenario, trajectories: Mapping[str, Trajectory]) -> dict[str, Track]:
+    """A Track for every scenario robot that has a trajectory."""
+    return {r.id: Track(r, trajectories[r.id]) for r in scenario.robots if r.id in trajectories}
 
 
-def event_times(
-    items: Sequence[tuple[Trajectory, Interval]], t_lo: float = -math.inf, t_hi: float = math.inf
-) -> FloatArray:
-    """Instants in [t_lo, t_hi] where something can change: segment breakpoints,
-    start and arrival times, crossings of each interval's ends and centre, the
-    window's finite ends, and the midpoint between consecutive events (so every
-    elementary interval is sampled inside)."""
-    pts: list[FloatArray] = [np.array([x for x in (t_lo, t_hi) if math.isfinite(x)], dtype=float)]
-    for traj, (lo, hi) in items:
-        pts.append(np.array([s.t for s in traj.segments] + [traj.arrival_time], dtype=float))
-        for level in (lo, hi, 0.5 * (lo + hi)):
-            pts.append(crossing_times(traj, level, t_lo, t_hi))
-    ev = np.unique(np.concatenate(pts))
-    ev = ev[(ev >= t_lo) & (ev <= t_hi)]
-    mids = 0.5 * (ev[1:] + ev[:-1])
-    return np.asarray(np.unique(np.concatenate([ev, mids])), dtype=float)
+# --------------------------------------------------------------------------- events
 
 
-def fine_grid(t_lo: float, t_hi: float, grid_dt: float, extra: FloatArray) -> FloatArray:
-    """A regular grid of step at most ``grid_dt`` over [t_lo, t_hi], merged with ``extra``."""
-    n = max(1, int(math.ceil((t_hi - t_lo) / grid_dt)))
-    base = np.linspace(t_lo, t_hi, n + 1)
-    return np.asarray(np.unique(np.concatenate([base, extra])), dtype=float)
+Kinematics = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
 
 
-def curve_peak(fn: Callable[[FloatArray], FloatArray], times: FloatArray) -> tuple[float, float]:
-    """Maximum of ``fn`` over ``times``, refined by a bounded scalar maximiser
-    between the neighbours of the largest few local grid maxima.
-    Returns (value, time); never less than the grid maximum."""
-    vals = fn(times)
-    if times.size == 1:
-        return float(vals[0]), float(times[0])
-    left = np.concatenate([[-np.inf], vals[:-1]])
-    right = np.concatenate([vals[1:], [-np.inf]])
-    cand = np.flatnonzero((vals >= left) & (vals >= right) & (vals > 0))
-    k_best = int(np.argmax(vals))
-    best_v, best_t = float(vals[k_best]), float(times[k_best])
-    cand = cand[np.argsort(vals[cand])[::-1][:_REFINE_TOP]]
-    for k in (int(c) for c in cand):
-        a = float(times[max(k - 1, 0)])
-        b = float(times[min(k + 1, times.size - 1)])
-        if not b > a:
-            continue
-        res = minimize_scalar(
-            lambda x: -float(fn(np.array([x]))[0]),
-            bounds=(a, b),
-            method="bounded",
-            options={"xatol": 1e-9 * max(1.0, abs(b))},
-        )
-        t_r = float(res.x)
-        v_r = float(fn(np.array([t_r]))[0])
-        if v_r > best_v:
-            best_v, best_t = v_r, t_r
-    return best_v, best_t
+def _level_crossings(kin: Kinematics, bounds: FloatArray, levels: Sequence[float]) -> FloatArray:
+    """Instants at which a piecewise-parabolic h(t) equals each level, where
+    ``bounds`` holds every breakpoint of h (sorted) and h is one parabola
+    between consecutive ones; ``kin`` gives h, h' and h'' at times.
+
+    Each piece is re-expanded at its midpoint m, h = P + V x + A x^2 / 2 with
+    x = t - m, and solved in the form without cancellation; an acceleration
+    that underflows (5e-324) leaves the linear root, and roots that overflow
+    or leave the piece are dropped (numpy arithmetic: no ZeroDivisionError)."""
+    if bounds.size < 2:
+        return np.zeros(0)
+    u, w = bounds[:-1], bounds[1:]
+    keep = w > u
+    u, w = u[keep], w[keep]
+    if u.size == 0:
+        return np.zeros(0)
+    m = 0.5 * u + 0.5 * w
+    P, V, A = kin(m)
+    half = 0.5 * A
+    out: list[FloatArray] = []
+    with np.errstate(all="ignore"):
+        for level in levels:
+            c = P - level
+            lin = -c / V
+            disc = V * V - 4.0 * half * c
+            root = np.sqrt(np.maximum(disc, 0.0))
+            q = -0.5 * (V + np.where(V >= 0, root, -root))
+            r1 = q / half
+            r2 = c / q
+            curved = half != 0
+            real = disc >= 0
+            for x in (np.where(curved, np.where(real, r1, np.nan), lin), np.where(curved & real, r2, np.nan)):
+                t = m + x
+                ok = np.isfinite(t) & (t >= u) & (t <= w)
+                out.append(t[ok])
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def _finite_sorted(parts: Sequence[FloatArray]) -> FloatArray:
+    ev = np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts]) if parts else np.zeros(0)
+    return np.asarray(np.unique(ev[np.isfinite(ev)]), dtype=float)
+
+
+def crossing_times(traj: Trajectory, level: float, t_lo: float = -math.inf, t_hi: float = math.inf) -> FloatArray:
+    """Every time in [t_lo, t_hi] at which the planned position equals ``level``
+    on the trajectory's segments (the rests before and after do not move)."""
+    bounds = _finite_sorted([np.array([g.t for g in traj.segments] + [traj.arrival_time])])
+    ts = _level_crossings(traj.at, bounds, [level])
+    return np.asarray(np.unique(ts[(ts >= t_lo) & (ts <= t_hi)]), dtype=float)
+
+
+def robot_events(track: Track, interval: Interval) -> FloatArray:
+    """Breakpoints of one robot and its crossings of an interval's ends and centre."""
+    lo, hi = interval
+    bounds = _finite_sorted([track.breakpoints()])
+    return _finite_sorted([bounds, _level_crossings(track.traj.at, bounds, [lo, hi, 0.5 * lo + 0.5 * hi])])
+
+
+def pair_events(a: Track, zone_a: Interval, b: Track, zone_b: Interval, band: BandLike | None = None) -> FloatArray:
+    """Every instant at which the pair's curve can change its form: both
+    robots' breakpoints, their crossings of their zone's ends and centre, and
+    with a band, the crossings of the gap p_b - p_a of offset -+ half and offset."""
+    parts = [robot_events(a, zone_a), robot_events(b, zone_b)]
+    if band is not None:
+        bounds = _finite_sorted([a.breakpoints(), b.breakpoints()])
+
+        def gap(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+            pa, va, aa = a.traj.at(t)
+            pb, vb, ab = b.traj.at(t)
+            return pb - pa, vb - va, ab - aa
+
+        d, c = float(band.offset), float(band.half)
+        parts.append(_level_crossings(gap, bounds, [d - c, d, d + c]))
+    return _finite_sorted(parts)
+
+
+# --------------------------------------------------------------------------- curves
 
 
 def pair_curve(
-    traj_a: Trajectory,
-    sigma_a: float,
-    zone_a: Interval,
-    traj_b: Trajectory,
-    sigma_b: float,
-    zone_b: Interval,
-    grid_dt: float = 0.005,
-    tol: float = 0.0,
-) -> tuple[Callable[[FloatArray], FloatArray], FloatArray]:
-    """The per-instant conflict probability t -> P_a(t) P_b(t) of one zone and
-    the instants on which to maximise it over all t.
-
-    Before the first event both robots are noiseless and move straight without
-    crossing a zone end, so the value is constant there; between the first and
-    the last event the grid has step ``grid_dt`` plus the events; after the
-    last event both move straight (or stay) while their drift grows, so a
-    log-spaced tail (35 points per decade, out to 1e9 s) follows the smooth decay.
-    """
-    ev = event_times([(traj_a, zone_a), (traj_b, zone_b)])
-    t_lo, t_hi = float(ev[0]), float(ev[-1])
-    tail = t_hi + np.logspace(math.log10(grid_dt), 9.0, _TAIL_POINTS)
+    a: Track, zone_a: Interval, b: Track, zone_b: Interval, band: BandLike | None = None, tol: float = 0.0
+) -> CurveFn:
+    """t -> the pair's per-instant conflict probability at one zone
+    (docs/model.md section 4): P_a P_b while both exist, and with a headway
+    band min(P_a P_b, P(|X_b - X_a - offset| < half)); 0 when either does not exist."""
+    lo_a, hi_a = zone_a
+    lo_b, hi_b = zone_b
 
     def fn(t: FloatArray) -> FloatArray:
-        return inside_probability(traj_a, sigma_a, zone_a, t, tol) * inside_probability(
-            traj_b, sigma_b, zone_b, t, tol
-        )
+        ea, qa, sa = a.state(t)
+        eb, qb, sb = b.state(t)
+        p = gaussian_inside(qa, sa, lo_a, hi_a, tol) * gaussian_inside(qb, sb, lo_b, hi_b, tol)
+        if band is not None:
+            g = qb - qa - float(band.offset)
+            c = float(band.half)
+            p = np.minimum(p, gaussian_inside(g, np.hypot(sa, sb), -c, c, tol))
+        return np.asarray(np.where(ea & eb, p, 0.0), dtype=float)
 
-    return fn, fine_grid(t_lo, t_hi, grid_dt, np.concatenate([ev, tail]))
+    return fn
+
+
+@dataclass(frozen=True)
+class Peak:
+    """The largest value found, an instant where it is reached, and the number
+    of evaluations it took."""
+
+    value: float
+    t: float
+    evaluations: int
+
+
+def _lerp(a: FloatArray, b: FloatArray, f: FloatArray | float) -> FloatArray:
+    """a + f (b - a) as a convex combination, inside [a, b] even near 1e308."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        x = a * (1.0 - f) + b * f
+    return np.asarray(np.clip(np.nan_to_num(x, nan=0.0), a, b), dtype=float)
+
+
+def _outside(edge: float, direction: float) -> float:
+    """A time in the constant tail beyond ``edge`` (direction -1: before, +1: after)."""
+    t = edge + direction * max(1.0, abs(edge))
+    return t if math.isfinite(t) else float(np.nextafter(edge, direction * math.inf))
+
+
+def bounded_peak(fn: CurveFn, events: ArrayLike, t_lo: float = -math.inf, t_hi: float = math.inf) -> Peak:
+    """Maximum of ``fn`` over [t_lo, t_hi] (closed; infinite ends allowed),
+    where ``fn`` is smooth between consecutive ``events`` and constant before
+    the first and after the last (see the module docstring). Cost: a fixed
+    number of evaluations per elementary interval. Never below the value at
+    any event, seed or window end."""
+    ev = np.asarray(events, dtype=float).ravel()
+    ends = [x for x in (t_lo, t_hi) if math.isfinite(x)]
+    ev = _finite_sorted([ev[(ev >= t_lo) & (ev <= t_hi)], np.array(ends)])
+    points: list[FloatArray] = [ev]
+    if ev.size == 0:
+        points.append(np.array([0.0 if t_lo <= 0.0 <= t_hi else (t_lo if math.isfinite(t_lo) else t_hi)]))
+    else:
+        if t_lo == -math.inf:
+            points.append(np.array([_outside(float(ev[0]), -1.0)]))
+        if t_hi == math.inf:
+            points.append(np.array([_outside(float(ev[-1]), 1.0)]))
+    flat = np.concatenate(points)
+    vals = fn(flat)
+    n_eval = int(flat.size)
+    k = int(np.argmax(vals))
+    best_v, best_t = float(vals[k]), float(flat[k])
+    if ev.size >= 2:
+        u, w = ev[:-1, None], ev[1:, None]
+        seeds = _lerp(u, w, _SEEDS[None, :])
+        sv = fn(seeds.ravel()).reshape(seeds.shape)
+        n_eval += int(seeds.size)
+        k = int(np.argmax(sv))
+        if sv.flat[k] > best_v:
+            best_v, best_t = float(sv.flat[k]), float(seeds.flat[k])
+        lo, hi = _brackets(seeds, sv)
+        if lo.size:
+            v_r, t_r, n_r = _golden_max(fn, lo, hi)
+            n_eval += n_r
+            if v_r > best_v:
+                best_v, best_t = v_r, t_r
+    return Peak(best_v, best_t, n_eval)
+
+
+def _brackets(seeds: FloatArray, sv: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Per interval, the neighbours of its best local seed maxima (value > 0)."""
+    pad = np.full((sv.shape[0], 1), -np.inf)
+    left = np.concatenate([pad, sv[:, :-1]], axis=1)
+    right = np.concatenate([sv[:, 1:], pad], axis=1)
+    score = np.where((sv >= left) & (sv >= right) & (sv > 0), sv, -np.inf)
+    top = np.argsort(-score, axis=1)[:, :_REFINE_PER_INTERVAL]
+    rows = np.repeat(np.arange(sv.shape[0]), top.shape[1])
+    cols = top.ravel()
+    ok = np.isfinite(score[rows, cols])
+    rows, cols = rows[ok], cols[ok]
+    last = seeds.shape[1] - 1
+    lo = seeds[rows, np.maximum(cols - 1, 0)]
+    hi = seeds[rows, np.minimum(cols + 1, last)]
+    wide = hi > lo
+    return lo[wide], hi[wide]
+
+
+def _golden_max(fn: CurveFn, a: FloatArray, b: FloatArray) -> tuple[float, float, int]:
+    """Golden-section maximisation on every bracket at once, a fixed number of
+    steps; returns the best value seen, its time, and the evaluations."""
+    c, d = _lerp(a, b, 1.0 - _GOLDEN), _lerp(a, b, _GOLDEN)
+    fc, fd = fn(c), fn(d)
+    both = np.concatenate([fc, fd])
+    k = int(np.argmax(both))
+    best_v, best_t = float(both[k]), float(np.concatenate([c, d])[k])
+    for _ in range(_GOLDEN_STEPS):
+        left = fc >= fd  # the maximum lies in [a, d]
+        a = np.where(left, a, c)
+        b = np.where(left, d, b)
+        keep, f_keep = np.where(left, c, d), np.where(left, fc, fd)
+        new = np.where(left, _lerp(a, b, 1.0 - _GOLDEN), _lerp(a, b, _GOLDEN))
+        f_new = fn(new)
+        c, fc = np.where(left, new, keep), np.where(left, f_new, f_keep)
+        d, fd = np.where(left, keep, new), np.where(left, f_keep, f_new)
+        k = int(np.argmax(f_new))
+        if f_new[k] > best_v:
+            best_v, best_t = float(f_new[k]), float(new[k])
+    return best_v, best_t, int(a.size * (2 + _GOLDEN_STEPS))
 
 
 def analytic_pair_peak(
-    traj_a: Trajectory,
-    sigma_a: float,
-    zone_a: Interval,
-    traj_b: Trajectory,
-    sigma_b: float,
-    zone_b: Interval,
-    grid_dt: float = 0.005,
-    tol: float = 0.0,
-) -> tuple[float, float]:
-    """Largest per-instant conflict probability P_a(t) P_b(t) over all t (the
-    extensions before the starts and after the arrivals included) and an
-    instant where it is reached: fine grid plus events plus refinement."""
-    fn, times = pair_curve(traj_a, sigma_a, zone_a, traj_b, sigma_b, zone_b, grid_dt, tol)
-    return curve_peak(fn, times)
-
-
-def plan_window(plan: Plan, tail: float = 0.0) -> Interval:
-    """[earliest start, last arrival + tail] of a plan's trajectories."""
-    trs = list(plan.trajectories.values())
-    return (min(tr.t_start for tr in trs), max(tr.arrival_time for tr in trs) + tail)
+    a: Track, zone_a: Interval, b: Track, zone_b: Interval, band: BandLike | None = None, tol: float = 0.0
+) -> Peak:
+    """Largest per-instant conflict probability of one zone over all time
+    (before the starts and after the arrivals included) and an instant where
+    it is reached: event-based bounded search (module docstring)."""
+    return bounded_peak(pair_curve(a, zone_a, b, zone_b, band, tol), pair_events(a, zone_a, b, zone_b, band))
 
 
 def zones_list(scenario: Scenario, zones: Zones | None) -> list[tuple[tuple[str, str], int, ConflictZone]]:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 from ..model import Interval
 
@@ -17,7 +18,7 @@ KINDS: tuple[str, ...] = (
     "discontinuity",  # consecutive segments do not join in t, p or v
     "start",  # first segment not at (t_start, 0) or start speed outside v_start
     "goal",  # last segment not at path_length or arrival speed outside v_goal
-    "speed",  # speed outside [v_min, v_max]
+    "speed",  # speed outside [v_min, v_max], or above a speed limit or turn speed on its stretch
     "accel",  # acceleration outside [a_min, a_max]
     "horizon",  # arrival after the scenario horizon
     "obstacle",  # the planned trajectory enters a known obstacle's raw box
@@ -70,10 +71,11 @@ class PeakCheck:
     peak: float
     t_peak: float
     p_eps: float
+    tol: float = 0.0  # relative: the check passes at peak <= p_eps (1 + tol), as verify's does
 
     @property
     def ok(self) -> bool:
-        return self.peak <= self.p_eps
+        return self.peak <= self.p_eps * (1.0 + self.tol)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -131,18 +133,62 @@ class VerifyReport:
 # --------------------------------------------------------------------------- message helpers
 
 
-def num(x: float) -> str:
+def num(x: float, digits: int = 4) -> str:
     """Short decimal for messages: 3.0 -> '3.0', 3.40000001 -> '3.4'."""
+    x = float(x)
+    if not math.isfinite(x):
+        return str(x)
     if x != 0 and abs(x) < 1e-3:
-        return f"{x:.3g}"
-    return str(round(float(x), 4))
+        return f"{x:.{max(3, digits - 1)}g}"
+    if abs(x) >= 1e15:
+        return f"{x:.{digits + 1}g}"
+    return str(round(x, digits))
 
 
-def prob(x: float) -> str:
+def prob(x: float, digits: int = 4) -> str:
     """A probability for messages, 4 significant digits."""
-    return f"{x:.4g}"
+    return f"{x:.{digits}g}"
 
 
-def interval_text(iv: Interval) -> str:
-    """[lo, hi] with :func:`num`'s short decimals."""
-    return f"[{num(iv[0])}, {num(iv[1])}]"
+def when(t: float, digits: int = 2) -> str:
+    """A time for messages, s: two decimals (more when asked)."""
+    t = float(t)
+    if not math.isfinite(t) or abs(t) >= 1e15:
+        return num(t, max(digits, 4))
+    return f"{t:.{digits}f}"
+
+
+def apart(fmt: Callable[[float, int], str], x: float, ref: float, digits: int) -> tuple[str, str]:
+    """``x`` and ``ref`` written by ``fmt`` with as many more digits as it takes
+    for them to read differently when they differ (so that "speed 3.0 m/s above
+    v_max 3.0" cannot happen: it reads "3.0000012 ... 3.0")."""
+    for d in range(digits, 18):
+        sx, sr = fmt(x, d), fmt(ref, d)
+        if sx != sr or x == ref:
+            return sx, sr
+    return repr(float(x)), repr(float(ref))
+
+
+def nums(x: float, ref: float) -> tuple[str, str]:
+    """:func:`num` of both, told apart (see :func:`apart`)."""
+    return apart(num, x, ref, 4)
+
+
+def probs(x: float, ref: float) -> tuple[str, str]:
+    """:func:`prob` of both, told apart."""
+    return apart(prob, x, ref, 4)
+
+
+def whens(t: float, ref: float) -> tuple[str, str]:
+    """:func:`when` of both, told apart."""
+    return apart(when, t, ref, 2)
+
+
+def interval_text(iv: Interval, x: float | None = None) -> str:
+    """[lo, hi] with :func:`num`'s short decimals; with ``x``, the end nearer to
+    it has the digits that tell it from x."""
+    if x is None:
+        return f"[{num(iv[0])}, {num(iv[1])}]"
+    lo = nums(x, iv[0])[1]
+    hi = nums(x, iv[1])[1]
+    return f"[{lo}, {hi}]"
