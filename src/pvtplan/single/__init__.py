@@ -39,53 +39,16 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from ..errors import Infeasible, InvalidInput
-from ..model import Box, Limits, Segment, Trajectory, as_interval
+from ..model import Box, Limits, Segment, SpeedLimit, Trajectory
 from ..tolerances import POS_TOL, TIME_TOL
+from .checks import RANGE, AtGoal, AtStart, Spec, check_args, check_box_times
 from .planner import Planner
 from .profiles import Dyn, FArr, free_time, goal_profile
+from .rebuild import finish
 
-__all__ = ["plan_motion", "min_time_free"]
+__all__ = ["plan_motion", "min_time_free", "RANGE"]
 
 log = logging.getLogger(__name__)
-
-
-# --------------------------------------------------------------------------
-# input checks
-
-
-def _check(
-    length: float,
-    limits: Limits,
-    v_start: float | Sequence[float],
-    v_goal: float | Sequence[float] | None,
-    t_start: float,
-    horizon: float | None,
-) -> tuple[float, tuple[float, float], tuple[float, float], float, float | None]:
-    if not isinstance(limits, Limits):
-        raise InvalidInput(f"limits must be a Limits, got {type(limits).__name__}")
-    length = float(length)
-    if not (length > 0 and length < math.inf):
-        raise InvalidInput(f"length must be finite and > 0, got {length}")
-    t_start = float(t_start)
-    if not math.isfinite(t_start):
-        raise InvalidInput(f"t_start must be finite, got {t_start}")
-    if horizon is not None:
-        horizon = float(horizon)
-        if math.isnan(horizon):
-            raise InvalidInput("horizon must not be NaN")
-    v_min, v_max = limits.v_min, limits.v_max
-    tol = POS_TOL * max(1.0, v_max)
-    lo, hi = as_interval("v_start", v_start)
-    if lo < v_min - tol or hi > v_max + tol:
-        raise InvalidInput(f"v_start must lie in [v_min, v_max] = [{v_min}, {v_max}], got {v_start!r}")
-    vs = (max(lo, v_min), min(hi, v_max))
-    if v_goal is None:
-        return length, vs, (v_min, v_max), t_start, horizon
-    glo, ghi = as_interval("v_goal", v_goal)
-    if ghi < v_min - tol or glo > v_max + tol:
-        raise InvalidInput(f"v_goal {v_goal!r} does not meet [v_min, v_max] = [{v_min}, {v_max}]")
-    glo, ghi = max(glo, v_min), min(ghi, v_max)
-    return length, vs, (min(glo, ghi), max(glo, ghi)), t_start, horizon
 
 
 # --------------------------------------------------------------------------
@@ -101,16 +64,17 @@ def min_time_free(
     """Shortest duration (s) to cover ``length`` m without obstacles, from a start
     speed in ``v_start`` to a goal speed in ``v_goal`` (None: any); raises
     Infeasible when the goal speed cannot be met."""
-    length, vs, vg, _, _ = _check(length, limits, v_start, v_goal, 0.0, None)
-    t = free_time(Dyn.of(limits), length, vs, vg)
+    spec = check_args(length, limits, v_start, v_goal, 0.0, None)
+    t = free_time(Dyn.of(limits), spec.length, spec.vs, spec.vg)
     if t is None:
-        raise Infeasible(_goal_reason(length, vs, vg))
+        raise Infeasible(_goal_reason(spec))
     return t
 
 
-def _goal_reason(length: float, vs: tuple[float, float], vg: tuple[float, float]) -> str:
+def _goal_reason(spec: Spec) -> str:
+    vs, vg = spec.vs, spec.vg
     return (
-        f"goal speed unreachable: no motion over {length} m from a start speed in "
+        f"goal speed unreachable: no motion over {spec.length} m from a start speed in "
         f"[{vs[0]}, {vs[1]}] ends with a speed in [{vg[0]}, {vg[1]}]"
     )
 
@@ -123,44 +87,66 @@ def plan_motion(
     v_goal: float | tuple[float, float] | None = None,
     t_start: float = 0.0,
     horizon: float | None = None,
+    *,
+    at_goal: AtGoal = "leave",
+    at_start: AtStart = "absent",
+    speed_limits: Iterable[SpeedLimit | Sequence[float]] = (),
 ) -> Trajectory:
     """Earliest collision-free motion from p = 0 at ``t_start`` to p = ``length``.
 
     length: path length, m (> 0).
     limits: speed and acceleration bounds.
     obstacles: open path-time boxes to avoid (touching is allowed); boxes that end
-        before ``t_start`` or have no interior are ignored, and boxes are clipped
-        to p <= length (the robot leaves the path when it arrives).
+        before ``t_start`` or have no interior are ignored.
     v_start: start speed, m/s, or a (lo, hi) interval the planner may choose from.
-    v_goal: goal speed, m/s, or a (lo, hi) interval; None means any in [v_min, v_max].
+    v_goal: goal speed, m/s, or a (lo, hi) interval; None means any in [v_min, v_max]
+        (for ``at_goal='stay'``: None or an interval containing 0; the robot arrives at rest).
     t_start: start time, s.
     horizon: latest allowed arrival, s (absolute time); None for no limit.
+    at_goal: ``leave`` (default): the robot is gone once it arrives, so boxes are
+        clipped to p <= length; ``stay``: it brakes to rest at the goal and stands
+        there forever, so it may arrive only once no box covers p = length any more.
+    at_start: ``absent`` (default): the robot does not exist before t_start;
+        ``present``: it stands at p = 0 before t_start, so a box covering p = 0
+        before t_start makes the problem infeasible.
+    speed_limits: v <= v_max on path stretches, as SpeedLimit or (p_lo, p_hi, v_max)
+        (m, m, m/s), sorted and disjoint (touching allowed), each v_max in
+        (v_min, limits.v_max]; needs v_min = 0.
 
-    Returns the time-optimal Trajectory; raises Infeasible (with a reason) when
-    no motion exists, InvalidInput for bad arguments.
+    Every value must lie in the supported numeric range (docs/formats.md,
+    ``pvtplan.single.RANGE``). Returns the time-optimal Trajectory: it ends at
+    p = length with a speed in v_goal exactly (0.0 for a stop). Raises Infeasible
+    (with a reason) when no motion exists, InvalidInput for bad arguments.
     """
-    length, vs, vg, t_start, horizon = _check(length, limits, v_start, v_goal, t_start, horizon)
+    spec = check_args(length, limits, v_start, v_goal, t_start, horizon, at_goal, at_start, speed_limits)
     dyn = Dyn.of(limits)
-    bx = _relevant_boxes(obstacles, length, t_start)
+    bx, t_park = _relevant_boxes(obstacles, spec)
+    horizon = spec.horizon
     if horizon is None and bx.shape[0] == 0:
-        return _free_trajectory(dyn, length, vs, vg, t_start)
-    t_free = free_time(dyn, length, vs, vg)
+        return _free_trajectory(dyn, spec)
+    t_free = free_time(dyn, spec.length, spec.vs, spec.vg)
     if t_free is None:
-        raise Infeasible(_goal_reason(length, vs, vg))
-    if horizon is not None and t_start + t_free > horizon + POS_TOL:
+        raise Infeasible(_goal_reason(spec))
+    t0 = spec.t_start
+    if horizon is not None and t0 + t_free > horizon + POS_TOL:
         raise Infeasible(
             f"horizon too short: even without obstacles the earliest arrival is "
-            f"{t_start + t_free:.6g} s > horizon {horizon:.6g} s"
+            f"{t0 + t_free:.6g} s > horizon {horizon:.6g} s"
         )
     if bx.shape[0] == 0:
-        return _free_trajectory(dyn, length, vs, vg, t_start)
-    traj = Planner(dyn, limits, length, vs, vg, t_start, horizon, bx).solve()
+        return _free_trajectory(dyn, spec)
+    if horizon is not None and t_park > horizon + POS_TOL:
+        raise Infeasible(
+            f"the goal is covered by an obstacle until {t_park:.6g} s, after the horizon {horizon:.6g} s, "
+            "and a robot that stays at its goal cannot park inside it"
+        )
+    traj = Planner(dyn, limits, spec.length, spec.vs, spec.vg, t0, horizon, bx, t_park).solve()
     if traj is None:
         if horizon is None:
             raise Infeasible("no collision-free motion reaches the goal")
         raise Infeasible(
             f"no collision-free motion reaches the goal by the horizon {horizon:.6g} s "
-            f"(without obstacles the earliest arrival is {t_start + t_free:.6g} s)"
+            f"(without obstacles the earliest arrival is {t0 + t_free:.6g} s)"
         )
     return traj
 
@@ -168,38 +154,69 @@ def plan_motion(
 _NO_BOXES = np.zeros((0, 4))
 
 
-def _free_trajectory(
-    dyn: Dyn, length: float, vs: tuple[float, float], vg: tuple[float, float], t_start: float
-) -> Trajectory:
-    prof = goal_profile(dyn, length, vs[0], vs[1], vg[0], vg[1])
+def _free_trajectory(dyn: Dyn, spec: Spec) -> Trajectory:
+    vs, vg = spec.vs, spec.vg
+    prof = goal_profile(dyn, spec.length, vs[0], vs[1], vg[0], vg[1])
     if prof is None:
-        raise Infeasible(_goal_reason(length, vs, vg))
+        raise Infeasible(_goal_reason(spec))
     v, durs, _ = prof
-    segs = []
-    t, p = t_start, 0.0
+    # built directly: a Motion would double the cost of a free plan
+    segs: list[Segment] = []
+    t, p = spec.t_start, 0.0
     for a, dt in zip((dyn.A, 0.0, -dyn.B), durs):
         if dt > TIME_TOL:
             segs.append(Segment(t, p, v, a, dt))
-            t, p, v = t + dt, p + v * dt + 0.5 * a * dt * dt, v + a * dt
-    return Trajectory(tuple(segs))
+        # a phase too short to keep still moves the state the next one starts from
+        t, p, v = t + dt, p + (v + 0.5 * a * dt) * dt, v + a * dt
+    if not segs:  # below the supported range's shortest motion; kept for safety
+        k = max(range(3), key=durs.__getitem__)
+        segs.append(Segment(spec.t_start, 0.0, prof[0], (dyn.A, 0.0, -dyn.B)[k], sum(durs)))
+    return Trajectory(finish(segs, vg))
 
 
-def _relevant_boxes(obstacles: Iterable[Box], length: float, t_start: float) -> FArr:
+def _describe(k: int, b: Box) -> str:
+    return (
+        f"obstacle {k} ({b.kind}{' ' + b.source if b.source else ''}: "
+        f"t in ({b.t_lo}, {b.t_hi}), p in ({b.p_lo}, {b.p_hi}))"
+    )
+
+
+def _relevant_boxes(obstacles: Iterable[Box], spec: Spec) -> tuple[FArr, float]:
+    """The boxes that matter, rows (t_lo, t_hi, p_lo, p_hi) with t_lo >= t_start,
+    and the earliest admissible arrival of a robot that stays (-inf if none)."""
     if isinstance(obstacles, (tuple, list)) and not obstacles:
-        return _NO_BOXES
+        return _NO_BOXES, -math.inf
+    length, t_start = spec.length, spec.t_start
+    stay, present = spec.at_goal == "stay", spec.at_start == "present"
+    t_park = -math.inf
     rows: list[tuple[float, float, float, float]] = []
     for k, b in enumerate(obstacles):
         if not isinstance(b, Box):
             raise InvalidInput(f"obstacles[{k}] must be a Box, got {type(b).__name__}")
-        if b.empty or b.t_hi <= t_start or b.p_hi <= 0.0 or b.p_lo >= length:
+        if b.empty or b.p_hi <= 0.0 or b.p_lo >= length:
             continue
-        if b.t_lo <= t_start < b.t_hi and b.p_lo < 0.0 < b.p_hi:
+        covers_start = b.p_lo < -POS_TOL and b.p_hi > POS_TOL
+        if present and covers_start and b.t_lo < t_start:
             raise Infeasible(
-                f"start lies inside obstacle {k} ({b.kind}{' ' + b.source if b.source else ''}: "
-                f"t in ({b.t_lo}, {b.t_hi}), p in ({b.p_lo}, {b.p_hi}))"
+                f"the robot stands at its start (p = 0) before t_start = {t_start}, inside {_describe(k, b)}"
             )
-        p_hi = min(b.p_hi, length)
+        if b.t_hi <= t_start:
+            continue
+        check_box_times(k, b, t_start)
+        if covers_start and b.t_lo <= t_start:
+            raise Infeasible(f"start lies inside {_describe(k, b)}")
+        p_hi = b.p_hi
+        if stay and b.p_lo < length - POS_TOL and p_hi > length + POS_TOL:
+            # parked at p = length, the robot would be inside it: only "after" passes it
+            if b.t_hi == math.inf:
+                raise Infeasible(
+                    f"the goal (p = {length}) lies inside {_describe(k, b)} forever, "
+                    "and a robot that stays at its goal cannot park inside it"
+                )
+            t_park = max(t_park, b.t_hi)
+        else:
+            p_hi = min(p_hi, length)
         if p_hi - b.p_lo <= POS_TOL:
             continue
         rows.append((max(b.t_lo, t_start), b.t_hi, b.p_lo, p_hi))
-    return np.asarray(rows, dtype=float).reshape(-1, 4)
+    return np.asarray(rows, dtype=float).reshape(-1, 4), t_park

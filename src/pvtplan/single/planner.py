@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from ..model import Limits, Trajectory
 from ..tolerances import POS_TOL, TIME_TOL
 from .profiles import BArr, Dyn, Extreme, FArr, extremes, goal_profile, phase_accelerations, sides
-from .rebuild import Node, Prov, rebuild, segments
+from .rebuild import Node, Prov, finish, rebuild, segments
 
 log = logging.getLogger("pvtplan.single")
 
@@ -60,8 +60,10 @@ class _Classes:
 class Planner:
     """One plan_motion call with at least one relevant box (see :mod:`pvtplan.single`).
 
-    bx: the relevant boxes, rows (t_lo, t_hi, p_lo, p_hi), clipped to the path
-    and to t >= t_start; vs, vg: start and goal speed intervals.
+    bx: the relevant boxes, rows (t_lo, t_hi, p_lo, p_hi), clipped to t >= t_start
+    (and to p <= length unless the robot stays at its goal); vs, vg: start and
+    goal speed intervals; t_park: earliest admissible arrival (a robot that
+    stays may not park inside a box), -inf when none.
     """
 
     def __init__(
@@ -74,10 +76,12 @@ class Planner:
         t_start: float,
         horizon: float | None,
         bx: FArr,
+        t_park: float = -math.inf,
     ) -> None:
         self.dyn, self.lim, self.L, self.vs, self.vg = dyn, lim, length, vs, vg
         self.t0 = t_start
         self.bx = bx
+        self.t_park = t_park
         self.best_t = math.inf if horizon is None else horizon + POS_TOL
         self.best: tuple[int, float, tuple[float, float, float]] | None = None
         self.nodes: list[Node] = []
@@ -96,6 +100,7 @@ class Planner:
         bx = self.bx
         pts = np.concatenate([bx[:, [0, 3]], bx[:, [1, 2]]])  # upper-left, lower-right
         keep = np.isfinite(pts).all(axis=1) & (pts[:, 0] > self.t0 + TIME_TOL) & (pts[:, 1] >= 0.0)
+        keep &= pts[:, 1] <= self.L + POS_TOL  # upper-left corners above a parked robot's goal
         pts = pts[keep]
         inside = (
             (pts[:, None, 0] > bx[None, :, 0] + TIME_TOL)
@@ -108,7 +113,7 @@ class Planner:
         self.ct = pts[:, 0].copy()
         self.cp = pts[:, 1].copy()
         # earliest arrival from each corner, at v_max all the way: a bound to prune by
-        self.lbv = self.ct + (self.L - self.cp) / self.dyn.vmax
+        self.lbv = np.maximum(self.ct + (self.L - self.cp) / self.dyn.vmax, self.t_park)
         self.entries: list[dict[bytes, int]] = [{} for _ in range(self.ct.size)]
 
     def solve(self) -> Trajectory | None:
@@ -127,8 +132,8 @@ class Planner:
                 self.n_box, self.ct.size, len(self.nodes), self.best_t,
             )
         nd = self.nodes[nid]
-        path = rebuild(self.nodes, self.t0, nid, w).extend(nd.t, tuple(self.acc_goal), durs)
-        return Trajectory(segments(path))
+        path = rebuild(self.nodes, self.t0, nid, w).extend(nd.t - self.t0, nd.p, w, tuple(self.acc_goal), durs)
+        return Trajectory(finish(segments(path, self.t0), self.vg))
 
     def _goal(self, t_c: float, p_c: float, items: list[Entry]) -> None:
         """Try the fastest admissible profile to the goal from every entry; keep
@@ -139,7 +144,7 @@ class Planner:
             prof = goal_profile(self.dyn, self.L - p_c, nd.lo, nd.hi, self.vg[0], self.vg[1])
             if prof is not None:
                 t_arr = t_c + sum(prof[1])
-                if t_arr <= self.best_t:
+                if self.t_park - TIME_TOL <= t_arr <= self.best_t:
                     cands.append((t_arr, nid, prof[0], prof[1]))
         if not cands:
             return
