@@ -428,3 +428,46 @@ def test_cli_movingai(tmp_path: Path) -> None:
 def test_scenario_keeps_its_roadmap_type() -> None:
     sc = warehouse(2, 2, 8.0, 1, robots=2, seed=0)
     assert isinstance(sc, Scenario) and isinstance(sc.roadmap, Roadmap)
+
+
+# --------------------------------------------------------------------------
+# examples
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def test_warehouse_example_is_the_generator_output() -> None:
+    sc = load_scenario(EXAMPLES / "warehouse_small.yaml")
+    made = warehouse(4, 3, 8.0, 2, robots=8, seed=0)
+    assert sc.name == made.name
+    assert [r.path for r in sc.robots] == [r.path for r in made.robots]
+    assert [(r.at_start, r.at_goal) for r in sc.robots] == [("absent", "leave")] * 8
+    assert sc.roadmap == made.roadmap
+
+
+def test_roadmap_example_routes() -> None:
+    sc = load_scenario(EXAMPLES / "roadmap.yaml")
+    rm = sc.roadmap
+    assert rm is not None and len(rm.edges) == 7
+    paths = {r.id: r.path for r in sc.robots}
+    o = rm.lane_offset
+    assert paths["r1"] == ((0.0, -o), (40.0, -o))  # straight through the centre on the east-bound lane
+    assert paths["r3"] == ((0.0, 20.0), (40.0, 20.0), (40.0, 0.0))  # round the one-way ring: one turn
+    # north -> west cannot take the one-way ring: down the spur at 1.5 m/s, then west
+    r4 = sc.robot("r4")
+    assert r4.path == ((20.0 - o, 20.0), (20.0 - o, o), (0.0, o))
+    assert [(sl.p_lo, sl.p_hi, sl.v_max) for sl in r4.speed_limits] == [(0.0, 20.0 - o, 1.5)]
+
+
+@pytest.mark.parametrize("name", [
+    pytest.param("warehouse_small.yaml", marks=pytest.mark.xfail(
+        reason="geometry gives a zone of one position (a robot's corner disc alone meets the other's lane: "
+               "(21.75, 21.75)) and risk refuses zones with a == b; remove this mark once one of them handles it")),
+    pytest.param("roadmap.yaml", marks=pytest.mark.xfail(
+        reason="the same one-position zone, (19.25, 19.25)")),
+])
+def test_planning_the_examples_ends_with_a_status(name: str, tmp_path: Path) -> None:
+    out = tmp_path / "plan.json"
+    result = runner.invoke(app, ["plan", str(EXAMPLES / name), "-o", str(out), "--time-limit", "60"])
+    assert result.exit_code in (0, 1), result.output
+    assert out.exists()

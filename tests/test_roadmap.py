@@ -310,7 +310,8 @@ def roadmap_file(**robot: object) -> dict[str, object]:
     return {
         "version": 1,
         "roadmap": {
-            "nodes": {"a": [0, 0], "b": [20, 0], "c": [20, 15], 1: [0, 15]},
+            # a numeric id is a string as a key; in edges and routes a bare number means its text
+            "nodes": {"a": [0, 0], "b": [20, 0], "c": [20, 15], "1": [0, 15]},
             "edges": [["a", "b"], ["b", "c", {"lanes": 2, "speed": 1.5}], ["c", 1, {"one_way": True}], [1, "a"]],
         },
         "robots": [robot],
@@ -375,18 +376,13 @@ def test_roadmap_round_trips_through_the_file_mapping() -> None:
         ({"id": "r1", "route": ["a"]}, "robot 'r1': route needs at least 2 nodes"),
         ({"id": "r1", "start": "a", "goal": "q"}, "robot 'r1': goal: unknown roadmap node 'q'"),
         ({"id": "r1", "start": "a", "goal": "a"}, "robot 'r1': start and goal are the same node 'a'"),
-        ({"id": "r1", "route": ["b", "c"], "v_min": 1.5, "at_goal": "leave"}, "robot 'r1': its route drives an edge with speed 1.5"),
+        ({"id": "r1", "route": ["b", "c"], "v_min": 1.5, "v_start": 2.0, "at_goal": "leave", "turn_speed": None}, "robot 'r1': its route drives an edge with speed 1.5"),
     ],
 )
 def test_bad_robots_on_a_roadmap_name_the_robot(robot: dict[str, object], message: str) -> None:
     from pvtplan.errors import InvalidScenario
     from pvtplan.io import scenario_from_dict
 
-    if "at_goal" in robot:
-        try:
-            scenario_from_dict({"version": 1, "robots": [{"id": "x", "path": [[0, 0], [1, 0]], "at_goal": "leave"}]})
-        except InvalidScenario:
-            pytest.skip("scenario files do not take at_goal yet")
     with pytest.raises(InvalidScenario) as info:
         scenario_from_dict(roadmap_file(**robot), source="x.yaml")
     assert str(info.value).startswith("x.yaml: ")

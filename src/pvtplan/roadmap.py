@@ -447,6 +447,16 @@ class Roadmap:
         path, limits = _simplify(points, speeds)
         return RoutedPath(nodes, path, limits)
 
+    def lane_segments(self) -> list[tuple[Point, Point]]:
+        """Every lane as a segment, m: one per one-lane edge (its centre line),
+        two per two-lane edge (each offset to its right), for figures."""
+        out: list[tuple[Point, Point]] = []
+        for e in self.edges:
+            for a, b in [(e.u, e.v), (e.v, e.u)] if e.lanes == 2 else [(e.u, e.v)]:
+                lane = _Lane.of(self, a, b)
+                out.append((lane.at(0.0), lane.at(lane.length)))
+        return out
+
     def restricted_to(self, routes: Iterable[Sequence[str]]) -> Roadmap:
         """The roadmap of the edges (and their nodes) that ``routes`` drive."""
         used: set[frozenset[str]] = set()

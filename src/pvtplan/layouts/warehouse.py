@@ -15,7 +15,11 @@ heading the route decides, counts as the disc its footprint may turn in): on
 one lane that is centre distance >= length + clearance. Each robot gets its
 own start spot and its own goal spot (starts distinct, goals distinct, never
 its own start's node), drawn at random from the seed, and the shortest route
-between them (:meth:`pvtplan.roadmap.Roadmap.shortest_route`).
+between them (:meth:`pvtplan.roadmap.Roadmap.shortest_route`). A robot that
+shares a conflict zone with another while both stand in it (both at their
+start at t = 0, e.g. head-on on one lane; or, parked, both at their goal) is
+drawn again: such a pair could never be planned. Generating fails (naming
+``robots``) only when that does not succeed within 100 rounds.
 
 Presence: in a warehouse robots come from and go to stations beside the
 aisles, so by default a robot is ``absent`` before its start and ``leave`` s
@@ -196,6 +200,54 @@ def _draw_goals(rng: np.random.Generator, spots: list[Spot], starts: list[int]) 
     return goals
 
 
+_MAX_REDRAWS = 100
+
+
+def _inside(zone: tuple[float, float], p: float) -> bool:
+    # the model's rule for a noiseless robot (docs/model.md, section 3)
+    return zone[0] + 1e-6 < p < zone[1] - 1e-6
+
+
+def _stuck(fleet: list[Robot], changed: set[int], park: bool, model: ZoneModel) -> set[int]:
+    """Robots (among those of a pair with a changed robot) that share a conflict
+    zone with another robot while both stand still in it: both at their start
+    at t = 0, or, parked, both at their goal for ever. Of each such pair the
+    later robot is returned, to be drawn again."""
+    from ..geometry import conflict_zones, swept_area
+
+    areas = [swept_area(r) for r in fleet]
+    tree = shapely.STRtree(areas)
+    out: set[int] = set()
+    for i in sorted(changed):
+        for j in (int(x) for x in tree.query(areas[i], predicate="intersects")):
+            if j == i or (j in changed and j < i):
+                continue
+            a, b = fleet[i], fleet[j]
+            for z in conflict_zones(a, b, model):
+                both_start = _inside(z.zone_a, 0.0) and _inside(z.zone_b, 0.0)
+                both_goal = park and _inside(z.zone_a, a.path_length) and _inside(z.zone_b, b.path_length)
+                if both_start or both_goal:
+                    out.add(max(i, j))
+                    break
+    return out
+
+
+def _redraw(rng: np.random.Generator, spots: list[Spot], starts: list[int], goals: list[int], k: int) -> bool:
+    """Draw robot k's start (when a spot is free) and goal again; False when nothing changed."""
+    free_starts = sorted(set(range(len(spots))) - set(starts))
+    new_start = starts[k] if not free_starts else int(free_starts[int(rng.integers(len(free_starts)))])
+    node = spots[new_start].node
+    taken = set(goals)
+    free_goals = [g for g in range(len(spots)) if g not in taken and spots[g].node != node]
+    if spots[goals[k]].node != node:
+        free_goals.append(goals[k])
+    if not free_goals or (new_start == starts[k] and free_goals == [goals[k]]):
+        return False
+    starts[k] = new_start
+    goals[k] = int(free_goals[int(rng.integers(len(free_goals)))])
+    return True
+
+
 def warehouse(
     aisles: int = AISLES,
     cross: int = CROSS,
@@ -244,15 +296,35 @@ def warehouse(
         "at_start": "absent", "at_goal": "leave"}
     lim = limits if limits is not None else Limits()
     digits = len(str(count))
-    fleet: list[Robot] = []
-    routes: list[tuple[str, ...]] = []
-    for k, (s, t) in enumerate(zip(starts, goals)):
-        start, goal = spots[s], spots[t]
+
+    def robot(k: int) -> Robot:
+        start, goal = spots[starts[k]], spots[goals[k]]
         route = roadmap.shortest_route(start.node, goal.node, leave_to=start.leave_to, arrive_from=goal.arrive_from)
         rp = roadmap.route_path(route)
-        routes.append(route)
-        fleet.append(Robot(f"r{k + 1:0{digits}d}", rp.path, length=length, width=width, limits=lim, sigma=sigma,
-                           speed_limits=rp.speed_limits, **presence))
+        return Robot(f"r{k + 1:0{digits}d}", rp.path, length=length, width=width, limits=lim, sigma=sigma,
+                     speed_limits=rp.speed_limits, **presence)
+
+    fleet = [robot(k) for k in range(count)]
+    changed = set(range(count))
+    for _ in range(_MAX_REDRAWS):
+        stuck = _stuck(fleet, changed, park, zones)
+        if not stuck:
+            break
+        redrawn = False
+        for k in sorted(stuck):
+            if _redraw(rng, spots, starts, goals, k):
+                fleet[k] = robot(k)
+                redrawn = True
+        if not redrawn:
+            break
+        changed = stuck  # the robots drawn again, and those that could not be, are checked again
+    else:
+        stuck = _stuck(fleet, changed, park, zones)
+    if stuck:
+        raise InvalidInput(
+            f"robots: could not place {count} robots so that no two of them {'start or park' if park else 'start'} "
+            f"inside one conflict zone (such a pair can never be planned); try fewer robots or two lanes"
+        )
     label = name if name is not None else (
         f"warehouse-{aisles}x{cross}-{lanes}lane-n{count}-s{seed if isinstance(seed, int) else 'rng'}")
     logger.debug("warehouse %s: %d spots, %d robots", label, len(spots), count)

@@ -275,6 +275,10 @@ class _Scene:
         ax = self.ax = fig.add_axes(_ANIM_AXES)
         per_metre = self._frame(fig, ax, plan)
         colours = _robot_palette(len(movers))
+        if scenario.roadmap is not None:  # its lanes, light grey under the paths, a robot wide
+            lane_lw = max(1.0, min(m.robot.width for m in movers) * per_metre)
+            ax.add_collection(LineCollection(scenario.roadmap.lane_segments(), colors=[(0.88, 0.88, 0.88)],
+                                             linewidths=lane_lw, zorder=0.5, capstyle="butt"))
         for m, colour in zip(movers, colours):
             xy = np.asarray(m.robot.path)
             ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=0.8, alpha=0.6, zorder=1)
