@@ -72,6 +72,7 @@ This module knows nothing of planners or probability.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, Sequence
@@ -82,7 +83,7 @@ from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import LineString, Polygon
 from shapely.geometry import Point as ShapelyPoint
 
-from .errors import InvalidInput
+from .errors import InvalidInput, PvtplanError
 from .model import ZONE_MODELS, Band, ConflictZone, Interval, Point, Robot, Scenario
 
 __all__ = [
@@ -626,25 +627,41 @@ def conflict_zones(
     return _pair_zones(ra.id, _sweep_of(ra), rb.id, _sweep_of(rb), model)
 
 
+class ZonesDeadline(PvtplanError):
+    """:func:`scenario_zones` passed its deadline; the message says how far it got."""
+
+
 def scenario_zones(
-    scenario: Scenario, model: str | None = None
+    scenario: Scenario, model: str | None = None, *, deadline: float | None = None
 ) -> dict[tuple[str, str], list[ConflictZone]]:
     """Conflict zones of every pair ``(a, b)`` with a before b in scenario order.
 
     model: as in :func:`conflict_zones`; left out, ``scenario.safety.zones``.
+    deadline: a ``time.perf_counter()`` value; past it, between two robots'
+        swept areas or two pairs, :class:`ZonesDeadline` is raised (None: no limit).
     Every pair is a key; pairs that can never touch map to an empty list.
     Swept areas are cached and pairs are prefiltered with an STRtree.
     """
+
+    def check(done: str) -> None:
+        if deadline is not None and time.perf_counter() > deadline:
+            raise ZonesDeadline(f"time limit reached while computing conflict zones ({done})")
+
     chosen = scenario.safety.zones if model is None else model
     _check_model(chosen)
     robots = scenario.robots
-    sweeps = [_sweep_of(r) for r in robots]
+    sweeps = []
+    for k, r in enumerate(robots):
+        check(f"swept areas of {k} of {len(robots)} robots")
+        sweeps.append(_sweep_of(r))
     out: dict[tuple[str, str], list[ConflictZone]] = {
         (robots[i].id, robots[j].id): [] for i in range(len(robots)) for j in range(i + 1, len(robots))
     }
     tree = shapely.STRtree([s.area for s in sweeps])
     left, right = tree.query([s.area for s in sweeps], predicate="intersects")
-    for i, j in sorted({(int(a), int(b)) for a, b in zip(left, right) if a < b}):
+    touching = sorted({(int(a), int(b)) for a, b in zip(left, right) if a < b})
+    for k, (i, j) in enumerate(touching):
+        check(f"{k} of {len(touching)} pairs whose swept areas touch")
         zones = _pair_zones(robots[i].id, sweeps[i], robots[j].id, sweeps[j], chosen)
         out[(robots[i].id, robots[j].id)] = zones
     return out

@@ -20,7 +20,7 @@ import time
 from typing import Any, Sequence
 
 from ..errors import InvalidInput
-from ..geometry import scenario_zones
+from ..geometry import ZonesDeadline, scenario_zones
 from ..model import COVERS, ZONE_MODELS, ConflictZone, Plan, Scenario, Trajectory
 from .contract import Conflict, Counters, Domain
 from .domain import RiskDomain, SinglePlanner, free_duration
@@ -98,7 +98,7 @@ def _settings(scenario: Scenario, method: Method, time_limit: float | None, node
 
 
 def _domain(scenario: Scenario, domain: Domain[Any, Trajectory] | None,
-            planner: SinglePlanner | None) -> tuple[Domain[Any, Trajectory], int | None]:
+            planner: SinglePlanner | None, deadline: float | None) -> tuple[Domain[Any, Trajectory], int | None]:
     """The domain to search and its number of conflict zones (None when the caller brought it)."""
     if domain is not None:
         if planner is not None:
@@ -106,7 +106,7 @@ def _domain(scenario: Scenario, domain: Domain[Any, Trajectory] | None,
         if sorted(domain.ids) != sorted(scenario.ids):
             raise InvalidInput(f"domain robots {list(domain.ids)} differ from the scenario's {list(scenario.ids)}")
         return domain, None
-    zones = scenario_zones(scenario)
+    zones = scenario_zones(scenario, deadline=deadline)
     built: Domain[Any, Trajectory] = (RiskDomain(scenario, zones) if planner is None
                                       else RiskDomain(scenario, zones, planner))
     return built, sum(len(z) for z in zones.values())
@@ -212,6 +212,7 @@ def plan(
     order: Sequence[str] | None = None,
     cover: str | None = None,
     zones: str | None = None,
+    deadline: float | None = None,
 ) -> Plan:
     """Plan every robot of ``scenario`` with ``method`` (independent | prior | pcbs, or any registered).
 
@@ -226,6 +227,9 @@ def plan(
         distance first, ties by id).
     cover, zones: override the scenario's ``safety.cover`` / ``safety.zones``
         (for the default RiskDomain only).
+    deadline: a ``time.perf_counter()`` value the call must end by, for a
+        caller whose own clock started earlier (the CLI's covers reading the
+        file); the earlier of it and ``time_limit`` applies.
 
     Never raises for an unsolvable scenario: the plan's ``status`` is
     ``infeasible`` or ``limit``, ``reason`` says why and
@@ -244,9 +248,15 @@ def plan(
         raise InvalidInput("cover and zones configure the default RiskDomain; they do not apply to domain=")
     scenario = with_safety(scenario, cover, zones)
     t_begin = time.perf_counter()
-    deadline = None if time_limit is None else t_begin + time_limit
+    if time_limit is not None:
+        deadline = t_begin + time_limit if deadline is None else min(deadline, t_begin + time_limit)
     options, settings = _settings(scenario, chosen, time_limit, node_limit, order, deadline)
-    searched, n_zones = _domain(scenario, domain, planner)
+    try:
+        searched, n_zones = _domain(scenario, domain, planner, deadline)
+    except ZonesDeadline as exc:
+        return Plan(scenario=scenario.name, method=method, status="limit", trajectories={}, reason=str(exc),
+                    compute_time_s=time.perf_counter() - t_begin, stats={"failed_phase": "time"},
+                    settings=settings)
     t_zones = time.perf_counter()
     result: SearchResult[Trajectory] = chosen(searched, options)
     t_end = time.perf_counter()
