@@ -471,3 +471,56 @@ def test_planning_the_examples_ends_with_a_status(name: str, tmp_path: Path) -> 
     result = runner.invoke(app, ["plan", str(EXAMPLES / name), "-o", str(out), "--time-limit", "60"])
     assert result.exit_code in (0, 1), result.output
     assert out.exists()
+
+
+@pytest.mark.parametrize(("lanes", "park"), [(1, False), (1, True), (2, False)])
+def test_no_two_robots_stand_in_one_zone(lanes: int, park: bool) -> None:
+    """The generator draws again any robot that would stand in one conflict zone
+    with another at the start (or, parked, at the goal): checked here with the
+    geometry over a crowded layout and several seeds."""
+    for seed in range(3):
+        sc = warehouse(4, 4, 8.0, lanes, robots=20, seed=seed, park=park)
+        zones = geometry.scenario_zones(sc)
+        for (a, b), pair in zones.items():
+            ra, rb = sc.robot(a), sc.robot(b)
+            for z in pair:
+                assert not (z.zone_a[0] + 1e-6 < 0 < z.zone_a[1] - 1e-6
+                            and z.zone_b[0] + 1e-6 < 0 < z.zone_b[1] - 1e-6), (seed, a, b)
+                if park:
+                    la, lb = ra.path_length, rb.path_length
+                    assert not (z.zone_a[0] + 1e-6 < la < z.zone_a[1] - 1e-6
+                                and z.zone_b[0] + 1e-6 < lb < z.zone_b[1] - 1e-6), (seed, a, b)
+
+
+def test_lane_segments() -> None:
+    rm = warehouse_roadmap(2, 2, 8.0, 2)
+    segments = rm.lane_segments()
+    assert len(segments) == 2 * len(rm.edges)
+    # each two-lane edge: two segments, one each side of the centre line, lane_offset away
+    (p, q), (r, s) = segments[0], segments[1]
+    e = rm.edges[0]
+    u, v = rm.position(e.u), rm.position(e.v)
+    for a, b in ((p, q), (r, s)):
+        assert LineString([a, b]).distance(ShapelyPoint(u)) == pytest.approx(rm.lane_offset)
+    assert math.dist(p, s) == pytest.approx(2 * rm.lane_offset) and math.dist(q, r) == pytest.approx(2 * rm.lane_offset)
+    assert math.dist(u, v) == pytest.approx(math.dist(p, q))
+    one = warehouse_roadmap(2, 2, 8.0, 1)
+    assert one.lane_segments() == [(one.position(e.u), one.position(e.v)) for e in one.edges]
+
+
+def test_animation_draws_the_roadmap() -> None:
+    from matplotlib.collections import LineCollection
+
+    from pvtplan.model import Plan
+    from pvtplan.plot.animation import animate_plan
+    from pvtplan.single import plan_motion
+
+    sc = warehouse(3, 3, 8.0, 2, robots=3, seed=0)
+    trajectories = {r.id: plan_motion(r.path_length, r.limits, []) for r in sc.robots}
+    plan = Plan(sc.name, "independent", "solved", trajectories)
+    anim = animate_plan(sc, plan, {}, max_frames=2)
+    assert sc.roadmap is not None
+    wanted = len(sc.roadmap.lane_segments())
+    lanes = [c for c in anim.figure.axes[0].collections
+             if isinstance(c, LineCollection) and len(c.get_segments()) == wanted]
+    assert lanes and lanes[0].get_zorder() < 1  # under the paths
