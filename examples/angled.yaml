@@ -5,6 +5,11 @@
 # near (56.5, 6) on its second leg. Geometric
 # zones: half-width l/2 + (w/2)/sin(theta) + (w/2)/tan(theta), i.e. 2.21 m at
 # 45 degrees and 3.84 m at 20 degrees for 2 m x 1 m robots.
+# Model: the real floor's defaults (docs/model.md): every robot stands at its
+# start before it leaves and parks at its goal, its drift grows with the
+# distance it drives (noise: distance, sigma 0.1 m^(1/2): 0.45 m after 20 m),
+# and 'corner' slows to the 1 m/s turn speed over 2 m around its corner. The
+# file is about geometry, and these are the settings a real floor would have.
 version: 1
 name: angled
 defaults:
@@ -17,6 +22,12 @@ defaults:
   v_goal: null
   sigma: 0.1
   t_start: 0.0
+  at_start: present
+  at_goal: stay
+  noise: distance
+  speed_limits: []
+  turn_speed: 1.0
+  turn_angle: 30.0
 safety:
   p_eps: 0.01
   cover: safe

@@ -4,6 +4,11 @@
 # zone; the paper's zone model falls back to it, having no single crossing
 # point. 'cross' drives north through (30, 0), in the middle of the shared
 # stretch, meeting both.
+# Model: the real floor's defaults (docs/model.md): present at the start,
+# parked at the goal, drift growing with the distance driven (noise: distance,
+# sigma 0.1 m^(1/2)); 'ramp' turns by 39 degrees where it joins and by 45 where
+# it leaves, so it slows to the 1 m/s turn speed there. The shared stretch is a
+# following zone: 'ramp' may follow 'main' at a distance.
 version: 1
 name: merge
 defaults:
@@ -16,6 +21,12 @@ defaults:
   v_goal: null
   sigma: 0.1
   t_start: 0.0
+  at_start: present
+  at_goal: stay
+  noise: distance
+  speed_limits: []
+  turn_speed: 1.0
+  turn_angle: 30.0
 safety:
   p_eps: 0.01
   cover: safe

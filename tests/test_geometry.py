@@ -547,3 +547,87 @@ def test_bands_are_conservative_on_random_shared_stretches() -> None:
         assert bad.size == 0, (trial, ra, rb, zones, xa[bad[:3]], xb[bad[:3]])
     assert banded >= 40  # most trials make a following zone
     assert contacts > 20_000
+
+
+# --------------------------------------------------------------------------
+# floor polygons (world-frame obstacles) and turns
+
+
+def _square(x0: float, x1: float, y0: float, y1: float) -> list[tuple[float, float]]:
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+
+
+def test_polygon_interval_on_a_straight_lane() -> None:
+    from pvtplan.geometry import polygon_interval
+
+    lane = Robot("r", ((0.0, 0.0), (30.0, 0.0)))  # 2 m x 1 m
+    assert polygon_interval(lane, _square(10, 12, -1, 1)) == pytest.approx((9.0, 13.0), abs=TOL)
+    assert polygon_interval(lane, _square(10, 12, 0.4, 3)) == pytest.approx((9.0, 13.0), abs=TOL)  # reaches in 0.1 m
+    assert polygon_interval(lane, _square(10, 12, 0.5, 3)) is None  # touches the footprint's side: no contact
+    assert polygon_interval(lane, _square(10, 12, 0.6, 3)) is None
+    start = polygon_interval(lane, _square(-5, 0.5, -1, 1))
+    assert start is not None and start[0] < 0.0 < 1.5 == pytest.approx(start[1])  # a robot standing at p = 0 is inside
+    goal = polygon_interval(lane, _square(29.5, 40, -1, 1))
+    assert goal is not None and goal[0] == pytest.approx(28.5) and goal[1] > 30.0
+
+
+def test_polygon_interval_is_conservative_against_brute_force() -> None:
+    from pvtplan.geometry import floor_polygon, polygon_interval
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(60):
+        pts = np.cumsum(rng.uniform(-6, 6, size=(int(rng.integers(2, 5)), 2)), axis=0)
+        robot = Robot("r", tuple(map(tuple, pts)), length=float(rng.uniform(0.5, 3)), width=float(rng.uniform(0.3, 2)))
+        centre = pts[int(rng.integers(len(pts)))] + rng.uniform(-3, 3, size=2)
+        ang = np.sort(rng.uniform(0, 2 * math.pi, size=int(rng.integers(3, 7))))
+        rad = rng.uniform(0.5, 4, size=len(ang))
+        try:
+            poly = floor_polygon([(float(centre[0] + r * math.cos(a)), float(centre[1] + r * math.sin(a)))
+                                  for a, r in zip(ang, rad)])
+        except InvalidInput:
+            continue
+        interval = polygon_interval(robot, poly)
+        for p in np.linspace(0.0, robot.path_length, 400):
+            touch = footprint(robot, float(p)).intersection(poly).area > 1e-9
+            if touch:
+                checked += 1
+                assert interval is not None and interval[0] - TOL <= p <= interval[1] + TOL, (p, interval)
+    assert checked > 500  # the sample does exercise contacts
+
+
+def test_polygon_interval_at_a_corner_covers_the_turn() -> None:
+    from pvtplan.geometry import polygon_interval
+
+    corner = Robot("c", ((0.0, 0.0), (10.0, 0.0), (10.0, 10.0)))
+    got = polygon_interval(corner, _square(10.6, 12, -2, -0.6))  # outside both straight sweeps, inside the turning disc
+    assert got is not None and got[0] <= 10.0 <= got[1]
+
+
+@pytest.mark.parametrize(
+    "points, message",
+    [
+        ([(0, 0), (1, 0)], "at least 3 points, got 2"),
+        ([(0, 0), (1, 0), (0, 0)], "at least 3 points, got 2"),
+        ([(0, 0), (2, 2), (2, 0), (0, 2)], "not a simple polygon: Self-intersection"),
+        ([(0, 0), (1, 1), (3, 3)], "no area"),
+    ],
+)
+def test_floor_polygon_refuses_bad_outlines(points: list[tuple[float, float]], message: str) -> None:
+    from pvtplan.geometry import floor_polygon, polygon_interval
+
+    with pytest.raises(InvalidInput, match=message):
+        floor_polygon(points)
+    with pytest.raises(InvalidInput, match=message):
+        polygon_interval(Robot("r", ((0.0, 0.0), (9.0, 0.0))), points)
+
+
+def test_turns() -> None:
+    from pvtplan.geometry import turns
+
+    assert turns(((0, 0), (10, 0))) == []
+    got = turns(((0, 0), (10, 0), (10, 0), (10, 5), (0, 5), (3, 9)))
+    assert [s for s, _ in got] == pytest.approx([10.0, 15.0, 25.0])
+    assert [a for _, a in got] == pytest.approx([90.0, 90.0, 180.0 - math.degrees(math.atan2(4, 3))])  # west, then (3, 4)
+    assert turns(((0, 0), (10, 0), (0, 0)))[0][1] == pytest.approx(180.0)
+    assert turns(((0, 0), (5, 0), (10, 0)))[0][1] == pytest.approx(0.0)

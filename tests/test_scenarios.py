@@ -11,8 +11,9 @@ import yaml
 
 from pvtplan.errors import InvalidInput
 from pvtplan.geometry import scenario_zones
-from pvtplan.model import KnownObstacle, Limits, Robot, Safety, Scenario
-from pvtplan.scenarios import ROBOT_FIELDS, crossing, grid, lane_positions, scenario_to_dict
+from pvtplan.geometry import polygon_interval
+from pvtplan.model import KnownObstacle, Limits, Robot, Safety, Scenario, SpeedLimit, WorldObstacle
+from pvtplan.scenarios import ROBOT_FIELDS, crossing, grid, lane_positions, scenario_to_dict, with_world_obstacles
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -46,8 +47,7 @@ def test_grid_settings() -> None:
 
 def test_grid_spacing() -> None:
     assert lane_positions(3) == pytest.approx([17.5, 35.0, 52.5])
-    assert lane_positions(3, spacing=5.0) == pytest.approx([30.0, 35.0, 40.0])
-    assert lane_positions(2, spacing=4.0) == pytest.approx([33.0, 37.0])
+    assert lane_positions(3, spacing=5.0) == pytest.approx([5.0, 10.0, 15.0])
     sc = grid(2, spacing=[10.0, 60.0])
     assert sc.robot("h2").path == ((0.0, 60.0), (70.0, 60.0))
     assert sc.robot("v1").path == ((10.0, 70.0), (10.0, 0.0))
@@ -57,6 +57,58 @@ def test_grid_spacing() -> None:
         grid(2, spacing=0.0)
     with pytest.raises(InvalidInput, match="n must be"):
         grid(0)
+
+
+def test_grid_grows_with_spacing() -> None:
+    sc = grid(6, spacing=10.0)  # the side grows to 10 * 7 = 70: the paper's n = 6 layout
+    assert sc.robots == grid(6).robots
+    big = grid(50, spacing=4.0)
+    assert len(big.robots) == 100
+    assert big.robot("h1").path == ((0.0, 4.0), (204.0, 4.0)) and big.robot("v50").path == ((200.0, 204.0), (200.0, 0.0))
+    assert all(r.path_length == 204.0 for r in big.robots)
+    with pytest.raises(InvalidInput, match="spacing or side, not both"):
+        grid(3, spacing=5.0, side=100.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(n=100), "grid: 100 lanes across 70 m are 0.693 m apart, closer than the robots need "
+                      "(width 1 m + 0.5 m clearance = 1.5 m): at most n = 45 fits, or give spacing >= 1.5 m"),
+        (dict(n=46), "at most n = 45 fits"),
+        (dict(n=20, width=3.0), "(width 3 m + 0.5 m clearance = 3.5 m): at most n = 19 fits"),
+        (dict(n=4, spacing=1.2), "grid: spacing 1.2 m is closer than the robots need "
+                                 "(width 1 m + 0.5 m clearance): the smallest spacing is 1.5 m"),
+        (dict(n=3, spacing=[10.0, 11.0, 30.0]), "grid: spacing puts two lanes 1 m apart"),
+    ],
+)
+def test_grid_refuses_lanes_closer_than_the_footprints(kwargs: dict[str, Any], message: str) -> None:
+    n = kwargs.pop("n")
+    with pytest.raises(InvalidInput) as info:
+        grid(n, **kwargs)
+    assert message in str(info.value), str(info.value)
+
+
+def test_grid_limits_are_tight() -> None:
+    # the largest n the message offers does fit, and one more does not (independently: 70 / (n + 1) >= 1.5)
+    for width in (0.5, 1.0, 2.0, 3.3):
+        need = width + 0.5
+        n_max = max(n for n in range(1, 200) if 70.0 / (n + 1) >= need)
+        grid(n_max, width=width)
+        with pytest.raises(InvalidInput, match=f"at most n = {n_max} fits"):
+            grid(n_max + 1, width=width)
+    grid(4, spacing=1.5)  # exactly width + clearance
+
+
+def test_generators_write_the_paper_model() -> None:
+    from pvtplan.scenarios import PAPER_MODEL, crossing, random_crossings
+
+    for sc in (grid(3), crossing(60.0), random_crossings(4)):
+        for r in sc.robots:
+            assert (r.at_start, r.at_goal, r.noise, r.turn_speed) == ("absent", "leave", "time", None)
+        d = scenario_to_dict(sc)
+        for key, value in PAPER_MODEL.items():
+            assert d["defaults"][key] == value
 
 
 def test_grid_crossings_every_h_meets_every_v_once() -> None:
@@ -95,14 +147,30 @@ def _read_v1(data: dict[str, Any]) -> Scenario:
                 v_goal=f["v_goal"],
                 sigma=f["sigma"],
                 t_start=f["t_start"],
+                at_start=f["at_start"],
+                at_goal=f["at_goal"],
+                noise=f["noise"],
+                speed_limits=tuple(SpeedLimit(sl["p"][0], sl["p"][1], sl["v_max"]) for sl in f["speed_limits"]),
+                turn_speed=f["turn_speed"],
+                turn_angle=f["turn_angle"],
             )
         )
+    raw = data.get("obstacles", [])
+    world = tuple(WorldObstacle(tuple(map(tuple, o["polygon"])), tuple(o["t"])) for o in raw if "polygon" in o)
+    boxes = []
+    for k, w in enumerate(world):  # brute force over the robots, in order (world_obstacle_boxes uses an STRtree)
+        for r in robots:
+            interval = polygon_interval(r, w.polygon)
+            if interval is not None:
+                boxes.append(KnownObstacle(r.id, interval, w.t, world=k))
     return Scenario(
         robots=tuple(robots),
-        obstacles=tuple(KnownObstacle(o["robot"], tuple(o["p"]), tuple(o["t"])) for o in data.get("obstacles", [])),
+        obstacles=tuple(KnownObstacle(o["robot"], tuple(o["p"]), tuple(o["t"])) for o in raw if "polygon" not in o)
+        + tuple(boxes),
         safety=Safety(**data.get("safety", {})),
         horizon=data.get("horizon"),
         name=data.get("name", "scenario"),
+        world_obstacles=world,
     )
 
 
@@ -114,6 +182,8 @@ def test_scenario_to_dict_shape() -> None:
     assert d["defaults"] == {
         "length": 2.0, "width": 1.0, "v_min": 0.0, "v_max": 3.0, "a_min": -3.0, "a_max": 2.0,
         "v_goal": None, "sigma": 0.1, "t_start": 0.0,
+        "at_start": "absent", "at_goal": "leave", "noise": "time", "speed_limits": [], "turn_speed": None,
+        "turn_angle": 30.0,
     }
     assert d["safety"] == {"p_eps": 0.01, "cover": "safe", "zones": "paper"}
     assert d["robots"][0] == {"id": "h1", "path": [[0.0, 70 / 3], [70.0, 70 / 3]], "v_start": 0.0}
@@ -125,18 +195,27 @@ def test_scenario_to_dict_shape() -> None:
 
 def test_scenario_to_dict_round_trip() -> None:
     base = grid(2, sigma=0.2, horizon=150.0)
-    odd = Robot("odd", ((0, 0), (5, 5), (10, 0)), length=1.5, v_start=(0.0, 1.0), v_goal=(0.0, 0.0), t_start=2.0)
-    sc = Scenario(
+    odd = Robot("odd", ((0, 0), (5, 5), (10, 0)), length=1.5, v_start=(0.0, 1.0), v_goal=(0.0, 0.0), t_start=2.0,
+                speed_limits=(SpeedLimit(1.0, 3.0, 0.5),), turn_angle=45.0)
+    area = WorldObstacle(((20.0, 20.0), (40.0, 20.0), (40.0, 25.0)), (3.0, math.inf))
+    sc = with_world_obstacles(Scenario(
         robots=base.robots + (odd,),
-        obstacles=(KnownObstacle("h1", (20.0, 23.0), (5.0, 12.0)),),
+        obstacles=(KnownObstacle("h1", (20.0, 23.0), (5.0, 12.0)), KnownObstacle("odd", (1.0, 2.0), (0.0, math.inf))),
         safety=base.safety,
         horizon=base.horizon,
         name="mixed",
-    )
+    ), [area])
+    assert [o.robot for o in sc.obstacles if o.world == 0] == ["h1", "v1"]  # the lanes at 70/3 m cross the area
     d = scenario_to_dict(sc)
     assert d["horizon"] == 150.0
     assert d["robots"][-1]["v_start"] == [0.0, 1.0] and d["robots"][-1]["v_goal"] == 0.0
-    assert d["obstacles"] == [{"robot": "h1", "p": [20.0, 23.0], "t": [5.0, 12.0]}]
+    assert d["robots"][-1]["at_goal"] == "stay" and d["robots"][-1]["noise"] == "distance"
+    assert d["robots"][-1]["speed_limits"] == [{"p": [1.0, 3.0], "v_max": 0.5}] and d["robots"][-1]["turn_speed"] == 1.0
+    assert d["obstacles"] == [
+        {"robot": "h1", "p": [20.0, 23.0], "t": [5.0, 12.0]},
+        {"robot": "odd", "p": [1.0, 2.0], "t": [0.0, math.inf]},
+        {"polygon": [[20.0, 20.0], [40.0, 20.0], [40.0, 25.0]], "t": [3.0, math.inf]},  # written once, as drawn
+    ]
     assert _read_v1(yaml.safe_load(yaml.safe_dump(d))) == sc
 
 
@@ -144,9 +223,23 @@ def test_scenario_to_dict_reads_back_through_io() -> None:
     io = pytest.importorskip("pvtplan.io")
     sc = grid(3, sigma=0.1, p_eps=0.05, zones="paper")
     assert io.scenario_from_dict(scenario_to_dict(sc)) == sc
+    floor = with_world_obstacles(sc, [WorldObstacle(((10.0, 10.0), (30.0, 10.0), (30.0, 30.0), (10.0, 30.0)), (5.0, 9.0))])
+    assert io.scenario_from_dict(scenario_to_dict(floor)) == floor
 
 
-EXAMPLE_FILES = ["fig1.yaml", "single_obstacle.yaml", "angled.yaml", "merge.yaml", "obstacle_crossing.yaml"]
+EXAMPLE_FILES = ["fig1.yaml", "single_obstacle.yaml", "angled.yaml", "merge.yaml", "obstacle_crossing.yaml",
+                 "parking.yaml", "convoy.yaml", "merge_queue.yaml", "slow_zone.yaml", "closed_area.yaml"]
+
+
+def test_examples_load_and_say_their_model() -> None:
+    from pvtplan.io import load_scenario
+
+    for path in EXAMPLES.glob("*.yaml"):
+        load_scenario(path)
+    for name in EXAMPLE_FILES:
+        header = "".join(line for line in (EXAMPLES / name).read_text().splitlines(keepends=True)
+                         if line.startswith("#")).lower()
+        assert "model" in header and ("noise" in header or "drift" in header), name
 
 
 @pytest.mark.parametrize("name", EXAMPLE_FILES)

@@ -82,6 +82,7 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import LineString, Polygon
 from shapely.geometry import Point as ShapelyPoint
+from shapely.validation import explain_validity
 
 from .errors import InvalidInput, PvtplanError
 from .model import ZONE_MODELS, Band, ConflictZone, Interval, Point, Robot, Scenario
@@ -92,13 +93,16 @@ __all__ = [
     "arc_lengths",
     "centreline_crossings",
     "conflict_zones",
+    "floor_polygon",
     "footprint",
     "path_length",
     "point_at",
     "points_at",
+    "polygon_interval",
     "scenario_zones",
     "swept_area",
     "tangent_at",
+    "turns",
 ]
 
 THICKNESS_TOL = 1e-9
@@ -665,3 +669,64 @@ def scenario_zones(
         zones = _pair_zones(robots[i].id, sweeps[i], robots[j].id, sweeps[j], chosen)
         out[(robots[i].id, robots[j].id)] = zones
     return out
+
+
+# --------------------------------------------------------------------------
+# Turns and floor polygons
+
+
+def turns(path: Path) -> list[tuple[float, float]]:
+    """Every interior vertex of a polyline as (arc length, heading change in
+    degrees, 0 to 180); zero-length segments are skipped, so a repeated point
+    is no vertex and the turn is measured between the segments around it."""
+    line = _line(_key(path))
+    out: list[tuple[float, float]] = []
+    for k in range(1, line.n_seg):
+        d0, d1 = line.dirs[k - 1], line.dirs[k]
+        cross = float(d0[0] * d1[1] - d0[1] * d1[0])
+        out.append((float(line.cum[k]), math.degrees(math.atan2(abs(cross), float(d0 @ d1)))))
+    return out
+
+
+def floor_polygon(points: Sequence[Sequence[float]]) -> Any:
+    """The shapely Polygon of a world obstacle's outline (m, the floor's frame).
+
+    InvalidInput saying why when it is not a simple polygon with an area:
+    fewer than 3 points, self-intersecting (shapely's explain_validity names
+    the place), or all points on one line.
+    """
+    pts = [(float(x), float(y)) for x, y in points]
+    if len(pts) > 1 and pts[0] == pts[-1]:
+        pts = pts[:-1]
+    if len(pts) < 3:
+        raise InvalidInput(f"polygon needs at least 3 points, got {len(pts)}")
+    if not shapely.MultiPoint(pts).convex_hull.area > 0.0:
+        raise InvalidInput("polygon has no area (its points lie on one line)")
+    poly = Polygon(pts)
+    if not poly.is_valid:
+        raise InvalidInput(f"polygon is not a simple polygon: {explain_validity(poly)}")
+    return poly
+
+
+def polygon_interval(robot: Robot, polygon: Any) -> Interval | None:
+    """The path interval at which the robot's footprint can meet a floor polygon,
+    or None when it never can.
+
+    polygon: a shapely Polygon or its points (see :func:`floor_polygon`).
+    Built like the conflict zones, and as conservative: the polygon is cut to
+    the robot's swept area, and the answer is the hull of the positions at
+    which the footprint meets any piece of that overlap thicker than
+    :data:`THICKNESS_TOL` (a footprint that only touches the polygon's edge
+    does not count). Like a zone, it is not clipped to [0, L]: it starts below
+    0 when the footprint at the start already meets the polygon, so that a
+    robot standing there is inside the box, not on its edge.
+    """
+    poly = polygon if isinstance(polygon, Polygon) else floor_polygon(polygon)
+    sw = _sweep_of(robot)
+    if not sw.area.intersects(poly):
+        return None
+    lo, hi = math.inf, -math.inf
+    for piece in _pieces(sw.area.intersection(poly)):
+        a, b = _zone_on(sw, piece)
+        lo, hi = min(lo, a), max(hi, b)
+    return (lo, hi) if lo <= hi else None

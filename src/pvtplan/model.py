@@ -367,7 +367,7 @@ class Robot:
                 )
             if self.v_goal is not None and not (self.v_goal[0] <= 0.0 <= self.v_goal[1]):
                 raise InvalidInput(
-                    f"{who}: at_goal 'stay' parks the robot at rest, so v_goal must be 0, got {list(self.v_goal)}; "
+                    f"{who}: v_goal must be 0 with at_goal 'stay' (the robot parks at rest), got {list(self.v_goal)}; "
                     "use at_goal 'leave' for a robot that drives off"
                 )
 
@@ -442,7 +442,8 @@ class Robot:
     @property
     def path_length(self) -> float:
         pts = np.asarray(self.path)
-        return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+        with np.errstate(over="ignore"):  # points 1e308 apart: inf, refused by __post_init__
+            return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
 
     @property
     def start(self) -> Point:

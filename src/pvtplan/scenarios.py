@@ -9,12 +9,15 @@ DESIGN.md section 5), ready to be written as YAML or JSON.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Sequence
 
 import numpy as np
+import shapely
 
 from .errors import InvalidInput
+from .geometry import floor_polygon, polygon_interval, swept_area
 from .model import (
     Cover,
     Interval,
@@ -23,10 +26,22 @@ from .model import (
     Robot,
     Safety,
     Scenario,
+    WorldObstacle,
     ZoneModel,
 )
 
-__all__ = ["SCENARIO_VERSION", "crossing", "grid", "lane_positions", "random_crossings", "scenario_to_dict"]
+__all__ = [
+    "GRID_CLEARANCE",
+    "SCENARIO_VERSION",
+    "crossing",
+    "grid",
+    "grid_side",
+    "lane_positions",
+    "random_crossings",
+    "scenario_to_dict",
+    "with_world_obstacles",
+    "world_obstacle_boxes",
+]
 
 SCENARIO_VERSION = 1
 
@@ -47,15 +62,28 @@ ROBOT_FIELDS: tuple[str, ...] = (
     "v_goal",
     "sigma",
     "t_start",
+    "at_start",
+    "at_goal",
+    "noise",
+    "speed_limits",
+    "turn_speed",
+    "turn_angle",
 )
 
 
-def lane_positions(n: int, side: float = 70.0, spacing: float | Sequence[float] | None = None) -> list[float]:
-    """Positions of the ``n`` lanes of a grid across a square of ``side`` metres.
+#: m. The least free space between the footprints of robots on neighbouring
+#: lanes of a grid (the lane centres are at least width + this apart).
+GRID_CLEARANCE = 0.5
 
-    spacing: left out, lane k (k = 1..n) sits at ``side * k / (n + 1)`` (the
-    paper's layout); a number is the gap between neighbouring lanes, the lanes
-    centred on ``side / 2``; a sequence gives the n positions themselves.
+
+def lane_positions(n: int, side: float = 70.0, spacing: float | Sequence[float] | None = None) -> list[float]:
+    """Positions of the ``n`` lanes of a grid.
+
+    spacing: left out, lane k (k = 1..n) sits at ``side * k / (n + 1)`` in a
+    square of ``side`` metres (the paper's layout); a number is the gap
+    between neighbouring lanes, lane k at ``spacing * k``, in a square whose
+    side grows to ``spacing * (n + 1)`` (``side`` is then not used); a
+    sequence gives the n positions themselves.
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise InvalidInput(f"n must be an integer >= 1, got {n!r}")
@@ -65,7 +93,7 @@ def lane_positions(n: int, side: float = 70.0, spacing: float | Sequence[float] 
         gap = float(spacing)
         if not (math.isfinite(gap) and gap > 0):
             raise InvalidInput(f"spacing must be > 0, got {spacing!r}")
-        return [side / 2 + (k - (n + 1) / 2) * gap for k in range(1, n + 1)]
+        return [gap * k for k in range(1, n + 1)]
     positions = [float(x) for x in spacing]
     if len(positions) != n:
         raise InvalidInput(f"spacing must list n = {n} lane positions, got {len(positions)}")
@@ -73,6 +101,42 @@ def lane_positions(n: int, side: float = 70.0, spacing: float | Sequence[float] 
         if not math.isfinite(x):
             raise InvalidInput(f"spacing[{k}] must be finite, got {x}")
     return positions
+
+
+def grid_side(n: int, side: float = 70.0, spacing: float | Sequence[float] | None = None) -> float:
+    """The side of the square of a grid: ``spacing * (n + 1)`` for a number spacing, else ``side``."""
+    if isinstance(spacing, (int, float)) and not isinstance(spacing, bool):
+        return float(spacing) * (n + 1)
+    return side
+
+
+def _check_lanes(n: int, lanes: Sequence[float], side: float, spacing: float | Sequence[float] | None,
+                 width: float) -> None:
+    """Refuse neighbouring lanes closer than the footprints need (width + GRID_CLEARANCE)."""
+    need = width + GRID_CLEARANCE
+    ordered = sorted(lanes)
+    gaps = [b - a for a, b in zip(ordered, ordered[1:])]
+    if not gaps or min(gaps) >= need:
+        return
+    gap = min(gaps)
+    if spacing is None:
+        fits = max(int(side / need) - 1, 1)
+        while fits > 1 and side / (fits + 1) < need:
+            fits -= 1
+        raise InvalidInput(
+            f"grid: {n} lanes across {side:g} m are {gap:.3g} m apart, closer than the robots need "
+            f"(width {width:g} m + {GRID_CLEARANCE:g} m clearance = {need:g} m): at most n = {fits} fits, "
+            f"or give spacing >= {need:g} m (the side then grows to spacing * (n + 1))"
+        )
+    if isinstance(spacing, (int, float)):
+        raise InvalidInput(
+            f"grid: spacing {gap:g} m is closer than the robots need "
+            f"(width {width:g} m + {GRID_CLEARANCE:g} m clearance): the smallest spacing is {need:g} m"
+        )
+    raise InvalidInput(
+        f"grid: spacing puts two lanes {gap:.3g} m apart, closer than the robots need "
+        f"(width {width:g} m + {GRID_CLEARANCE:g} m clearance = {need:g} m)"
+    )
 
 
 def grid(
@@ -99,16 +163,31 @@ def grid(
     (side, y_k); vertical robots ``v1..vn`` top to bottom, from (x_k, side)
     to (x_k, 0); lane positions come from :func:`lane_positions`. The k-th
     robot of each family (k = 0..n-1) starts at ``k / n * v_max``; goal speeds
-    are free. Every path is ``side`` metres long (70 m in the paper).
+    are free. Every path is ``side`` metres long (70 m in the paper). The
+    robots follow the paper's model (:data:`PAPER_MODEL`: absent before their
+    start, gone after their goal, noise growing with time, no turn speed).
 
     sigma: velocity noise of every robot, m/sqrt(s).
     p_eps, cover, zones: the scenario's safety settings.
+    spacing: left out, the paper's lanes across ``side``; a number, the gap
+        between neighbouring lanes, m, and the side grows to
+        ``spacing * (n + 1)`` (give spacing or side, not both); a sequence,
+        the lane positions in the ``side`` square.
     length, width: footprint, m (2 x 1 in the paper).
     v_min, v_max, a_min, a_max: bounds, m/s and m/s^2 ([0, 3] and [-3, 2] in the paper).
     horizon: optional planning horizon, s.
     name: left out, ``f"grid-n{n}"``.
+
+    InvalidInput when neighbouring lanes are closer than ``width +
+    GRID_CLEARANCE`` (the robots on them would touch side by side): the
+    message gives the largest n that fits, or the smallest spacing.
     """
+    number_spacing = isinstance(spacing, (int, float)) and not isinstance(spacing, bool)
+    if number_spacing and side != 70.0:
+        raise InvalidInput(f"give spacing or side, not both: spacing {spacing} sets the side to spacing * (n + 1)")
     lanes = lane_positions(n, side, spacing)
+    side = grid_side(n, side, spacing)
+    _check_lanes(n, lanes, side, spacing, width)
     limits = Limits(v_min=v_min, v_max=v_max, a_min=a_min, a_max=a_max)
     common: dict[str, Any] = dict(length=length, width=width, limits=limits, sigma=sigma, **PAPER_MODEL)
     robots: list[Robot] = []
@@ -209,6 +288,13 @@ def _robot_fields(robot: Robot) -> dict[str, Any]:
         "v_goal": None if robot.v_goal is None else _interval_out(robot.v_goal),
         "sigma": robot.sigma,
         "t_start": robot.t_start,
+        "at_start": robot.at_start,
+        "at_goal": robot.at_goal,
+        "noise": robot.noise,
+        # the user's limits only: turn speeds follow from turn_speed and the path
+        "speed_limits": [{"p": [sl.p_lo, sl.p_hi], "v_max": sl.v_max} for sl in robot.speed_limits],
+        "turn_speed": robot.turn_speed,
+        "turn_angle": robot.turn_angle,
     }
 
 
@@ -240,7 +326,9 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     if scenario.horizon is not None:
         out["horizon"] = scenario.horizon
     out["robots"] = robots
-    out["obstacles"] = [_obstacle_out(o) for o in scenario.obstacles]
+    # boxes standing for a world obstacle are written as its polygon, once
+    out["obstacles"] = [_obstacle_out(o) for o in scenario.obstacles if o.world is None]
+    out["obstacles"] += [_world_out(w) for w in scenario.world_obstacles]
     if scenario.roadmap is not None:  # routed robots are written as their paths, the roadmap for figures
         out["roadmap"] = scenario.roadmap.to_dict()
     return out
@@ -248,3 +336,35 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
 
 def _obstacle_out(ob: KnownObstacle) -> dict[str, Any]:
     return {"robot": ob.robot, "p": [ob.p[0], ob.p[1]], "t": [ob.t[0], ob.t[1]]}
+
+
+def _world_out(ob: WorldObstacle) -> dict[str, Any]:
+    return {"polygon": [[x, y] for x, y in ob.polygon], "t": [ob.t[0], ob.t[1]]}
+
+
+def world_obstacle_boxes(robots: Sequence[Robot], world: Sequence[WorldObstacle]) -> tuple[KnownObstacle, ...]:
+    """The path-time boxes that floor polygons make: for each world obstacle (in
+    order) and each robot whose footprint can touch it (in order), the box
+    ``polygon_interval(robot, polygon) x t``, with ``world`` = the obstacle's index.
+
+    The risk model widens these boxes by the robot's noise like any known obstacle.
+    """
+    if not world:
+        return ()
+    areas = [swept_area(r) for r in robots]
+    tree = shapely.STRtree(areas)
+    out: list[KnownObstacle] = []
+    for k, ob in enumerate(world):
+        poly = floor_polygon(ob.polygon)
+        for i in sorted(int(j) for j in tree.query(poly, predicate="intersects")):
+            interval = polygon_interval(robots[i], poly)
+            if interval is not None:
+                out.append(KnownObstacle(robots[i].id, interval, ob.t, world=k))
+    return tuple(out)
+
+
+def with_world_obstacles(scenario: Scenario, world: Sequence[WorldObstacle]) -> Scenario:
+    """``scenario`` with these world obstacles (replacing any it had) and their boxes."""
+    own = tuple(o for o in scenario.obstacles if o.world is None)
+    return dataclasses.replace(scenario, obstacles=own + world_obstacle_boxes(scenario.robots, world),
+                               world_obstacles=tuple(world))

@@ -2,7 +2,10 @@
 
 A plan file that does not validate, or whose summary fields (makespan,
 arrival times, path lengths) disagree with its segments, is ONE
-:class:`InvalidPlan` naming the file, the robot and the field.
+:class:`InvalidPlan` naming the file, the robot and the field. A file larger
+than :data:`~pvtplan.io.reading.MAX_PLAN_BYTES`, or whose ``stats`` or
+``settings`` nest deeper than :data:`~pvtplan.io.reading.MAX_DEPTH`, is
+refused before validation.
 """
 
 from __future__ import annotations
@@ -17,8 +20,9 @@ import numpy as np
 from pydantic import ValidationError
 
 from ..errors import InvalidInput, InvalidPlan
-from ..model import Plan, Scenario, Segment, Trajectory
-from .files import atomic_write_text, read_text
+from ..model import Plan, Scenario, Segment, Trajectory, shown
+from .files import atomic_write_text
+from .reading import MAX_PLAN_BYTES, ShapeError, check_shape, parse_json, read_input
 from .schema import PlanIn, first_error
 
 PLAN_FORMAT = "pvtplan.plan/1"
@@ -86,7 +90,13 @@ def plan_from_dict(data: Any, source: str = "<dict>") -> Plan:
         raise fail(f"a plan must be a JSON object, got {type(data).__name__}")
     fmt = data.get("format")
     if fmt != PLAN_FORMAT:
-        raise fail(f"format must be {PLAN_FORMAT!r}, got {fmt!r} (is this a pvtplan plan file?)")
+        raise fail(f"format must be {PLAN_FORMAT!r}, got {shown(fmt)} (is this a pvtplan plan file?)")
+    # the free-form parts may nest without end; the rest has a fixed shape pydantic checks
+    for part in ("stats", "settings"):
+        try:
+            check_shape(data.get(part), string_keys=False)
+        except ShapeError as exc:
+            raise fail(f"{part}: {exc.message}") from None
     try:
         spec = PlanIn.model_validate(dict(data))
     except ValidationError as exc:
@@ -94,19 +104,19 @@ def plan_from_dict(data: Any, source: str = "<dict>") -> Plan:
     trajectories: dict[str, Trajectory] = {}
     for rs in spec.robots:
         if rs.id in trajectories:
-            raise fail(f"robot {rs.id!r}: appears twice")
+            raise fail(f"robot {shown(rs.id)}: appears twice")
         try:
             trajectories[rs.id] = Trajectory(
                 tuple(Segment(s.t, s.p, s.v, s.a, s.dt) for s in rs.segments)
             )
         except InvalidInput as exc:
-            raise fail(f"robot {rs.id!r}: {exc}") from None
+            raise fail(f"robot {shown(rs.id)}: {exc}") from None
         tr = trajectories[rs.id]
         for name, stated, actual in (("path_length", rs.path_length, tr.path_length),
                                      ("t_start", rs.t_start, tr.t_start),
                                      ("arrival_time", rs.arrival_time, tr.arrival_time)):
             if stated is not None and not _agrees(stated, actual):
-                raise fail(f"robot {rs.id!r}: {name} {stated:g} disagrees with its segments ({actual:.6g})")
+                raise fail(f"robot {shown(rs.id)}: {name} {stated:g} disagrees with its segments ({actual:.6g})")
     if trajectories:
         arrivals = [tr.arrival_time for tr in trajectories.values()]
         for name, stated, actual in (("makespan", spec.makespan, max(arrivals)),
@@ -135,13 +145,15 @@ def load_plan(path: str | os.PathLike[str]) -> Plan:
     """Read and validate a plan file (FileNotFoundError if missing, InvalidPlan if malformed)."""
     p = Path(path)
     try:
-        text = read_text(p)
+        text = read_input(p, MAX_PLAN_BYTES)
     except InvalidInput as exc:
         raise InvalidPlan(str(exc)) from None
     try:
-        data = json.loads(text)
+        data = parse_json(text, max_values=None)
     except json.JSONDecodeError as exc:
         raise InvalidPlan(f"{p}: not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})") from None
+    except ShapeError as exc:
+        raise InvalidPlan(f"{p}: {exc.message}") from None
     return plan_from_dict(data, source=str(p))
 
 

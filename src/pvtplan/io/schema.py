@@ -1,7 +1,8 @@
 """The boundary schema of scenario and plan files (pydantic), and its messages.
 
-Only shapes and types are checked here; the domain rules (v_min < v_max,
-a_min < 0, ...) live in model.py's constructors. :func:`first_error` turns a
+Only shapes, types and the supported ranges of coordinates are checked
+here; the domain rules (v_min < v_max, a_min < 0, ...) live in model.py's
+constructors and the supported ranges of the other numbers in io/scenario.py. :func:`first_error` turns a
 pydantic error into ONE line naming the robot (id, or index when the id is
 unusable) and the field.
 """
@@ -12,18 +13,32 @@ import math
 from typing import Annotated, Any, Literal, Mapping, Sequence
 
 from pydantic import (
-    AllowInfNan,
     BaseModel,
     BeforeValidator,
     ConfigDict,
     Field,
-    Strict,
     StrictStr,
     ValidationError,
 )
 from pydantic_core import ErrorDetails, PydanticCustomError
 
+from ..model import shown
+from .reading import OutOfRange
 from .roadmap import NodeIdIn, RoadmapIn
+
+
+#: m. Path and polygon coordinates must lie within +-MAX_COORD (a floor of
+#: 2,000 km: far beyond any fleet, and far from where squares of distances overflow).
+MAX_COORD = 1e6
+
+#: Input size limits (docs/formats.md, "Input limits"), checked on the parsed
+#: data before any validation, so that a huge list costs no more than counting it.
+MAX_ROBOTS = 2_000
+MAX_PATH_POINTS = 10_000
+MAX_ALL_PATH_POINTS = 200_000
+MAX_OBSTACLES = 10_000
+MAX_POLYGON_POINTS = 1_000
+MAX_SPEED_LIMITS = 1_000
 
 
 def _is_number(x: object) -> bool:
@@ -31,48 +46,80 @@ def _is_number(x: object) -> bool:
 
 
 def _check_number(x: object) -> float:
+    if isinstance(x, OutOfRange):
+        size = "large" if x.too_large else "small (it would read as 0)"
+        raise PydanticCustomError(
+            "number_range", "is too {size} for a number (supported: within +-1.8e308), got {value}",
+            {"size": size, "value": shown(x)},
+        )
     if not _is_number(x):
-        raise PydanticCustomError("number", "must be a number, got {value}", {"value": repr(x)})
-    value = float(x)  # type: ignore[arg-type]
+        raise PydanticCustomError("number", "must be a number, got {value}", {"value": shown(x)})
+    try:
+        value = float(x)  # type: ignore[arg-type]
+    except OverflowError:  # an int beyond the float range
+        raise PydanticCustomError(
+            "number_range", "is too large for a number (supported: within +-1.8e308), got {value}",
+            {"value": shown(x)},
+        ) from None
     if not math.isfinite(value):
-        raise PydanticCustomError("finite", "must be finite, got {value}", {"value": repr(x)})
+        raise PydanticCustomError("finite", "must be finite, got {value}", {"value": shown(x)})
     return value
 
 
 def _interval(x: object) -> float | tuple[float, float]:
-    if _is_number(x):
+    if _is_number(x) or isinstance(x, OutOfRange):
         return _check_number(x)
-    if isinstance(x, (list, tuple)) and len(x) == 2 and all(_is_number(v) for v in x):
+    if isinstance(x, (list, tuple)) and len(x) == 2 and all(_is_number(v) or isinstance(v, OutOfRange) for v in x):
         lo, hi = (_check_number(v) for v in x)
         return (lo, hi)
     raise PydanticCustomError(
-        "interval", "must be a number or a [lo, hi] pair of numbers, got {value}", {"value": repr(x)}
+        "interval", "must be a number or a [lo, hi] pair of numbers, got {value}", {"value": shown(x)}
     )
 
 
-def _path(x: object) -> list[tuple[float, float]]:
+def _points(x: object, what: str) -> list[tuple[float, float]]:
     if not isinstance(x, (list, tuple)):
         raise PydanticCustomError(
-            "path", "must be a list of [x, y] points, got {value}", {"value": repr(x)}
+            what, "must be a list of [x, y] points, got {value}", {"value": shown(x)}
         )
     points: list[tuple[float, float]] = []
     for k, pt in enumerate(x):
-        if not (isinstance(pt, (list, tuple)) and len(pt) == 2 and all(_is_number(v) for v in pt)):
+        if not (isinstance(pt, (list, tuple)) and len(pt) == 2
+                and all(_is_number(v) or isinstance(v, OutOfRange) for v in pt)):
             raise PydanticCustomError(
-                "path", "point {k} must be an [x, y] pair of numbers, got {value}",
-                {"k": k, "value": repr(pt)},
+                what, "point {k} must be an [x, y] pair of numbers, got {value}",
+                {"k": k, "value": shown(pt)},
             )
-        px, py = (float(v) for v in pt)
-        if not (math.isfinite(px) and math.isfinite(py)):
+        try:
+            px, py = (_check_number(v) for v in pt)
+        except PydanticCustomError as exc:
             raise PydanticCustomError(
-                "path", "point {k} must be finite, got {value}", {"k": k, "value": repr(pt)}
+                what, "point {k} {problem}", {"k": k, "problem": exc.message()}
+            ) from None
+        if not (abs(px) <= MAX_COORD and abs(py) <= MAX_COORD):
+            raise PydanticCustomError(
+                what, "point {k} must lie within +-{limit} m (the supported range), got {value}",
+                {"k": k, "limit": f"{MAX_COORD:g}", "value": shown(pt)},
             )
         points.append((px, py))
     return points
 
 
+def _path(x: object) -> list[tuple[float, float]]:
+    return _points(x, "path")
+
+
+def _polygon(x: object) -> list[tuple[float, float]]:
+    points = _points(x, "polygon")
+    if len(points) < 3:
+        raise PydanticCustomError(
+            "polygon", "needs at least 3 points, got {n}", {"n": len(points)}
+        )
+    return points
+
+
 def _pair(x: object) -> tuple[float, float]:
-    if isinstance(x, (list, tuple)) and len(x) == 2 and all(_is_number(v) for v in x):
+    if isinstance(x, (list, tuple)) and len(x) == 2 and all(_is_number(v) or isinstance(v, OutOfRange) for v in x):
         lo, hi = (_check_number(v) for v in x)
         if lo > hi:
             raise PydanticCustomError(
@@ -80,18 +127,35 @@ def _pair(x: object) -> tuple[float, float]:
             )
         return (lo, hi)
     raise PydanticCustomError(
-        "pair", "must be a [lo, hi] pair of numbers, got {value}", {"value": repr(x)}
+        "pair", "must be a [lo, hi] pair of numbers, got {value}", {"value": shown(x)}
     )
 
 
-Num = Annotated[float, Strict(), AllowInfNan(False)]
+def _window(x: object) -> tuple[float, float]:
+    """[t0, t1] with t1 possibly .inf (YAML), Infinity or null (JSON): until further notice."""
+    if isinstance(x, (list, tuple)) and len(x) == 2:
+        end = x[1]
+        if end is None or (isinstance(end, float) and end == math.inf):
+            lo = _check_number(x[0])
+            return (lo, math.inf)
+    return _pair(x)
+
+
+Num = Annotated[float, BeforeValidator(_check_number)]
 IntervalIn = Annotated[float | tuple[float, float], BeforeValidator(_interval)]
 PathIn = Annotated[list[tuple[float, float]], BeforeValidator(_path)]
+PolygonIn = Annotated[list[tuple[float, float]], BeforeValidator(_polygon)]
 PairIn = Annotated[tuple[float, float], BeforeValidator(_pair)]
+WindowIn = Annotated[tuple[float, float], BeforeValidator(_window)]
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SpeedLimitIn(_Strict):
+    p: PairIn
+    v_max: Num
 
 
 class RobotFieldsIn(_Strict):
@@ -105,6 +169,12 @@ class RobotFieldsIn(_Strict):
     v_goal: IntervalIn | None = None
     sigma: Num | None = None
     t_start: Num | None = None
+    at_start: Literal["present", "absent"] | None = None
+    at_goal: Literal["stay", "leave"] | None = None
+    noise: Literal["time", "distance"] | None = None
+    speed_limits: list[SpeedLimitIn] | None = None
+    turn_speed: Num | None = None
+    turn_angle: Num | None = None
 
 
 class RobotIn(RobotFieldsIn):
@@ -123,9 +193,13 @@ class SafetyIn(_Strict):
 
 
 class ObstacleIn(_Strict):
-    robot: StrictStr
-    p: PairIn
-    t: PairIn
+    """A box on one robot's path (robot, p) or an area of the floor (polygon),
+    closed during t; which of the two is checked in io/scenario.py."""
+
+    robot: StrictStr | None = None
+    p: PairIn | None = None
+    polygon: PolygonIn | None = None
+    t: WindowIn
 
 
 class ScenarioIn(_Strict):
@@ -180,7 +254,7 @@ class PlanIn(_Strict):
 def _who(raw: object, index: int) -> str:
     """'robot <id>' when the raw record has a usable id, else 'robots[<index>]'."""
     if isinstance(raw, Mapping) and isinstance(raw.get("id"), str) and raw["id"]:
-        return f"robot {raw['id']!r}"
+        return f"robot {shown(raw['id'])}"
     return f"robots[{index}]"
 
 
@@ -210,7 +284,7 @@ def _describe(err: ErrorDetails, data: object) -> str:
     kind = err["type"]
     value = err.get("input")
     if kind == "extra_forbidden":
-        text = f"unknown field {str(loc[-1])!r}" if loc else "unknown field"
+        text = f"unknown field {shown(str(loc[-1]), 40)}" if loc else "unknown field"
         parent = _loc_text(loc[:-1])
         if parent:
             text = f"{parent}: {text}"
@@ -218,13 +292,13 @@ def _describe(err: ErrorDetails, data: object) -> str:
         text = f"missing required field {field!r}"
     elif kind == "literal_error":
         expected = err.get("ctx", {}).get("expected", "")
-        text = f"{field} must be one of {expected}, got {value!r}"
+        text = f"{field} must be one of {expected}, got {shown(value)}"
     elif kind in ("float_type", "float_parsing"):
-        text = f"{field} must be a number, got {value!r}"
+        text = f"{field} must be a number, got {shown(value)}"
     elif kind == "finite_number":
-        text = f"{field} must be finite, got {value!r}"
+        text = f"{field} must be finite, got {shown(value)}"
     elif kind in ("string_type",):
-        text = f"{field} must be a string, got {value!r}"
+        text = f"{field} must be a string, got {shown(value)}"
     elif kind in ("model_type", "model_attributes_type", "dict_type"):
         text = f"{field or 'the file'} must be a mapping, got {type(value).__name__}"
     elif kind == "list_type":
@@ -232,7 +306,7 @@ def _describe(err: ErrorDetails, data: object) -> str:
     elif kind == "too_short":
         text = f"{field} must not be empty"
     elif kind == "greater_than_equal":
-        text = f"{field} must be >= {err.get('ctx', {}).get('ge')}, got {value!r}"
+        text = f"{field} must be >= {err.get('ctx', {}).get('ge')}, got {shown(value)}"
     else:
         text = f"{field} {err['msg']}" if field else err["msg"]
     return f"{where}: {text}" if where else text
