@@ -8,9 +8,7 @@ failed write leaves the previous file untouched.
 from __future__ import annotations
 
 import errno
-import json
 import os
-import re
 import stat
 import tempfile
 from pathlib import Path
@@ -19,6 +17,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 import yaml
 
 from ..errors import InvalidInput
+from .reading import MAX_SCENARIO_BYTES, parse_file, read_input
 
 if TYPE_CHECKING:  # only whoever draws a figure imports matplotlib
     from matplotlib.figure import Figure
@@ -195,44 +194,16 @@ def save_figure(fig: Figure, path: str | os.PathLike[str]) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def read_text(path: Path) -> str:
-    """The UTF-8 text of a file (FileNotFoundError if missing, InvalidInput if not readable as text)."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except IsADirectoryError:
-        raise InvalidInput(f"{path}: is a directory, not a file") from None
-    except UnicodeDecodeError:
-        raise InvalidInput(f"{path}: not a UTF-8 text file") from None
-
-
-class YamlLoader(yaml.SafeLoader):
-    """YAML with YAML 1.2 floats: PyYAML follows YAML 1.1, where ``1e-3`` (no
-    dot) is a string, which is exactly how people write p_eps."""
-
-
-YamlLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^[-+]?(?:[0-9][0-9_]*)?(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"""),
-    list("-+0123456789."),
-)
+def read_text(path: Path, max_bytes: int = MAX_SCENARIO_BYTES) -> str:
+    """The UTF-8 text of a file of at most ``max_bytes`` (FileNotFoundError if
+    missing, InvalidInput if a directory, not UTF-8 or larger); see io/reading.py."""
+    return read_input(path, max_bytes)
 
 
 def parse(path: Path, text: str, error: type[InvalidInput]) -> Any:
-    """Parse ``text`` as JSON for .json files, as YAML otherwise; ``error`` (one
-    line naming the file and the place) when it does not parse."""
-    suffix = path.suffix.lower()
-    if suffix == ".json":
-        try:
-            return json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise error(f"{path}: not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})") from None
-    try:
-        return yaml.load(text, Loader=YamlLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
-        raise error(f"{path}: not valid YAML: {problem}{where}") from None
+    """Parse ``text`` as JSON for .json files, as YAML (1.2 core schema, bounded) otherwise;
+    ``error`` (one line naming the file and the place) when it does not parse. See io/reading.py."""
+    return parse_file(path, text, error)
 
 
 class _FlowListDumper(yaml.SafeDumper):
