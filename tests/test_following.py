@@ -1,0 +1,289 @@
+"""Robots that follow each other on shared lanes (issue 8, item 2; docs/model.md, section 4).
+
+The band maths against independent brute force (its own Gaussian, its own
+model of presence and noise clocks), then whole scenarios: convoys, a
+follower far behind, a leader at rest ahead of a moving follower, a merge
+with queueing, each planned by both methods, verified and simulated.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from pvtplan.model import Band, Box, Limits, Segment, Trajectory
+from pvtplan.risk.bands import band_cover, band_forbidden, band_peak, gap_probability
+from pvtplan.risk.occupancy import Occupancy
+from pvtplan.risk.presence import RobotModel
+from pvtplan.single import plan_motion
+
+MODELS = [RobotModel(n, s, g) for n in ("time", "distance") for s in ("present", "absent") for g in ("stay", "leave")]
+
+
+# --------------------------------------------------------------------------
+# An independent reference of the model (docs/model.md, sections 2-4)
+
+
+def ref_state(tr: Trajectory, sigma: float, model: RobotModel, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Planned position, drift std and existence at times t, from the segments."""
+    t = np.asarray(t, dtype=float)
+    q = np.zeros(t.shape)
+    for seg in tr.segments:
+        tau = np.clip(t - seg.t, 0.0, seg.dt)
+        inside = t >= seg.t
+        q = np.where(inside, seg.p + seg.v * tau + 0.5 * seg.a * tau * tau, q)
+    t0, t1 = tr.t_start, tr.arrival_time
+    if model.noise == "time":
+        s = sigma * np.sqrt(np.clip(t, t0, t1) - t0)
+    else:
+        s = sigma * np.sqrt(np.maximum(q, 0.0))
+    exists = np.ones(t.shape, dtype=bool)
+    if model.at_start == "absent":
+        exists &= t >= t0
+    if model.at_goal == "leave":
+        exists &= t <= t1
+    return q, s, exists
+
+
+def ref_inside(q: np.ndarray, s: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    noisy = s > 0
+    ss = np.where(noisy, s, 1.0)
+    p = norm.cdf((hi - q) / ss) - norm.cdf((lo - q) / ss)
+    return np.where(noisy, p, ((q > lo) & (q < hi)).astype(float))
+
+
+def ref_gap(qi: np.ndarray, si: np.ndarray, qj: np.ndarray, sj: np.ndarray, d: float, c: float) -> np.ndarray:
+    s = np.hypot(si, sj)
+    m = qj - qi - d
+    return ref_inside(m, s, -c, c)
+
+
+def make_traj(t0: float, v0: float, pieces: list[tuple[float, float]]) -> Trajectory:
+    segs = []
+    t, p, v = t0, 0.0, v0
+    for a, dt in pieces:
+        seg = Segment(t, p, v, a, dt)
+        segs.append(seg)
+        t, p, v = seg.t_end, seg.p_end, max(seg.v_end, 0.0)
+    return Trajectory(tuple(segs))
+
+
+def random_traj(rng: np.random.Generator) -> Trajectory:
+    """A few constant-acceleration pieces, never reversing, sometimes waiting."""
+    t0 = float(rng.uniform(0.0, 3.0))
+    v = v0 = float(rng.choice([0.0, rng.uniform(0.0, 2.0)]))
+    pieces: list[tuple[float, float]] = []
+    for _ in range(int(rng.integers(2, 6))):
+        if rng.random() < 0.2:
+            if v > 0.0:
+                pieces.append((-v / 0.5, 0.5))
+                v = 0.0
+            pieces.append((0.0, float(rng.uniform(0.5, 4.0))))
+            continue
+        a = float(rng.uniform(-1.5, 1.5))
+        dt = float(rng.uniform(0.5, 4.0))
+        if a < 0.0 and v + a * dt < 0.0:
+            if v > 0.0:
+                dt = -v / a
+            else:
+                a = -a
+        pieces.append((a, dt))
+        v = max(v + a * dt, 0.0)
+    return make_traj(t0, v0, pieces)
+
+
+def random_pair(rng: np.random.Generator) -> tuple[Trajectory, Trajectory, Band, tuple[float, float], tuple[float, float]]:
+    """Two trajectories on one lane (j starting some metres behind i), a band and the zones."""
+    ti, tj = random_traj(rng), random_traj(rng)
+    d = float(rng.uniform(-6.0, 6.0))  # on the lane p_j = p_i + d
+    c = float(rng.uniform(0.5, 3.0))
+    zone_i = (float(rng.uniform(-3.0, 2.0)), float(ti.path_length + rng.uniform(-2.0, 3.0)))
+    zone_j = (float(rng.uniform(-3.0, 2.0)), float(tj.path_length + rng.uniform(-2.0, 3.0)))
+    if zone_i[1] <= zone_i[0] + 0.5:
+        zone_i = (zone_i[0], zone_i[0] + 5.0)
+    if zone_j[1] <= zone_j[0] + 0.5:
+        zone_j = (zone_j[0], zone_j[0] + 5.0)
+    return ti, tj, Band(d, c), zone_i, zone_j
+
+
+# --------------------------------------------------------------------------
+# The gap probability and the band's peak
+
+
+def test_gap_probability_matches_the_reference() -> None:
+    rng = np.random.default_rng(1)
+    for trial in range(60):
+        ti, tj, band, zi, zj = random_pair(rng)
+        mi, mj = MODELS[trial % 8], MODELS[(trial // 8) % 8]
+        si, sj = float(rng.choice([0.0, 0.1, 0.3])), float(rng.choice([0.0, 0.2]))
+        oi, oj = Occupancy(ti, si, zi, model=mi), Occupancy(tj, sj, zj, model=mj)
+        ts = np.linspace(-3.0, max(ti.arrival_time, tj.arrival_time) + 5.0, 2001)
+        qi, s_i, ei = ref_state(ti, si, mi, ts)
+        qj, s_j, ej = ref_state(tj, sj, mj, ts)
+        want = np.where(ei & ej, ref_gap(qi, s_i, qj, s_j, band.offset, band.half), 0.0)
+        got = gap_probability(oi, oj, band, ts)
+        # away from the band's edge where a noiseless gap is an indicator
+        edge = (np.hypot(s_i, s_j) == 0) & (np.abs(np.abs(qj - qi - band.offset) - band.half) < 1e-9)
+        assert np.allclose(got[~edge], want[~edge], rtol=1e-9, atol=1e-12), trial
+
+
+def _ref_min(ti: Trajectory, si: float, mi: RobotModel, zi: tuple[float, float], tj: Trajectory, sj: float,
+             mj: RobotModel, zj: tuple[float, float], band: Band, ts: np.ndarray) -> np.ndarray:
+    qi, s_i, ei = ref_state(ti, si, mi, ts)
+    qj, s_j, ej = ref_state(tj, sj, mj, ts)
+    prod = ref_inside(qi, s_i, *zi) * ref_inside(qj, s_j, *zj)
+    return np.where(ei & ej, np.minimum(prod, ref_gap(qi, s_i, qj, s_j, band.offset, band.half)), 0.0)
+
+
+def test_band_peak_against_a_dense_grid() -> None:
+    """The peak is attained where it says, and no grid instant beats it beyond the tolerance."""
+    rng = np.random.default_rng(2)
+    found = 0
+    for trial in range(80):
+        ti, tj, band, zi, zj = random_pair(rng)
+        mi, mj = MODELS[trial % 8], MODELS[(3 * trial + 1) % 8]
+        si, sj = 0.15, float(rng.choice([0.0, 0.1]))
+        oi = Occupancy(ti, si, zi, model=mi, det_tol=0.0)
+        oj = Occupancy(tj, sj, zj, model=mj, det_tol=0.0)
+        peak = band_peak(oi, oj, band, det_tol=0.0)
+        assert peak is not None
+        t_pk, p_pk = peak
+        top = max(ti.arrival_time, tj.arrival_time)
+        ts = np.concatenate((np.linspace(-5.0, top + 5.0, 20001), [t_pk], top + np.geomspace(1e-3, 1e4, 200)))
+        ref = _ref_min(ti, si, mi, zi, tj, sj, mj, zj, band, ts)
+        assert float(ref[-201]) == pytest.approx(p_pk, rel=1e-7, abs=1e-12), trial  # attained at t_pk
+        assert float(ref.max()) <= p_pk + max(1e-12, 1e-5 * p_pk) + 1e-12, (trial, float(ref.max()), p_pk)
+        found += p_pk > 1e-3
+        # the level query agrees with the peak
+        for level in (0.5 * p_pk, 2.0 * p_pk):
+            if 1e-9 < level < 1.0:
+                hit = band_peak(oi, oj, band, level=level, det_tol=0.0)
+                assert (hit is not None) == (p_pk > level * (1 + 1e-5)) or abs(p_pk - level) < 1e-5 * level
+                if hit is not None:
+                    assert hit[1] > level
+    assert found > 20
+
+
+def test_noiseless_band_is_exact_and_touching_is_no_conflict() -> None:
+    lim = Limits(0.0, 2.0, -1.5, 1.0)
+    lead = plan_motion(54.0, lim)
+    model = RobotModel("distance", "present", "leave")
+    zone = (-2.0, 56.0)
+    band = Band(3.0, 2.0)
+    oi = Occupancy(lead, 0.0, zone, model=model, det_tol=1e-6)
+
+    def shifted(dt: float) -> Occupancy:
+        tr = Trajectory(tuple(Segment(s.t + dt, s.p, s.v, s.a, s.dt) for s in lead.segments))
+        return Occupancy(tr, 0.0, zone, model=model, det_tol=1e-6)
+
+    # j starts 3 m behind on the lane (p_j = p_i + 3 there): the same motion
+    # 1 s later keeps a gap of 3 m or more; 0.5 s earlier it closes to exactly
+    # 2 m = c while both cruise (touching: no conflict); 1 s earlier, 1 m
+    assert band_peak(oi, shifted(1.0), band, level=0.01) is None
+    assert band_peak(oi, shifted(-0.5), band, level=0.01) is None
+    hit = band_peak(oi, shifted(-1.0), band, level=0.01)
+    assert hit is not None and hit[1] == 1.0
+    # exactly at the band's edge (gap 2 m behind on the lane, both standing): touching, no conflict
+    stand_i = Trajectory((Segment(0.0, 0.0, 0.0, 0.0, 5.0),))
+    stand_j = Trajectory((Segment(0.0, 0.0, 0.0, 0.0, 5.0),))
+    edge = Band(-2.0, 2.0)
+    o_i = Occupancy(stand_i, 0.0, (-5.0, 5.0), model=model, det_tol=1e-6)
+    o_j = Occupancy(stand_j, 0.0, (-5.0, 5.0), model=model, det_tol=1e-6)
+    assert band_peak(o_i, o_j, edge, level=0.01) is None
+    assert band_peak(o_i, o_j, Band(-1.9, 2.0), level=0.01) is not None
+
+
+# --------------------------------------------------------------------------
+# The staircase cover
+
+
+def _product_cover(ti: Trajectory, si: float, mi: RobotModel, zi: tuple[float, float], zj: tuple[float, float],
+                   sj: float, mj: RobotModel, t0_j: float, length_j: float, p_eps: float) -> list[Box]:
+    from pvtplan.risk import induced_region_cover
+
+    return induced_region_cover(ti, si, zi, zj, sj, t0_j, p_eps, model_i=mi, model_j=mj, length_j=length_j,
+                                source="i")
+
+
+def _in_boxes(boxes: list[Box], t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    hit = np.zeros(t.shape, dtype=bool)
+    for b in boxes:
+        st = 1e-9 * (1.0 + np.abs(t))
+        hit |= (t >= b.t_lo - st) & (t <= b.t_hi + st) & (q >= b.p_lo - 1e-9) & (q <= b.p_hi + 1e-9)
+    return hit
+
+
+@pytest.mark.parametrize("step", [0.5, 1.0, 0.25])
+def test_band_cover_contains_the_exact_region(step: float) -> None:
+    rng = np.random.default_rng(int(4 * step))
+    p_eps = 0.01
+    covered_points = 0
+    for trial in range(24):
+        ti, tj, band, zi, zj = random_pair(rng)
+        mi, mj = MODELS[trial % 8], MODELS[(5 * trial + 2) % 8]
+        si, sj = float(rng.choice([0.0, 0.1, 0.3])), float(rng.choice([0.0, 0.1, 0.3]))
+        t0_j, length_j = float(rng.uniform(0.0, 3.0)), float(rng.uniform(20.0, 40.0))
+        oi = Occupancy(ti, si, zi, model=mi)
+        prod = _product_cover(ti, si, mi, zi, zj, sj, mj, t0_j, length_j, p_eps)
+        boxes = band_cover(oi, band, prod, sj, mj, t0_j, length_j, p_eps, step=step)
+        # every box lies within a product box
+        for b in boxes:
+            assert any(b.t_lo >= p.t_lo and b.t_hi <= p.t_hi and b.p_lo >= p.p_lo and b.p_hi <= p.p_hi for p in prod)
+        top = max(ti.arrival_time, t0_j) + 10.0
+        ts = np.linspace(-3.0, top, 500)
+        qs = np.linspace(0.0, length_j, 300)
+        qi, s_i, ei = ref_state(ti, si, mi, ts)
+        tt, qq = np.meshgrid(ts, qs, indexing="ij")
+        # j's clock at (t, q) for a robot that has not parked there
+        if sj == 0:
+            s_j = np.zeros(tt.shape)
+        elif mj.noise == "distance":
+            s_j = sj * np.sqrt(qq)
+        else:
+            s_j = sj * np.sqrt(np.maximum(tt - t0_j, 0.0))
+        p_i = np.where(ei, ref_inside(qi, s_i, *zi), 0.0)[:, None]
+        prod_mask = p_i * ref_inside(qq, s_j, *zj) > p_eps
+        gap = ref_gap(qi[:, None], s_i[:, None], qq, s_j, band.offset, band.half)
+        # where j can be: after its start, or standing at p = 0 before it if present
+        reach = (tt >= t0_j) | ((qq == 0.0) & (mj.at_start == "present"))
+        exact = prod_mask & (gap > p_eps) & ei[:, None] & reach
+        covered_points += int(exact.sum())
+        missed = exact & ~_in_boxes(boxes, tt, qq)
+        assert not missed.any(), (trial, tt[missed][:3], qq[missed][:3])
+        if mj.noise == "time" and mj.at_goal == "stay" and sj > 0:
+            # parked at its goal since some arrival T, j's clock is frozen at T - t0_j
+            for frac in (0.0, 0.3, 0.7):
+                s_park = sj * np.sqrt(np.maximum(frac * (ts - t0_j), 0.0))
+                at_goal = (ref_inside(np.full(ts.shape, length_j), s_park, *zj) * p_i[:, 0] > p_eps)
+                at_goal &= ref_gap(qi, s_i, np.full(ts.shape, length_j), s_park, band.offset, band.half) > p_eps
+                at_goal &= ei & (ts >= t0_j)
+                assert _in_boxes(boxes, ts, np.full(ts.shape, length_j))[at_goal].all(), trial
+        # the module's own mask agrees with the reference (j not parked)
+        mask = band_forbidden(oi, band, sj, mj, t0_j, length_j, p_eps, ts, qs)
+        assert np.array_equal(mask, (gap > p_eps) & ei[:, None])
+    assert covered_points > 5_000
+
+
+def test_staircase_box_count_and_tightness() -> None:
+    """On a lane, a step per c/2 of the leader's travel: about 2 L / c boxes,
+    each no taller than the step plus twice the band's largest half-width."""
+    lim = Limits(0.0, 2.0, -1.5, 1.0)
+    model = RobotModel("distance", "present", "leave")
+    lead = plan_motion(54.0, lim)
+    zi, zj = (-2.0, 53.0), (1.0, 56.0)
+    band = Band(3.0, 2.0)
+    oi = Occupancy(lead, 0.1, zi, model=model)
+    prod = _product_cover(lead, 0.1, model, zi, zj, 0.1, model, 0.0, 54.0, 0.01)
+    for step, n_max in ((0.5, 60), (1.0, 31), (0.25, 115)):
+        boxes = band_cover(oi, band, prod, 0.1, model, 0.0, 54.0, 0.01, step=step)
+        assert len(boxes) <= n_max
+        # the band at the end: S = sqrt(2) 0.1 sqrt(54), h solves P(|N(h, S^2)| < 2) = 0.01
+        s_end = math.sqrt(2.0) * 0.1 * math.sqrt(56.0)
+        h_end = 2.0 + s_end * norm.ppf(0.99)  # an upper bound of the half-width
+        for b in boxes:
+            assert b.p_hi - b.p_lo <= step * 2.0 + 2.0 * h_end + 1e-9
+        follower = plan_motion(54.0, lim, obstacles=boxes)
+        assert follower.arrival_time > lead.arrival_time
