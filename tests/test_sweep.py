@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
+import logging
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 from PIL import Image
 
+import pvtplan
 from pvtplan.errors import InvalidInput
-from pvtplan.experiments import COLUMNS, TIMING_COLUMNS, Instance, noise_sweep, read_rows, run_sweep
+from pvtplan.experiments import (COLUMNS, TIMING_COLUMNS, Instance, finished_rows, noise_sweep, read_rows,
+                                 run_sweep)
 from pvtplan.io import save_figure
 from pvtplan.plot import SweepFigure, plot_sweep
 
@@ -194,3 +200,140 @@ def test_plot_sweep_bad_input() -> None:
         plot_sweep([], "sigma")
     with pytest.raises(InvalidInput, match="row 0"):
         plot_sweep([{"n": "two", "sigma": "0.1"}], "sigma")
+
+
+# ---------------------------------------------------------------- resume trusts only whole rows of the same settings
+
+
+def test_resume_refuses_a_csv_without_the_key_columns(local: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
+    path, _ = local
+    target = tmp_path / "noise.csv"
+    rows = read_rows(path)
+    header = [c for c in COLUMNS if c != "n"]
+    target.write_text(",".join(header) + "\n" + "".join(",".join(r[c] for c in header) + "\n" for r in rows))
+    before = target.read_bytes()
+    with pytest.raises(InvalidInput, match=r"cannot resume: the header lacks the column n \("):
+        run_sweep(INSTANCES, target, resume=True)
+    assert target.read_bytes() == before, "a refused resume leaves the file alone"
+
+
+def test_resume_drops_truncated_and_malformed_rows(local: tuple[Path, list[dict[str, Any]]], tmp_path: Path,
+                                                   caplog: pytest.LogCaptureFixture) -> None:
+    path, _ = local
+    full = path.read_text()
+    lines = full.splitlines(keepends=True)
+    target = tmp_path / "noise.csv"
+    # row 2 edited into nonsense, the last row cut in the middle of its line
+    bad = lines[2].replace(",solved,", ",solvd,")
+    target.write_text(lines[0] + lines[1] + bad + lines[3] + lines[4][: len(lines[4]) // 2])
+    assert finished_rows(target) == read_rows(path)[0:1] + read_rows(path)[2:3]
+    assert "dropped 2 malformed, truncated or repeated rows" in caplog.text
+
+    ran: list[dict[str, Any]] = []
+    rows = run_sweep(INSTANCES, target, resume=True, progress=lambda d, t, r: ran.append(r) if r else None)
+    assert [(r["sigma"], r["method"]) for r in ran] == [("0.1", "pcbs"), ("0.3", "pcbs")], "the dropped rows ran again"
+    assert len(rows) == 4
+    assert comparable(read_rows(target)) == comparable(read_rows(path))
+
+
+def test_truncated_last_field_is_not_a_finished_row(local: tuple[Path, list[dict[str, Any]]], tmp_path: Path) -> None:
+    """A row cut after its last comma still has every field: only the missing line end shows the cut."""
+    path, _ = local
+    text = path.read_text()
+    target = tmp_path / "noise.csv"
+    target.write_text(text[:-1])  # the last row loses only its newline (its reason is empty)
+    assert finished_rows(target) == read_rows(path)[:-1]
+    target.write_text(text)
+    assert finished_rows(target) == read_rows(path)
+    target.write_text(text + text.splitlines(keepends=True)[1])  # a repeated row
+    assert finished_rows(target) == read_rows(path)
+
+
+@pytest.mark.parametrize("change", [{"mc": 0}, {"time_limit": 5.0}, {"seed": 1}])
+def test_resume_matches_every_setting(local: tuple[Path, list[dict[str, Any]]], tmp_path: Path,
+                                      change: dict[str, Any]) -> None:
+    path, _ = local
+    target = tmp_path / "noise.csv"
+    target.write_bytes(path.read_bytes())
+    other = [dataclasses.replace(i, **change) for i in INSTANCES[:1]]
+    ran: list[int] = []
+    rows = run_sweep(other, target, resume=True, progress=lambda d, t, r: ran.append(d) if r else None)
+    assert ran == [1], "a row of other settings is not this instance's row"
+    key = next(iter(change))
+    column = {"time_limit": "time_limit_s"}.get(key, key)
+    assert rows[0][column] in (change[key], f"{change[key]:g}")
+    assert len(read_rows(target)) == len(INSTANCES) + 1, "the other settings' rows are kept"
+
+
+@pytest.mark.parametrize("content", [b"\xff\xfe\x00binary", b"n,sigma\n\"unterminated\n"])
+def test_resume_of_a_file_that_is_not_a_sweep(tmp_path: Path, content: bytes) -> None:
+    target = tmp_path / "noise.csv"
+    target.write_bytes(content)
+    with pytest.raises(InvalidInput, match="cannot resume"):
+        run_sweep(INSTANCES[:1], target, resume=True)
+    assert target.read_bytes() == content
+
+
+# ---------------------------------------------------------------- stopping keeps every finished row
+
+
+def test_an_exception_in_a_parallel_sweep_keeps_the_finished_rows(tmp_path: Path) -> None:
+    instances = noise_sweep(ns=[1], sigmas=[0.1, 0.2, 0.3], methods=("prior", "pcbs"), time_limit=30.0)
+    target = tmp_path / "noise.csv"
+
+    def stop_after_three(done: int, total: int, row: dict[str, Any] | None) -> None:
+        if done == 3:
+            raise Interrupt
+
+    began = time.monotonic()
+    with pytest.raises(Interrupt):
+        run_sweep(instances, target, jobs=2, progress=stop_after_three)
+    assert time.monotonic() - began < 60
+    kept = read_rows(target)
+    assert len(kept) >= 3, "every row that finished is in the file, collected or not"
+    assert all(r["status"] == "solved" for r in kept)
+
+
+# ---------------------------------------------------------------- dask: versions and waiting
+
+
+def test_dask_refuses_a_worker_of_another_version(tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        client.run(lambda: setattr(__import__("pvtplan"), "__version__", "0.0.0-other"))
+        with pytest.raises(InvalidInput, match=r"dask worker .* runs pvtplan 0.0.0-other, this client pvtplan "):
+            run_sweep(INSTANCES[:1], tmp_path / "dask.csv", executor="dask", scheduler=client)
+    assert read_rows(tmp_path / "dask.csv") == []
+
+
+def test_dask_task_checks_the_version_where_it_runs() -> None:
+    """A worker that joins after the first check still refuses to run for another client version."""
+    from pvtplan.experiments import _WORKER_ERROR, _checked_task
+
+    answer = _checked_task("9.9.9")(INSTANCES[0])
+    assert answer == {_WORKER_ERROR: f"a dask worker runs pvtplan {pvtplan.__version__}, this client pvtplan 9.9.9"}
+
+
+def test_dask_without_workers_says_it_waits(tmp_path: Path, caplog: pytest.LogCaptureFixture,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    distributed = pytest.importorskip("distributed")
+    import pvtplan.experiments as experiments
+
+    monkeypatch.setattr(experiments, "_WAIT_REPORT_S", 0.5)
+    with distributed.LocalCluster(n_workers=0, processes=True, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        result: list[Any] = []
+        runner = threading.Thread(target=lambda: result.append(
+            run_sweep(INSTANCES[:1], tmp_path / "dask.csv", executor="dask", scheduler=client)))
+        with caplog.at_level(logging.WARNING, logger="pvtplan.experiments"):
+            runner.start()
+            deadline = time.monotonic() + 30
+            while "no dask worker is connected" not in caplog.text and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert "waiting for one" in caplog.text, "the sweep says it waits"
+            assert runner.is_alive() and not result
+            cluster.scale(1)  # a worker comes: the sweep goes on
+            runner.join(timeout=120)
+    assert not runner.is_alive()
+    assert [r["status"] for r in result[0]] == ["solved"]

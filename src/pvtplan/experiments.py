@@ -5,6 +5,12 @@ runs in a worker process (or on a Dask cluster) and gives one CSV row. Rows
 are written as they finish, atomically and in a fixed order, so an
 interrupted sweep keeps what it finished and ``resume`` skips it; a resumed
 sweep gives the same rows as an uninterrupted one (up to compute times).
+
+An interrupt (KeyboardInterrupt, or any exception) stops the sweep at once:
+queued instances are cancelled, local worker processes are terminated, and
+every row that had finished is in the file. Dask workers must run the same
+pvtplan version as the client; a scheduler without workers is waited for,
+with a warning in the log.
 """
 
 from __future__ import annotations
@@ -14,10 +20,13 @@ import io
 import logging
 import math
 import os
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+import signal
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 from .errors import InvalidInput
 
@@ -27,7 +36,7 @@ NOISE_SIGMAS: tuple[float, ...] = tuple(round(0.1 * k, 1) for k in range(1, 10))
 THRESHOLD_P_EPS: tuple[float, ...] = (1e-4, 1e-3, 1e-2, 1e-1)
 
 COLUMNS: tuple[str, ...] = (
-    "n", "robots", "sigma", "p_eps", "method", "zones", "cover", "status", "makespan",
+    "n", "robots", "sigma", "p_eps", "method", "zones", "cover", "time_limit_s", "mc", "seed", "status", "makespan",
     "sum_of_arrival_times", "compute_time_s", "nodes", "low_level_calls",
     "conflicts_remaining", "analytic_worst", "mc_samples", "mc_worst_freq", "mc_worst_ci_hi",
     "mc_at_analytic_peak", "mc_at_analytic_peak_ci_lo", "mc_at_analytic_peak_ci_hi", "mc_violation",
@@ -35,6 +44,16 @@ COLUMNS: tuple[str, ...] = (
 )
 #: columns that are measurements of the machine, not of the plan
 TIMING_COLUMNS: frozenset[str] = frozenset({"compute_time_s"})
+#: the columns that identify an instance: every setting that changes its row
+KEY_COLUMNS: tuple[str, ...] = ("n", "sigma", "p_eps", "method", "zones", "cover", "time_limit_s", "mc", "seed")
+_STATUSES = ("solved", "infeasible", "limit")
+
+#: seconds between two looks at the workers while waiting for results
+_POLL_S = 0.2
+#: seconds between two "waiting for a dask worker" warnings
+_WAIT_REPORT_S = 30.0
+#: seconds to connect to a dask scheduler
+_CONNECT_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -52,8 +71,9 @@ class Instance:
     seed: int = 0
 
     def key(self) -> tuple[str, ...]:
-        """Identity of the instance in a CSV (everything that changes the result)."""
-        return (str(self.n), _fmt(self.sigma), _fmt(self.p_eps), self.method, self.zones, self.cover)
+        """Identity of the instance in a CSV (everything that changes the result): :data:`KEY_COLUMNS`."""
+        return (str(self.n), _fmt(self.sigma), _fmt(self.p_eps), self.method, self.zones, self.cover,
+                _fmt(self.time_limit), str(self.mc), str(self.seed))
 
 
 def _fmt(x: float) -> str:
@@ -133,7 +153,7 @@ def run_instance(inst: Instance) -> dict[str, Any]:
     row: dict[str, Any] = {
         "n": inst.n, "robots": len(scenario.robots), "sigma": _fmt(inst.sigma),
         "p_eps": _fmt(inst.p_eps), "method": inst.method, "zones": inst.zones, "cover": inst.cover,
-        "status": result.status,
+        "time_limit_s": _fmt(inst.time_limit), "mc": inst.mc, "seed": inst.seed, "status": result.status,
         "makespan": "" if result.makespan is None else f"{result.makespan:.6f}",
         "sum_of_arrival_times": "" if result.sum_of_arrival_times is None
         else f"{result.sum_of_arrival_times:.6f}",
@@ -179,16 +199,83 @@ def run_instance(inst: Instance) -> dict[str, Any]:
 
 
 def _row_key(row: dict[str, Any]) -> tuple[str, ...]:
-    return (str(row["n"]), str(row["sigma"]), str(row["p_eps"]), str(row["method"]),
-            str(row["zones"]), str(row["cover"]))
+    return tuple(str(row[c]) for c in KEY_COLUMNS)
 
 
 def read_rows(path: Path) -> list[dict[str, str]]:
-    """Rows of a sweep CSV (empty if the file does not exist)."""
+    """Rows of a sweep CSV as they are (empty if the file does not exist); see
+    :func:`finished_rows` for the rows a resumed sweep can trust."""
     if not path.exists():
         return []
     with path.open(newline="") as fh:
         return list(csv.DictReader(fh))
+
+
+def _valid(row: dict[str, str]) -> bool:
+    """Whether a CSV row is a whole row this module wrote: a truncated or edited one is not."""
+
+    def number(col: str, kind: Callable[[str], Any] = float) -> Any:
+        value = kind(row[col])
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(col)
+        return value
+
+    try:
+        ok = (number("n", int) >= 1 and number("sigma") >= 0 and 0 < number("p_eps") < 1
+              and number("time_limit_s") > 0 and number("mc", int) >= 0 and number("seed", int) >= 0
+              and number("robots", int) >= 1 and row["method"] in ("prior", "pcbs") and row["status"] in _STATUSES)
+        if ok and row["status"] == "solved":
+            ok = number("makespan") > 0 and number("compute_time_s") >= 0
+        if ok and row["mc"] != "0" and row["status"] == "solved":
+            number("mc_fleet_p_any")  # the last value an MC row writes
+        return ok
+    except (KeyError, TypeError, ValueError):
+        return False
+
+
+def finished_rows(path: Path) -> list[dict[str, str]]:
+    """The rows of a sweep CSV that a resumed sweep keeps (empty if the file does not exist).
+
+    The header must name every column of :data:`KEY_COLUMNS` (InvalidInput
+    otherwise: the file is not a sweep CSV of this version). Rows that are
+    malformed, truncated (the last line without its end) or repeated are
+    dropped, with a warning, so that their instances run again.
+    """
+    if not path.exists():
+        return []
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InvalidInput(f"{path}: cannot resume: not a sweep CSV (not UTF-8 text)") from None
+    if not text.strip():
+        return []
+    try:
+        records = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise InvalidInput(f"{path}: cannot resume: not a sweep CSV ({exc})") from None
+    header, body = records[0], records[1:]
+    missing = [c for c in KEY_COLUMNS if c not in header]
+    if missing:
+        raise InvalidInput(
+            f"{path}: cannot resume: the header lacks the column{'s' if len(missing) > 1 else ''} "
+            f"{', '.join(missing)} (not a sweep CSV of this pvtplan version; move it away, or run without "
+            "--resume to replace it)")
+    if not text.endswith(("\n", "\r")) and body:
+        body = body[:-1]  # the writer ends every row: this one was cut short
+    rows: list[dict[str, str]] = []
+    seen: set[tuple[str, ...]] = set()
+    for record in body:
+        if len(record) != len(header):
+            continue
+        row = dict(zip(header, record))
+        if _valid(row) and _row_key(row) not in seen:
+            seen.add(_row_key(row))
+            rows.append(row)
+    dropped = len(records) - 1 - len(rows)
+    if dropped:
+        log.warning("%s: dropped %d malformed, truncated or repeated row%s; %s run again", path, dropped,
+                    "" if dropped == 1 else "s", "it will" if dropped == 1 else "they will")
+    return rows
 
 
 def write_rows(path: Path, rows: Iterable[dict[str, Any]], order: Sequence[tuple[str, ...]]) -> None:
@@ -204,31 +291,198 @@ def write_rows(path: Path, rows: Iterable[dict[str, Any]], order: Sequence[tuple
     atomic_write_text(path, buf.getvalue())
 
 
-def _local_results(todo: Sequence[Instance], jobs: int) -> Iterator[dict[str, Any]]:
-    if jobs <= 1:
-        for inst in todo:
-            yield run_instance(inst)
+#: where a runner hands each finished row: ``sink(row, report)``; report is
+#: False for rows collected while stopping (no progress call then)
+Sink = Callable[[dict[str, Any], bool], None]
+
+
+def _worker_init() -> None:
+    """Set up a local worker process: the parent alone answers Ctrl-C (it stops the
+    workers), a worker dies with its parent, and warnings go to the log, one line each."""
+    import warnings
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # a forked worker inherits the CLI's handlers, which turn SIGTERM into an
+    # exception the pool would report instead of dying: the parent's terminate() must end it
+    for name in ("SIGTERM", "SIGHUP", "SIGALRM"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        try:  # prctl(PR_SET_PDEATHSIG, SIGTERM): even a parent killed with SIGKILL leaves no worker
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+
+    def to_log(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+               file: Any = None, line: str | None = None) -> None:
+        text = str(message).strip().splitlines()
+        log.warning("%s: %s", category.__name__, text[0] if text else "")
+
+    warnings.showwarning = to_log
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancel the pool's queued instances and terminate its workers now, whatever they run."""
+    stop = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    if callable(stop):
+        pool.shutdown(wait=False, cancel_futures=True)
+        stop()
         return
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures: list[Future[dict[str, Any]]] = [pool.submit(run_instance, i) for i in todo]
-        for fut in as_completed(futures):
-            yield fut.result()
+    # Before 3.14 there is no public way to stop a running worker: _processes
+    # is the pool's own map, taken before shutdown() drops it. Shutting down
+    # first lets the pool cancel its queued futures itself (cancelling them
+    # from here races with its own clean-up when it sees the workers die).
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        proc.terminate()
+    for proc in processes:
+        proc.join(timeout=2.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(timeout=2.0)
 
 
-def _dask_results(todo: Sequence[Instance], scheduler: str | Any) -> Iterator[dict[str, Any]]:
+def _run_local(todo: Sequence[Instance], jobs: int, sink: Sink) -> None:
+    if jobs <= 1 or len(todo) <= 1:
+        for inst in todo:
+            sink(run_instance(inst), True)
+        return
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), initializer=_worker_init)
+    futures: list[Future[dict[str, Any]]] = []
+    delivered: set[Future[dict[str, Any]]] = set()
+    try:
+        futures = [pool.submit(run_instance, inst) for inst in todo]
+        pending = set(futures)
+        while pending:
+            # a timeout, so that a signal is answered at once however long an instance runs
+            done, pending = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=futures.index):
+                row = fut.result()
+                delivered.add(fut)
+                sink(row, True)
+    except BaseException:
+        _stop_workers(pool)
+        _keep_finished(futures, delivered, sink)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _keep_finished(futures: Sequence[Any], delivered: set[Any], sink: Sink) -> None:
+    """Hand over the rows that finished but were not collected yet (stopping a sweep keeps them)."""
+    for fut in futures:
+        if fut in delivered or not fut.done() or fut.cancelled():
+            continue
+        try:
+            row = fut.result(timeout=0) if isinstance(fut, Future) else fut.result()
+        except BaseException:  # noqa: BLE001 - a failed or cancelled instance has no row to keep
+            continue
+        if isinstance(row, dict) and _WORKER_ERROR not in row:
+            sink(row, False)
+
+
+_WORKER_ERROR = "_pvtplan_worker_error"
+
+
+def _version_probe() -> Callable[[], str]:
+    """A function that tells the pvtplan version of the process it runs in. It is
+    defined inside this function so that it is pickled by value: a worker with
+    another pvtplan (or none) still runs it."""
+
+    def probe() -> str:
+        try:
+            import pvtplan
+        except ImportError:
+            return "none (pvtplan is not installed)"
+        return str(getattr(pvtplan, "__version__", "unknown"))
+
+    return probe
+
+
+def _checked_task(version: str) -> Callable[[Instance], dict[str, Any]]:
+    """The dask task: run an instance after checking the worker's pvtplan version
+    (a worker that joins after the first check is checked too). Pickled by value."""
+
+    def task(inst: Instance) -> dict[str, Any]:
+        import pvtplan
+
+        theirs = str(getattr(pvtplan, "__version__", "unknown"))
+        if theirs != version:
+            return {_WORKER_ERROR: f"a dask worker runs pvtplan {theirs}, this client pvtplan {version}"}
+        from pvtplan.experiments import run_instance as run
+
+        return run(inst)
+
+    return task
+
+
+def _check_versions(client: Any) -> None:
+    from . import __version__
+
+    found = client.run(_version_probe())
+    wrong = {addr: v for addr, v in found.items() if v != __version__}
+    if wrong:
+        addr, version = sorted(wrong.items())[0]
+        others = f" (and {len(wrong) - 1} more)" if len(wrong) > 1 else ""
+        raise InvalidInput(f"dask worker {addr}{others} runs pvtplan {version}, this client pvtplan "
+                           f"{__version__}: install the same version on every worker")
+
+
+def _dask_results(todo: Sequence[Instance], scheduler: str | Any, sink: Sink) -> None:
     try:
         from distributed import Client
-        from distributed import as_completed as dask_completed
+        from distributed import wait as dask_wait
     except ImportError as exc:  # pragma: no cover - depends on the extra
         raise InvalidInput("the dask executor needs the optional extra: pip install 'pvtplan[dask]'") from exc
-    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)  # type: ignore[no-untyped-call]
+    from . import __version__
+
+    own = not isinstance(scheduler, Client)
+    client: Any = Client(scheduler, timeout=_CONNECT_S) if own else scheduler  # type: ignore[no-untyped-call]
+    where = scheduler if own else client.scheduler.address
+    futures: list[Any] = []
+    delivered: set[Any] = set()
+    last_report = -math.inf
+
+    def no_workers() -> bool:
+        nonlocal last_report
+        if client.nthreads():
+            return False
+        if time.monotonic() - last_report >= _WAIT_REPORT_S:
+            log.warning("no dask worker is connected to the scheduler at %s; waiting for one (Ctrl-C to stop)",
+                        where)
+            last_report = time.monotonic()
+        return True
+
     try:
-        futures = [client.submit(run_instance, inst, pure=False) for inst in todo]
-        for fut in dask_completed(futures):  # type: ignore[no-untyped-call]
-            yield fut.result()
+        while no_workers():
+            time.sleep(_POLL_S)
+        _check_versions(client)
+        task = _checked_task(__version__)
+        futures = [client.submit(task, inst, pure=False) for inst in todo]
+        pending = set(futures)
+        while pending:
+            try:
+                done, pending = dask_wait(pending, timeout=_POLL_S,  # type: ignore[no-untyped-call]
+                                          return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                no_workers()
+                continue
+            for fut in sorted(done, key=futures.index):
+                row = fut.result()
+                delivered.add(fut)
+                if _WORKER_ERROR in row:
+                    raise InvalidInput(f"{row[_WORKER_ERROR]}: install the same version on every worker")
+                sink(row, True)
+    except BaseException:
+        if futures:
+            client.cancel(futures)
+        _keep_finished(futures, delivered, sink)
+        raise
     finally:
-        if client is not scheduler:
-            client.close()  # type: ignore[no-untyped-call]
+        if own:
+            client.close()
 
 
 def run_sweep(
@@ -247,8 +501,13 @@ def run_sweep(
     executor: ``process`` (local cores) or ``dask`` (an existing cluster at
         ``scheduler``, an address or a ``distributed.Client``).
     resume: keep the rows already in ``csv_path`` and skip their instances
-        (rows of instances not in this sweep are kept in the file too).
+        (matched on every column of :data:`KEY_COLUMNS`; rows of instances
+        not in this sweep are kept in the file too; malformed or truncated
+        rows are dropped and run again, see :func:`finished_rows`).
     progress: called as ``progress(done, total, row)`` (row None at the start).
+
+    Any exception, KeyboardInterrupt included, stops the sweep at once and
+    leaves every finished row in the file.
     """
     if executor not in ("process", "dask"):
         raise InvalidInput(f"executor must be 'process' or 'dask', got {executor!r}")
@@ -264,7 +523,7 @@ def run_sweep(
     # resumed run with different options adds to the file instead of erasing it
     foreign: list[dict[str, Any]] = []
     if resume:
-        for r in read_rows(path):
+        for r in finished_rows(path):
             (rows if _row_key(r) in wanted else foreign).append(r)
     elif path.exists():
         log.info("overwriting %s", path)
@@ -273,13 +532,21 @@ def run_sweep(
     total = len(instances)
     if progress:
         progress(len(rows), total, None)
-    results = _dask_results(todo, scheduler) if executor == "dask" else _local_results(todo, jobs)
-    for row in results:
+
+    def sink(row: dict[str, Any], report: bool) -> None:
         rows.append(row)
         write_rows(path, rows + foreign, order)
-        if progress:
+        if report and progress:
             progress(len(rows), total, row)
-    write_rows(path, rows + foreign, order)
+
+    try:
+        if executor == "dask":
+            _dask_results(todo, scheduler, sink)
+        else:
+            _run_local(todo, jobs, sink)
+    finally:
+        # also when stopped: a row whose own write was interrupted is written now
+        write_rows(path, rows + foreign, order)
     return _in_order(rows, order)
 
 
