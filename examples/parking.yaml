@@ -2,10 +2,11 @@
 # 30 m east and parks at (30, 0); 'b' starts at t = 20 s, 30 m south of the
 # crossing, and drives north through (30, 0).
 # Model: the real floor's (docs/model.md): 'a' stays at its goal (at_goal:
-# stay), standing on b's path for ever, so no plan exists: the planner says
-# infeasible and names the pair, where the paper's model (at_goal: leave,
-# the robot vanishes on arrival) would let b drive through a parked robot.
-# Both stand at their start before they leave (at_start: present); b's drift
+# stay), so once parked it stands on b's path for ever. Alone it would park
+# at 11.25 s; here it must hold back (it waits at its start, where it stands
+# before it leaves: at_start: present) until b has cleared the crossing, and
+# parks after that. Under the paper's model (at_goal: leave) 'a' would vanish
+# on arrival and b would drive through the place where a stands. b's drift
 # grows with the distance it drives (noise: distance, sigma 0.3 m^(1/2)).
 # Give 'a' at_goal: leave to see the paper's answer.
 version: 1
