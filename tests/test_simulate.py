@@ -284,7 +284,9 @@ def test_report_is_bit_for_bit_the_one_recorded() -> None:
     # purpose, for docs/model.md: the grid became event-based (instants only
     # where a zone can be reached, a few more near the ends of each elementary
     # interval: 575 -> 585 instants, 363 -> 587 tested cells) and increments
-    # follow the noise clock, so the same seed draws other paths.
+    # follow the noise clock, so the same seed draws other paths. The grid
+    # holds verify's analytic peak instants, so a change in that search moves
+    # them (and the times digest) by round-off without changing any count.
     sc = Scenario((robot("a", 0.3), robot("b", 0.25, 1.0), robot("c", 0.0, 0.5)))
     plan = Plan("hand", "hand", "solved", {"a": cruise(0.0), "b": cruise(1.0), "c": cruise(0.5)})
     zones = {
@@ -294,7 +296,7 @@ def test_report_is_bit_for_bit_the_one_recorded() -> None:
     }
     n = 1500
     rep = simulate(sc, plan, samples=n, seed=2024, chunk=300, zones=zones)
-    assert (rep.times.size, _digest(rep.times, "<f8")) == (585, "090f924b067bbba0")
+    assert (rep.times.size, _digest(rep.times, "<f8")) == (585, "51520c62fef75982")
     assert (round(rep.fleet_p_any * n), rep.tests) == (1403, 587)
     got = [
         (p.a, p.b, round(p.p_any * n), [(round(z.peak_freq * n), round(z.p_any * n), _digest(z.counts, "<i8")) for z in p.zones])

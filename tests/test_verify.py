@@ -612,6 +612,18 @@ def test_pair_peak_agrees_with_risk_module() -> None:
         mine = analytic_pair_peak(Track(robot("a", sa), ta), zone_a, Track(robot("b", sb, max(lag, 0.0)), tb), zone_b)
         theirs = risk.pair_peak(ta, sa, zone_a, tb, sb, zone_b)
         assert mine.value == pytest.approx(float(theirs.p), rel=1e-4, abs=1e-12)
+    if "model_i" not in params:
+        return
+    # risk on the real-floor model too: presence, parking and both clocks
+    rng = np.random.default_rng(43)
+    for case in range(40):
+        (ra, ta), (rb, tb) = _random_robot(rng, "a"), _random_robot(rng, "b")
+        lo_a, lo_b = (float(x) for x in rng.uniform(-1.0, 19.0, 2))
+        zone_a, zone_b = (lo_a, lo_a + float(rng.uniform(0.5, 3.0))), (lo_b, lo_b + float(rng.uniform(0.5, 3.0)))
+        mine = analytic_pair_peak(Track(ra, ta), zone_a, Track(rb, tb), zone_b, tol=1e-6)
+        theirs = risk.pair_peak(ta, ra.sigma, zone_a, tb, rb.sigma, zone_b,
+                                model_i=risk.RobotModel.of(ra), model_j=risk.RobotModel.of(rb))
+        assert mine.value == pytest.approx(float(theirs.p), rel=1e-4, abs=1e-9), (case, ra, rb, zone_a, zone_b)
 
 
 def random_motion(rng: np.random.Generator, lim: Limits) -> tuple[Trajectory, float]:

@@ -47,7 +47,7 @@ _SEEDS = np.unique(
     np.concatenate([np.linspace(0.0, 1.0, 17), 10.0 ** -np.arange(1.0, 13.0), 1.0 - 10.0 ** -np.arange(1.0, 13.0)])
 )
 _REFINE_PER_INTERVAL = 2  # local seed maxima refined per elementary interval
-_GOLDEN_STEPS = 48  # brackets shrink by 0.618^48 ~ 1e-10 of two seed spacings
+_GOLDEN_STEPS = 40  # brackets shrink by 0.618^40 ~ 5e-9 of two seed spacings
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 
@@ -84,7 +84,9 @@ def gaussian_inside(q: ArrayLike, s: ArrayLike, lo: float, hi: float, tol: float
         z_hi = (hi - qq) / safe
         gauss = np.where(z_lo > 0, ndtr(-z_lo) - ndtr(-z_hi), ndtr(z_hi) - ndtr(z_lo))
     exact = ((qq > lo + tol) & (qq < hi - tol)).astype(float)
-    return np.asarray(np.where(noisy, np.clip(np.nan_to_num(gauss), 0.0, 1.0), exact), dtype=float)
+    # fmin/fmax drop NaN: a value that cannot be computed counts as inside (1),
+    # never silently as safe
+    return np.asarray(np.where(noisy, np.fmax(np.fmin(gauss, 1.0), 0.0), exact), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -282,10 +284,13 @@ class Peak:
 
 
 def _lerp(a: FloatArray, b: FloatArray, f: FloatArray | float) -> FloatArray:
-    """a + f (b - a) as a convex combination, inside [a, b] even near 1e308."""
+    """a + f (b - a), kept inside [a, b] even when b - a overflows (ends near
+    -+1e308): then the convex combination a (1 - f) + b f."""
     with np.errstate(over="ignore", invalid="ignore"):
-        x = a * (1.0 - f) + b * f
-    return np.asarray(np.clip(np.nan_to_num(x, nan=0.0), a, b), dtype=float)
+        x = a + f * (b - a)
+        if not np.all(np.isfinite(x)):
+            x = np.where(np.isfinite(x), x, a * (1.0 - f) + b * f)
+    return np.asarray(np.minimum(np.maximum(x, a), b), dtype=float)
 
 
 def _outside(edge: float, direction: float) -> float:
