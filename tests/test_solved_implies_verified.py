@@ -4,11 +4,13 @@ passes :func:`pvtplan.verify.verify_plan` (docs/model.md section 4: "With
 
 Random 2-4 robot fleets on crossing lanes, drawn by hypothesis (derandomized,
 so a run is reproducible): late starters, robots present or absent before
-their start, staying at or leaving their goal, either noise clock, with known
+their start, staying at or leaving their goal, either noise clock, some with
+a speed limit on part of their path, with known
 obstacles beyond the goal (closed until further notice or not), just before
 the goal while the robot would park there, and over the goal for a while (a
 robot that stays must wait for it). The default run is small; the marked-slow
-one draws ten times as many fleets.
+one draws ten times as many fleets. The fleets with speed limits run apart,
+as expected failures until the planner applies them (``SPEED_LIMITS_PENDING``).
 
 verify shares no code with the planner, so a failure here is a disagreement
 between the two readings of the model: the message names the scenario and
@@ -25,7 +27,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pvtplan.coordinate import plan
-from pvtplan.model import KnownObstacle, Robot, Safety, Scenario
+from pvtplan.model import KnownObstacle, Robot, Safety, Scenario, SpeedLimit
 from pvtplan.verify import verify_plan
 
 SIDE = 30.0  # the square's side, m
@@ -33,7 +35,7 @@ LANES = (10.0, 20.0)  # the lanes' offsets, m: each horizontal lane crosses each
 
 
 @st.composite
-def fleets(draw: st.DrawFn) -> Scenario:
+def fleets(draw: st.DrawFn, with_speed_limits: bool = False) -> Scenario:
     """A fleet on a 30 x 30 m square: robots 0 and 2 on the horizontal lanes,
     1 and 3 on the vertical ones, each driven either way, starting at the
     square's edge or next to a crossing (where a robot that is present stands
@@ -57,6 +59,7 @@ def fleets(draw: st.DrawFn) -> Scenario:
             "at_goal": draw(st.sampled_from(["stay", "leave"])),
             "noise": draw(st.sampled_from(["time", "distance"])),
             "turn_speed": None,
+            "speed_limits": draw(_speed_limits(abs(s1 - s0))) if with_speed_limits else (),
         }
         rid = f"r{k}"
         robots.append(Robot(rid, ends, **fields))
@@ -64,6 +67,16 @@ def fleets(draw: st.DrawFn) -> Scenario:
     p_eps = draw(st.sampled_from([0.01, 0.05, 0.1]), label="p_eps")
     cover = draw(st.sampled_from(["safe", "tight"]), label="cover")
     return Scenario(tuple(robots), tuple(obstacles), Safety(p_eps=p_eps, cover=cover), name="property")
+
+
+@st.composite
+def _speed_limits(draw: st.DrawFn, length: float) -> tuple[SpeedLimit, ...]:
+    """None, or one slow stretch somewhere on the path."""
+    if not draw(st.booleans(), label="speed limit"):
+        return ()
+    lo = draw(st.floats(0.0, length - 2.0))
+    hi = min(length, lo + draw(st.floats(1.0, 6.0)))
+    return (SpeedLimit(lo, hi, draw(st.floats(0.5, 2.5), label="v_max")),)
 
 
 @st.composite
@@ -104,8 +117,32 @@ def test_solved_implies_verified(scenario: Scenario, method: str) -> None:
     _check(scenario, method)
 
 
+# The planner does not apply a robot's speed limits yet: the coordinator hands
+# them to pvtplan.single.plan_motion, which takes them but still plans the
+# stretch at full speed, and verify reports kind "speed" (e.g. "speed 3.0 m/s
+# above speed_limits[0] 2.2022 m/s on [4.2024, 7.9086] m").
+SPEED_LIMITS_PENDING = pytest.mark.xfail(
+    strict=False, reason="planner side: pvtplan.single.plan_motion takes speed_limits but does not apply them yet"
+)
+
+
+@SPEED_LIMITS_PENDING
+@settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(scenario=fleets(with_speed_limits=True), method=st.sampled_from(["pcbs", "prior"]))
+def test_solved_implies_verified_with_speed_limits(scenario: Scenario, method: str) -> None:
+    _check(scenario, method)
+
+
 @pytest.mark.slow
 @settings(max_examples=300, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(scenario=fleets(), method=st.sampled_from(["pcbs", "prior"]))
 def test_solved_implies_verified_many(scenario: Scenario, method: str) -> None:
+    _check(scenario, method)
+
+
+@pytest.mark.slow
+@SPEED_LIMITS_PENDING
+@settings(max_examples=300, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(scenario=fleets(with_speed_limits=True), method=st.sampled_from(["pcbs", "prior"]))
+def test_solved_implies_verified_many_with_speed_limits(scenario: Scenario, method: str) -> None:
     _check(scenario, method)
