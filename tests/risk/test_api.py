@@ -15,7 +15,7 @@ from pvtplan.tolerances import DET_TOL
 NAMES = (
     "DET_TOL", "PAPER_SAMPLES", "Peak", "active_windows", "drift_std", "exact_forbidden", "exceed_window",
     "induced_region_cover", "obstacle_cover", "obstacle_forbidden", "pair_conflict", "pair_peak", "prob_inside",
-    "region_half_width", "zone_probability", "Occupancy", "OccupancyCache",
+    "region_half_width", "zone_probability", "Occupancy", "OccupancyCache", "PAPER", "RobotModel", "superlevel_hull",
 )
 
 

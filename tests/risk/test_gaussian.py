@@ -11,7 +11,8 @@ from scipy.stats import norm
 
 from pvtplan import risk
 from pvtplan.errors import InvalidInput
-from pvtplan.risk.gaussian import _log_curvature_lower
+from pvtplan.risk import RobotModel
+from pvtplan.risk.gaussian import _log_curvature_lower, _s_entry
 from pvtplan.risk.occupancy import Occupancy
 
 
@@ -69,17 +70,20 @@ def test_region_half_width_solves_the_level_and_never_falls_short() -> None:
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")  # internals, called without risk's errstate
-def test_log_curvature_bound_holds() -> None:
+@pytest.mark.parametrize("noise", ["time", "distance"])
+def test_log_curvature_bound_holds(noise: str) -> None:
     # (log P)'' along the trajectory never falls below the interval bound
-    # (checked by central differences inside each interval).
+    # (checked by central differences inside each interval),
+    # on both noise clocks.
     rng = np.random.default_rng(15)
+    model = RobotModel(noise, "absent", "leave")  # type: ignore[arg-type]
     checked = 0
     for _ in range(150):
         tr = random_traj(rng)
         a = float(rng.uniform(-1.0, tr.path_length + 1.0))
         zone = (a, a + float(rng.uniform(0.5, 5.0)))
         sigma = float(rng.uniform(0.05, 0.9))
-        term = Occupancy(tr, sigma, zone)
+        term = Occupancy(tr, sigma, zone, model=model)
         seg = tr.segments[int(rng.integers(len(tr.segments)))]
         if seg.dt < 0.05 or seg.t_end <= term.t0 + 0.05:
             continue
@@ -88,12 +92,15 @@ def test_log_curvature_bound_holds() -> None:
         t2 = float(min(seg.t_end, t1 + rng.uniform(1e-3, 1.0)))
         xl = np.array(term.kinematics(np.array([t1])))
         xh = np.array(term.kinematics(np.array([t2])))
-        bound = float(_log_curvature_lower(
-            np.array([zone[0]]), np.array([zone[1]]), np.array([term.t0]), np.array([t1]), np.array([t2]), xl, xh
-        )[0])
+        clock = term.clock_over(np.array([t1]), np.array([t2]), xl, xh)
+        bound = float(_log_curvature_lower(np.array([zone[0]]), np.array([zone[1]]), xl, xh, clock)[0])
+        if not math.isfinite(bound):
+            continue
         h = 1e-4 * (t2 - t1)
         ts = np.linspace(t1 + h, t2 - h, 41)
-        lp = np.log(np.maximum(risk.zone_probability(tr, sigma, zone, np.concatenate((ts - h, ts, ts + h))), 1e-300))
+        # risk's own P (tail-accurate, checked against the reference in test_occupancy)
+        ts3 = np.concatenate((ts - h, ts, ts + h))
+        lp = np.log(np.maximum(risk.zone_probability(tr, sigma, zone, ts3, model=model), 1e-300))
         lm, l0, lpl = lp[:41], lp[41:82], lp[82:]
         ok = (lm > -600.0) & (lpl > -600.0)
         second = (lpl - 2.0 * l0 + lm) / (h * h)
@@ -102,3 +109,28 @@ def test_log_curvature_bound_holds() -> None:
         checked += int(ok.sum())
     assert checked > 2000
 
+
+def test_s_entry_is_the_smallest_std_above_the_level() -> None:
+    # against a dense scan of P(d, s) over s: below s_a every P <= r, just
+    # above it some P > r; None exactly when no s gets above r
+    rng = np.random.default_rng(33)
+    seen = {"inside": 0, "outside": 0, "none": 0}
+    for _ in range(300):
+        half = float(rng.uniform(0.2, 3.0))
+        d = float(rng.choice([rng.uniform(0.0, half), rng.uniform(half, 6.0 * half)]))
+        r = float(10 ** rng.uniform(-5.0, -0.05))
+        s_a = _s_entry(d, half, r)
+        ss = np.geomspace(1e-6, 1e3, 20001)
+        ps = norm.cdf((half - d) / ss) - norm.cdf((-half - d) / ss)
+        if s_a is None:
+            seen["none"] += 1
+            assert np.all(ps <= r * (1 + 1e-9))
+            continue
+        seen["inside" if d < half else "outside"] += 1
+        assert np.all(ps[ss < s_a] <= r * (1 + 1e-9))
+        above = ss[ps > r]
+        assert above.size == 0 or above[0] >= s_a * (1 - 1e-12)
+        if above.size:
+            assert s_a <= above[0]
+            assert above[0] <= max(s_a * 1.01, s_a + 1e-5) or s_a == 0.0
+    assert min(seen.values()) >= 20

@@ -222,7 +222,7 @@ def _parking_boxes(ti: Occupancy, windows: list[Interval], zone_j: Interval, sig
             return
         s_a = _s_entry(d, half, p_eps / c)
         if s_a is not None:
-            start = max(lo, t0_j + (s_a / sigma_j) ** 2)
+            start = max(lo, t0_j + (s_a / sigma_j) * (s_a / sigma_j))
             if start < hi:
                 found_lo.append(start)
                 found_hi.append(hi)

@@ -136,7 +136,7 @@ def _parking_box(box: Box, sigma: float, t0: float, p_eps: float, length: float)
     s_a = _s_entry(abs(length - 0.5 * (box.p_lo + box.p_hi)), half, p_eps)
     if s_a is None:
         return []
-    start = max(box.t_lo, t0 + (s_a / sigma) ** 2)
+    start = max(box.t_lo, t0 + (s_a / sigma) * (s_a / sigma))
     if not start < box.t_hi:
         return []
     return [Box(start, box.t_hi, length - _PARK_HALF, length + _PARK_HALF, kind=box.kind, source=box.source)]

@@ -126,7 +126,8 @@ class Occupancy:
         self.post = 0.0
         if model.stays:
             s_end = self.sigma * math.sqrt(self.length if self._distance else max(self.t1 - self.t0, 0.0))
-            self.post = float(_prob(np.array([self.length]), np.array([s_end]), self.a, self.b)[0])
+            with np.errstate(all="ignore"):  # s_end = 0 without noise: the indicator
+                self.post = float(_prob(np.array([self.length]), np.array([s_end]), self.a, self.b)[0])
         o_lo = max(self._first_reach(self.a, strict=True), self.exists[0])
         o_hi = min(self._first_reach(self.b, strict=False), self.exists[1])
         self._occ = (o_lo, o_hi)
@@ -265,7 +266,8 @@ class Occupancy:
     def _proximity(self, level: float) -> Interval:
         t0, t1 = self.t0, self.t1
         k = max(float(-ndtri(level)), 0.0)
-        tau_cap = ((self.b - self.a) / (level * self.sigma * math.sqrt(2.0 * math.pi))) ** 2
+        ratio = (self.b - self.a) / (level * math.sqrt(2.0 * math.pi)) / self.sigma
+        tau_cap = ratio * ratio  # (inf rather than an OverflowError for a tiny sigma)
         if self._distance:
             t_hi = min(t1, self._first_reach(tau_cap, strict=False))
         else:

@@ -228,7 +228,11 @@ def _peak_of(term: _Product, atol: float, rtol: float, level: float | None = Non
     if lo > hi:
         return none
     if not term.noisy:
-        return Peak(_finite_point(lo, hi), 1.0) if lo < hi else none
+        if lo < hi:
+            return Peak(_finite_point(lo, hi), 1.0)
+        # one instant: the end of one robot's existence is the start of another's
+        p_at = float(term.value_at(np.array([lo]))[0])
+        return Peak(lo, p_at) if p_at > (level or 0.0) else none
     points = [x for x in term.breakpoints() if math.isfinite(x)]
     core_lo, core_hi = min(points), max(points)
     t_ref = term.t_ref()

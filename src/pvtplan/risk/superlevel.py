@@ -54,7 +54,7 @@ def superlevel_hull(sigma: float, zone: Interval, r: float) -> Interval | None:
     ks = k * sigma
     # q < b + k sigma sqrt(q) and sigma sqrt(q) < (b - a) / (r sqrt(2 pi))
     u_hi = 0.5 * (ks + math.sqrt(ks * ks + 4.0 * max(b, 0.0)))
-    cap = (b - a) / (r * sigma * math.sqrt(2.0 * math.pi))
+    cap = (b - a) / (r * math.sqrt(2.0 * math.pi)) / sigma
     q_hi = min(u_hi * u_hi, cap * cap) * (1.0 + 1e-9) + 1e-12
     q_lo = 0.0
     if a > 0.0:
