@@ -21,7 +21,8 @@ from test_io import BAD_CASES, bad_scenario
 runner = CliRunner()
 PVTPLAN = Path(sys.executable).with_name("pvtplan")
 
-ONE_ROBOT = "version: 1\nname: lane\nrobots:\n  - id: r1\n    path: [[0, 0], [70, 0]]\n"
+# the robot leaves at its goal (at_goal: leave), so it may arrive at full speed
+ONE_ROBOT = "version: 1\nname: lane\nrobots:\n  - id: r1\n    path: [[0, 0], [70, 0]]\n    at_goal: leave\n"
 LANE_ARRIVAL = 1.5 + 67.75 / 3.0  # 1.5 s at a_max 2 to reach v_max 3 (2.25 m), then cruise: 24.0833 s
 
 
@@ -326,18 +327,18 @@ def test_scenario_grid_defaults_match_library() -> None:
 @pytest.mark.parametrize(
     "args, expected",
     [
-        (["--n", "4", "--sigma", "-1"], "--sigma must be >= 0, got -1"),
-        (["--n", "4", "--sigma", "nan"], "--sigma must be >= 0, got nan"),
-        (["--n", "4", "--p-eps", "0"], "--p-eps must be in (0, 1), got 0"),
-        (["--n", "4", "--p-eps", "1"], "--p-eps must be in (0, 1), got 1"),
-        (["--n", "4", "--p-eps", "-0.5"], "--p-eps must be in (0, 1), got -0.5"),
-        (["--n", "0"], "--n must be >= 1, got 0"),
-        (["--n", "4", "--spacing", "0"], "--spacing must be > 0 m, got 0"),
-        (["--n", "4", "--spacing", "30"],
-         "--spacing 30 puts the lanes at [-10.000, 80.000] m, outside the 70 m square; with --n 4 it must be < 23.333 m"),
-        (["--n", "2", "--spacing", "70"], "--spacing 70 puts the lanes at [0.000, 70.000] m"),
+        (["--n", "4", "--sigma", "-1"], "--sigma must be 0 or in [1e-09, 100] m/√s, got -1"),
+        (["--n", "4", "--sigma", "nan"], "--sigma must be 0 or in [1e-09, 100] m/√s, got nan"),
+        (["--n", "4", "--p-eps", "0"], "--p-eps must be in [1e-12, 0.99], got 0"),
+        (["--n", "4", "--p-eps", "1"], "--p-eps must be in [1e-12, 0.99], got 1"),
+        (["--n", "4", "--p-eps", "-0.5"], "--p-eps must be in [1e-12, 0.99], got -0.5"),
+        (["--n", "0"], "--n must be in [1, 100], got 0"),
+        (["--n", "4", "--spacing", "0"], "--spacing must be in (0, 10000] m, got 0"),
+        (["--n", "4", "--spacing", "1.2"],
+         "grid: spacing 1.2 m is closer than the robots need (width 1 m + 0.5 m clearance): the smallest spacing is 1.5 m"),
+        (["--n", "60"], "grid: 60 lanes across 70 m are 1.15 m apart, closer than the robots need"),
     ],
-    ids=["sigma", "sigma-nan", "p-eps-0", "p-eps-1", "p-eps-neg", "n0", "spacing-0", "spacing-wide", "spacing-edge"],
+    ids=["sigma", "sigma-nan", "p-eps-0", "p-eps-1", "p-eps-neg", "n0", "spacing-0", "spacing-narrow", "lanes-too-close"],
 )
 def test_scenario_grid_bad_options_exit_2(tmp_path: Path, args: list[str], expected: str) -> None:
     out = tmp_path / "grid.yaml"
@@ -353,7 +354,8 @@ def test_scenario_grid_spacing_inside(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output + result.stderr
     sc = load_scenario(out)
     ys = sorted(r.path[0][1] for r in sc.robots if r.id.startswith("h"))
-    assert ys == pytest.approx([0.5, 23.5, 46.5, 69.5])
+    assert ys == pytest.approx([23.0, 46.0, 69.0, 92.0])  # the square grows to 23 * 5 = 115 m
+    assert all(r.path_length == pytest.approx(115.0) for r in sc.robots)
     one = invoke("scenario", "grid", "--n", "1", "--spacing", "500", "-o", tmp_path / "one.yaml")
     assert one.exit_code == 0 and "(2 robots)" in flat(one.output)
 
@@ -563,20 +565,22 @@ def test_verify_plan_without_trajectories_exit_1(tmp_path: Path, lane_file: Path
     "args, expected",
     [
         (["noise", "--methods", "prior,astar"], "method must be 'prior' or 'pcbs', got 'astar'"),
-        (["noise", "--sigmas", "0.1,-1"], "sigma must be >= 0, got -1"),
-        (["noise", "--n", "0"], "n must be >= 1, got 0"),
+        (["noise", "--sigmas", "0.1,-1"], "--sigmas values must be 0 or in [1e-09, 100] m/√s, got -1"),
+        (["noise", "--n", "0"], "--n values must be in [1, 100], got 0"),
         (["noise", "--n", "2,x"], "--n: 'x' is not an integer"),
+        (["noise", "--n", "2,,4"], "--n: an empty value in '2,,4'"),
         (["noise", "--sigmas", "0.1,lots"], "--sigmas: 'lots' is not a number"),
-        (["noise", "--p-eps", "1.5"], "--p-eps must be in (0, 1), got 1.5"),
-        (["noise", "--time-limit", "0"], "--time-limit must be > 0"),
-        (["noise", "--jobs", "0"], "--jobs must be >= 1"),
-        (["noise", "--mc", "-5"], "--mc must be >= 0"),
-        (["threshold", "--p-eps-values", "0.01,1"], "p_eps must be in (0, 1), got 1"),
-        (["threshold", "--sigma", "-1"], "sigma must be >= 0, got -1"),
+        (["noise", "--p-eps", "1.5"], "--p-eps must be in [1e-12, 0.99], got 1.5"),
+        (["noise", "--time-limit", "0"], "--time-limit must be in (0, 1e+06] s, got 0"),
+        (["noise", "--jobs", "0"], "--jobs must be in [1, 256], got 0"),
+        (["noise", "--mc", "-5"], "--mc must be in [0, 1e+08], got -5"),
+        (["threshold", "--p-eps-values", "0.01,1"], "--p-eps-values values must be in [1e-12, 0.99], got 1"),
+        (["threshold", "--p-eps-values", "1e-300"], "--p-eps-values values must be in [1e-12, 0.99], got 1e-300"),
+        (["threshold", "--sigma", "-1"], "--sigma must be 0 or in [1e-09, 100] m/√s, got -1"),
         (["noise", "--executor", "dask"], "--executor dask needs --scheduler ADDRESS"),
     ],
-    ids=["method", "sigma", "n0", "n-word", "sigma-word", "p-eps", "time-limit", "jobs", "mc",
-         "p-eps-values", "threshold-sigma", "dask-without-scheduler"],
+    ids=["method", "sigma", "n0", "n-word", "n-empty", "sigma-word", "p-eps", "time-limit", "jobs", "mc",
+         "p-eps-values", "p-eps-values-tiny", "threshold-sigma", "dask-without-scheduler"],
 )
 def test_bench_bad_arguments_exit_2(tmp_path: Path, args: list[str], expected: str) -> None:
     out = tmp_path / "bench"

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import functools
 import inspect
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Callable, Sequence
@@ -17,7 +16,9 @@ from typing import TYPE_CHECKING, Annotated, Any, Callable, Sequence
 import typer
 
 from ..errors import InvalidInput
-from .base import CoverChoice, ExecutorChoice, ZonesChoice, bench_app, console, handle_errors
+from . import base
+from .base import (JOBS, LANES, MC_SAMPLES, P_EPS, SIGMA, TIME_LIMIT, CoverChoice, ExecutorChoice, OutputDir, Range,
+                   ZonesChoice, bench_app, console, exit_code_of, handle_errors, path_option)
 
 if TYPE_CHECKING:
     from ..experiments import Instance
@@ -43,22 +44,23 @@ class SweepOptions:
 # each shared option's command-line form and default, in --help order (and
 # in SweepOptions' field order)
 _SHARED: dict[str, tuple[Any, Any]] = {
-    "n": (Annotated[str, typer.Option("--n", help="Lanes per direction (2n robots), separated by commas.")],
+    "n": (Annotated[str, typer.Option("--n", help=f"Lanes per direction (2n robots), each {LANES}, separated by commas.")],
           "2,4,6"),
     "methods": (Annotated[str, typer.Option(help="Methods separated by commas: prior, pcbs.")], "prior,pcbs"),
     "zones": (Annotated[ZonesChoice, typer.Option(help="Conflict zone model.")], ZonesChoice.paper),
     "cover": (Annotated[CoverChoice, typer.Option(help="Cover of probabilistic regions.")], CoverChoice.safe),
-    "time_limit": (Annotated[float, typer.Option(help="Seconds per instance.")], 60.0),
-    "jobs": (Annotated[int | None, typer.Option(help="Worker processes (default: the number of cores).",
-                                                show_default=False)], None),
-    "mc": (Annotated[int, typer.Option(help="Monte Carlo samples per solved instance (0: off).")], 0),
+    "time_limit": (Annotated[float, typer.Option(help=f"Seconds per instance, {TIME_LIMIT}."), TIME_LIMIT], 60.0),
+    "jobs": (Annotated[int | None, typer.Option(help=f"Worker processes, {JOBS} (default: the number of cores).",
+                                                show_default=False), JOBS], None),
+    "mc": (Annotated[int, typer.Option(help=f"Monte Carlo samples per solved instance, {MC_SAMPLES} (0: off)."),
+                     MC_SAMPLES], 0),
     "resume": (Annotated[bool, typer.Option("--resume", help="Keep the rows already in the CSV and skip them.")],
                False),
     "executor": (Annotated[ExecutorChoice, typer.Option(help="Run on local processes or on a Dask cluster.")],
                  ExecutorChoice.process),
     "scheduler": (Annotated[str | None, typer.Option(help="Dask scheduler address (implies --executor dask).",
                                                      show_default=False)], None),
-    "out_dir": (Annotated[Path, typer.Option("-o", "--out", help="Directory for the CSV and the figure.")],
+    "out_dir": (Annotated[Path, path_option("-o", "--out", help="Directory for the CSV and the figure."), OutputDir()],
                 Path("pvtplan-bench")),
 }
 
@@ -89,19 +91,22 @@ def _sweep_command(name: str) -> Callable[[Callable[..., None]], Callable[..., N
     return register
 
 
-def _numbers(option: str, text: str, kind: Callable[[str], Any]) -> list[Any]:
-    parts = [part.strip() for part in text.split(",") if part.strip()]
-    if not parts:
+def _numbers(option: str, text: str, kind: Callable[[str], Any], allowed: Range) -> list[Any]:
+    """The values of a comma-separated option, each checked against ``allowed``."""
+    parts = [part.strip() for part in text.split(",")]
+    if not any(parts):
         raise InvalidInput(f"{option} must list values separated by commas, got {text!r}")
     out = []
     for part in parts:
+        if not part:
+            raise InvalidInput(f"{option}: an empty value in {text!r}")
         try:
             value = kind(part)
         except ValueError:
             what = "an integer" if kind is int else "a number"
             raise InvalidInput(f"{option}: {part!r} is not {what}") from None
-        if isinstance(value, float) and not math.isfinite(value):
-            raise InvalidInput(f"{option}: {part!r} is not finite")
+        if not allowed.contains(value):
+            raise InvalidInput(f"{option} values must be {allowed}, got {part}")
         out.append(value)
     return out
 
@@ -113,21 +118,21 @@ _THRESHOLDS = "1e-4,1e-3,1e-2,1e-1"
 @_sweep_command("noise")
 def bench_noise_cmd(
     options: SweepOptions,
-    sigmas: Annotated[str, typer.Option(help="Noise intensities to sweep, m/sqrt(s), separated by commas.")] = _NOISE_SIGMAS,
-    p_eps: Annotated[float, typer.Option("--p-eps", help="Per-instant conflict bound, fixed.")] = 0.01,
+    sigmas: Annotated[str, typer.Option(help=f"Noise intensities to sweep, each {SIGMA}, separated by commas.")] = _NOISE_SIGMAS,
+    p_eps: Annotated[float, typer.Option("--p-eps", help=f"Per-instant conflict bound, fixed, {P_EPS}."), P_EPS] = 0.01,
 ) -> None:
     """The paper's Fig. 7: sweep the noise sigma at a fixed p_eps; writes DIR/noise.csv and DIR/noise.png."""
-    _bench("noise", _numbers("--sigmas", sigmas, float), p_eps, options)
+    _bench("noise", _numbers("--sigmas", sigmas, float, SIGMA), p_eps, options)
 
 
 @_sweep_command("threshold")
 def bench_threshold_cmd(
     options: SweepOptions,
-    p_eps_values: Annotated[str, typer.Option("--p-eps-values", help="Conflict bounds to sweep, in (0, 1), separated by commas.")] = _THRESHOLDS,
-    sigma: Annotated[float, typer.Option(help="Noise intensity, m/sqrt(s), fixed.")] = 0.3,
+    p_eps_values: Annotated[str, typer.Option("--p-eps-values", help=f"Conflict bounds to sweep, each {P_EPS}, separated by commas.")] = _THRESHOLDS,
+    sigma: Annotated[float, typer.Option(help=f"Noise intensity, fixed, {SIGMA}."), SIGMA] = 0.3,
 ) -> None:
     """The paper's Fig. 8: sweep p_eps at a fixed sigma; writes DIR/threshold.csv and DIR/threshold.png."""
-    _bench("threshold", _numbers("--p-eps-values", p_eps_values, float), sigma, options)
+    _bench("threshold", _numbers("--p-eps-values", p_eps_values, float, P_EPS), sigma, options)
 
 
 def _bench(kind: str, swept_values: list[float], fixed: float, opts: SweepOptions) -> None:
@@ -141,37 +146,32 @@ def _bench(kind: str, swept_values: list[float], fixed: float, opts: SweepOption
     from ..plot import plot_sweep
     from .render import bench_table, plural
 
-    ns = _numbers("--n", opts.n, int)
+    ns = _numbers("--n", opts.n, int, LANES)
     method_list = [m.strip() for m in opts.methods.split(",") if m.strip()]
     if not method_list:
         raise InvalidInput("--methods must list prior and/or pcbs, separated by commas")
-    if not (math.isfinite(opts.time_limit) and opts.time_limit > 0):
-        raise InvalidInput(f"--time-limit must be > 0 s, got {opts.time_limit}")
-    if opts.mc < 0:
-        raise InvalidInput(f"--mc must be >= 0, got {opts.mc}")
     workers = opts.jobs if opts.jobs is not None else max(1, os.cpu_count() or 1)
-    if workers < 1:
-        raise InvalidInput(f"--jobs must be >= 1, got {workers}")
     executor = "dask" if opts.scheduler is not None else opts.executor.value
     if executor == "dask" and opts.scheduler is None:
         raise InvalidInput("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
     common: dict[str, Any] = {"ns": ns, "methods": method_list, "zones": opts.zones.value,
                               "cover": opts.cover.value, "time_limit": opts.time_limit, "mc": opts.mc}
     if kind == "noise":
-        if not (0.0 < fixed < 1.0):
-            raise InvalidInput(f"--p-eps must be in (0, 1), got {fixed}")
         instances = noise_sweep(sigmas=swept_values, p_eps=fixed, **common)
         swept = "sigma"
     else:
         instances = threshold_sweep(p_epss=swept_values, sigma=fixed, **common)
         swept = "p_eps"
 
-    opts.out_dir.mkdir(parents=True, exist_ok=True)
     csv_path, png_path = opts.out_dir / f"{kind}.csv", opts.out_dir / f"{kind}.png"
+    base.output("the CSV", csv_path)
+    base.output("the figure", png_path)
+    opts.out_dir.mkdir(parents=True, exist_ok=True)
     began = time.perf_counter()
     rows = _run_with_progress(instances, csv_path, kind, swept, workers, executor, opts)
     drawn = plot_sweep(rows, swept)
     save_figure(drawn.figure, png_path)
+    base.wrote(png_path)
     out = console()
     out.print(f"{kind} sweep, makespan (s) by {swept}:")
     out.print(bench_table(swept, rows))
@@ -196,7 +196,8 @@ def _run_with_progress(
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
                                TimeRemainingColumn)
 
-    from ..experiments import run_sweep
+    from ..experiments import read_rows, run_sweep
+    from .render import plural
 
     with Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -215,10 +216,12 @@ def _run_with_progress(
         try:
             return run_sweep(instances, csv_path, jobs=workers, executor=executor, scheduler=opts.scheduler,
                              resume=opts.resume, progress=on_progress)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             progress.stop()
-            typer.echo(f"pvtplan: interrupted; finished rows are in {csv_path} (rerun with --resume)", err=True)
-            raise typer.Exit(130) from None
+            kept = len(read_rows(csv_path)) if csv_path.exists() else 0
+            typer.echo(f"pvtplan: interrupted; {plural(kept, 'finished row')} in {csv_path} "
+                       "(rerun with --resume to go on)", err=True)
+            raise typer.Exit(exit_code_of(exc)) from None
         except (OSError, TimeoutError) as exc:
             if executor != "dask":
                 raise

@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import typer
 
-from .base import app, console, handle_errors
+from . import base
+from .base import OutputDir, app, console, handle_errors, path_option
 
 DEMO_DIR = "pvtplan-demo"
 
@@ -15,7 +15,8 @@ DEMO_DIR = "pvtplan-demo"
 @app.command("demo")
 @handle_errors
 def demo_cmd(
-    out_dir: Annotated[Path, typer.Option("-o", "--output", help="Directory for plans, figures and the report.")] = Path(DEMO_DIR),
+    out_dir: Annotated[Path, path_option("-o", "--output", help="Directory for plans, figures and the report."),
+                       OutputDir()] = Path(DEMO_DIR),
 ) -> None:
     """Run the main demo and write a report into ./pvtplan-demo/.
 
@@ -36,6 +37,8 @@ def demo_cmd(
     def say(message: str) -> None:
         out.print(f"[dim]{time.perf_counter() - began:6.1f} s[/]  {escape(message)}", soft_wrap=True)
 
+    # what an interrupt keeps: the demo writes its files one by one as it goes
+    base.current_run().kept = f"the files written so far are in {out_dir}"
     result = demo.run_demo(out_dir=str(out_dir), say=say)
     if result.rows:
         out.print(rows_table("pvtplan demo", result.rows))

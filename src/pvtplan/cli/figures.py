@@ -3,14 +3,15 @@ write the file atomically in the format its suffix names."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from ..errors import InvalidInput
-from .base import EXIT_FAILED, PlanArg, ScenarioArg, app, console, fail, handle_errors, load_checked, no_trajectories
+from . import base
+from .base import (DURATION, EXIT_FAILED, FPS, MAX_FRAMES, Output, PlanArg, ScenarioArg, app, console, fail,
+                   handle_errors, load_checked, no_trajectories, path_option)
 
 if TYPE_CHECKING:
     from ..plot import Animation
@@ -29,7 +30,7 @@ def plot_cmd(
     scenario: ScenarioArg,
     plan: PlanArg,
     output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="Figure to write, .png, .pdf or .svg (default: the plan file's name with .png).", show_default=False)
+        Path | None, path_option("-o", "--output", help="Figure to write, .png, .pdf or .svg (default: the plan file's name with .png).", show_default=False), Output()
     ] = None,
     robot: Annotated[str | None, typer.Option(help="Plot only this robot.")] = None,
     induced: Annotated[
@@ -38,7 +39,7 @@ def plot_cmd(
                      help="Draw the regions the other robots' plans induce: exact (shaded) and covered (boxes)."),
     ] = True,
     speed: Annotated[
-        Path | None, typer.Option(help="Also write a speed-over-time figure to this file (.png, .pdf or .svg).", show_default=False)
+        Path | None, path_option("--speed", help="Also write a speed-over-time figure to this file (.png, .pdf or .svg).", show_default=False), Output()
     ] = None,
 ) -> None:
     """Draw each robot's path-time plane: obstacles and their covers, the regions
@@ -56,18 +57,18 @@ def plot_cmd(
     sc, pl = load_checked(scenario, plan)
     if robot is not None and robot not in sc.ids:
         raise InvalidInput(f"--robot {robot!r} is not in the scenario (robots: {', '.join(sc.ids)})")
-    target = output if output is not None else beside(plan, ".png")
-    if target == plan:
-        raise InvalidInput(f"-o {target} would overwrite the plan file")
+    target = base.output("-o", output if output is not None else beside(plan, ".png"))
     figure_format(target)  # a bad suffix is bad input before anything is computed
     if speed is not None:
         figure_format(speed)
     regions = plan_regions(sc, pl, induced=induced, exact=induced)
     save_figure(plot_plan(sc, pl, regions, robot=robot).figure, target)
+    base.wrote(target)
     out = console()
     out.print(f"wrote {escape(str(target))}")
     if speed is not None:
         save_figure(plot_profile(sc, pl, robot=robot), speed)
+        base.wrote(speed)
         out.print(f"wrote {escape(str(speed))}")
     if not pl.trajectories:
         out.print(f"[yellow]note[/]: the plan has no trajectories, drew obstacles and covers only: "
@@ -88,7 +89,7 @@ def check_animation_file(target: Path) -> None:
 
 def save_animation(animation: Animation, target: Path) -> None:
     """Write ``animation`` to ``target`` atomically: GIF bytes, or an MP4 that
-    ffmpeg renders beside the target and that then replaces it."""
+    ffmpeg renders in a temporary directory and that then replaces the target."""
     import tempfile
 
     from ..io import atomic_write_bytes
@@ -97,7 +98,8 @@ def save_animation(animation: Animation, target: Path) -> None:
     if target.suffix.lower() == ".gif":
         atomic_write_bytes(target, animation.gif())
         return
-    with tempfile.TemporaryDirectory(dir=os.path.dirname(os.path.abspath(target))) as tmp:
+    # not beside the target: that may be /dev or a directory ffmpeg should not litter
+    with tempfile.TemporaryDirectory(prefix="pvtplan-") as tmp:
         scratch = Path(tmp) / "animation.mp4"
         animation.mp4(scratch)
         atomic_write_bytes(target, scratch.read_bytes())
@@ -109,12 +111,14 @@ def animate_cmd(
     scenario: ScenarioArg,
     plan: PlanArg,
     output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="Animation to write, .gif or .mp4 (mp4 needs ffmpeg; default: the plan file's name with .gif).", show_default=False)
+        Path | None, path_option("-o", "--output", help="Animation to write, .gif or .mp4 (mp4 needs ffmpeg; default: the plan file's name with .gif).", show_default=False), Output()
     ] = None,
-    fps: Annotated[float, typer.Option(help="Frames per second.")] = 10.0,
-    max_frames: Annotated[int, typer.Option(help="Most frames; a longer plan plays faster.")] = 300,
+    fps: Annotated[float, typer.Option(help=f"Frames per second, {FPS}."), FPS] = 10.0,
+    max_frames: Annotated[int, typer.Option(help=f"Most frames, {MAX_FRAMES}; a longer plan plays faster."),
+                          MAX_FRAMES] = 300,
     duration: Annotated[
-        float | None, typer.Option(help="Playback length in seconds (default: real time).", show_default=False)
+        float | None, typer.Option(help=f"Playback length, {DURATION} (default: real time).", show_default=False),
+        DURATION
     ] = None,
 ) -> None:
     """Animate PLAN seen from above (GIF, or MP4 with ffmpeg).
@@ -134,11 +138,12 @@ def animate_cmd(
     sc, pl = load_checked(scenario, plan)
     if not pl.trajectories:
         raise fail(f"nothing to animate: {no_trajectories(pl)}", EXIT_FAILED)
-    target = output if output is not None else beside(plan, ".gif")
+    target = base.output("-o", output if output is not None else beside(plan, ".gif"))
     check_animation_file(target)
     began = time.perf_counter()
     animation = animate_plan(sc, pl, plan_zones(sc, pl), fps=fps, duration=duration, max_frames=max_frames)
     save_animation(animation, target)
+    base.wrote(target)
     rendered = time.perf_counter() - began
     frames = animation.frames
     console().print(f"wrote {escape(str(target))} ({plural(frames, 'frame')}, plays {frames / fps:.1f} s "

@@ -8,8 +8,9 @@ from typing import Annotated, Any
 import typer
 
 from ..errors import InvalidInput
-from .base import (EXIT_FAILED, CoverChoice, Method, PlanArg, ScenarioArg, ZonesChoice, app, console,
-                   handle_errors, load_checked, no_trajectories)
+from . import base
+from .base import (EXIT_FAILED, NODE_LIMIT, TIME_LIMIT, CoverChoice, Method, Output, PlanArg, ScenarioArg, Watchdog,
+                   ZonesChoice, app, console, current_run, handle_errors, load_checked, no_trajectories, path_option)
 
 
 def parse_order(order: str | None) -> list[str] | None:
@@ -22,22 +23,27 @@ def parse_order(order: str | None) -> list[str] | None:
     return ids
 
 
+#: Seconds the command may run past ``--time-limit``: the planner stops at the
+#: limit by itself; this is for its last step, the final check and the write.
+GRACE_S = 2.0
+
+
 @app.command("plan")
 @handle_errors
 def plan_cmd(
     scenario: ScenarioArg,
     output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="Plan file to write (default: <scenario stem>.plan.json in the current directory).", show_default=False)
+        Path | None, path_option("-o", "--output", help="Plan file to write (default: <scenario stem>.plan.json in the current directory).", show_default=False), Output()
     ] = None,
     method: Annotated[Method, typer.Option("--method", "-m", help="Coordination method (see above).")] = Method.pcbs,
     order: Annotated[
         str | None, typer.Option(help="Priority order for --method prior: robot ids separated by commas, each once.")
     ] = None,
     time_limit: Annotated[
-        float | None, typer.Option(help="Wall-time limit in seconds (default: the planner's, 60 s).", show_default=False)
+        float | None, typer.Option(help=f"Wall-time limit of the whole command (reading, planning, writing), {TIME_LIMIT} (default: the planner's, 60 s).", show_default=False), TIME_LIMIT
     ] = None,
     node_limit: Annotated[
-        int | None, typer.Option(help="Most P-CBS nodes to expand (default: the planner's, 20000).", show_default=False)
+        int | None, typer.Option(help=f"Most P-CBS nodes to expand, {NODE_LIMIT} (default: the planner's, 20000).", show_default=False), NODE_LIMIT
     ] = None,
     cover: Annotated[CoverChoice | None, typer.Option(help="Override safety.cover.", show_default=False)] = None,
     zones: Annotated[ZonesChoice | None, typer.Option(help="Override safety.zones.", show_default=False)] = None,
@@ -56,16 +62,23 @@ def plan_cmd(
 
     from .. import coordinate
     from ..io import load_scenario, save_plan
-    from .render import plan_summary, plan_table
+    from .render import g, plan_summary, plan_table
 
-    sc = load_scenario(scenario)
-    # limits left out keep the planner's defaults (a plan call always ends)
-    limits: dict[str, Any] = {k: v for k, v in (("time_limit", time_limit), ("node_limit", node_limit))
-                              if v is not None}
-    result = coordinate.plan(sc, method.value, order=parse_order(order), cover=cover.value if cover else None,
-                             zones=zones.value if zones else None, **limits)
+    run = current_run()
+    limit = time_limit if time_limit is not None else coordinate.DEFAULT_TIME_LIMIT_S
     target = output if output is not None else Path.cwd() / f"{scenario.stem}.plan.json"
-    save_plan(result, target)
+    base.output("-o", target)
+    with Watchdog() as watchdog:
+        # the limit counts from the command's start: reading a huge file uses it up too
+        watchdog.arm(run.began + limit, f"the time limit of {g(limit)} s ran out while reading {scenario}")
+        sc = load_scenario(scenario)
+        watchdog.arm(run.began + limit + GRACE_S, f"the time limit of {g(limit)} s ran out while planning")
+        limits: dict[str, Any] = {} if node_limit is None else {"node_limit": node_limit}
+        result = coordinate.plan(sc, method.value, order=parse_order(order), cover=cover.value if cover else None,
+                                 zones=zones.value if zones else None, time_limit=limit,
+                                 deadline=run.began + limit, **limits)
+        save_plan(result, target)
+        base.wrote(target)
     out = console()
     out.print(plan_table(sc, result))
     out.print(plan_summary(result))

@@ -6,7 +6,8 @@ from typing import Annotated, Any
 
 import typer
 
-from .base import EXIT_FAILED, PlanArg, ScenarioArg, app, console, fail, handle_errors, load_checked, no_trajectories
+from .base import (CHUNK, EXIT_FAILED, SAMPLES, SEED, PlanArg, ScenarioArg, app, console, fail, handle_errors,
+                   load_checked, no_trajectories)
 
 
 @app.command("simulate")
@@ -14,10 +15,10 @@ from .base import EXIT_FAILED, PlanArg, ScenarioArg, app, console, fail, handle_
 def simulate_cmd(
     scenario: ScenarioArg,
     plan: PlanArg,
-    samples: Annotated[int, typer.Option(min=1, help="Monte Carlo executions.")] = 10000,
-    seed: Annotated[int, typer.Option(help="Random seed (results are reproducible).")] = 0,
+    samples: Annotated[int, typer.Option(help=f"Monte Carlo executions, {SAMPLES}."), SAMPLES] = 10000,
+    seed: Annotated[int, typer.Option(help=f"Random seed, {SEED} (results are reproducible)."), SEED] = 0,
     chunk: Annotated[
-        int | None, typer.Option(min=1, help="Samples per batch (memory vs. speed).", show_default=False)
+        int | None, typer.Option(help=f"Samples per batch, {CHUNK} (memory vs. speed).", show_default=False), CHUNK
     ] = None,
 ) -> None:
     """Execute PLAN many times under the scenario's noise and report conflict frequencies.
@@ -31,7 +32,7 @@ def simulate_cmd(
     from .render import num, simulation_table
 
     sc, pl = load_checked(scenario, plan)
-    if not pl.trajectories:
+    if not pl.solved:
         raise fail(f"nothing to simulate: {no_trajectories(pl)}", EXIT_FAILED)
     # a chunk left out keeps the library's default
     batch: dict[str, Any] = {} if chunk is None else {"chunk": chunk}
