@@ -317,3 +317,162 @@ def test_settings_and_phases_recorded() -> None:
     assert cb.settings["node_limit"] == 7 and "order" not in cb.settings
     with pytest.raises(InvalidInput, match="order applies"):
         plan(sc, "pcbs", order=["h", "v"])
+
+
+# --------------------------------------------------------------------------
+# The real-floor model (docs/model.md): presence, parking, noise clocks
+
+
+def _model_prob(robot: Robot, traj, zone: tuple[float, float], ts: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """P(t) of docs/model.md sections 2-3, written out here (not pvtplan.risk)."""
+    from scipy.special import ndtr
+
+    q = traj.position(ts)
+    if robot.noise == "time":
+        tau = np.clip(ts, traj.t_start, traj.arrival_time) - traj.t_start
+    else:
+        tau = np.maximum(q, 0.0)
+    s = robot.sigma * np.sqrt(tau)
+    with np.errstate(all="ignore"):
+        p = np.where(s > 0.0, ndtr((zone[1] - q) / s) - ndtr((zone[0] - q) / s),
+                     ((zone[0] + 1e-6 < q) & (q < zone[1] - 1e-6)).astype(float))
+    exists = np.ones(ts.shape, dtype=bool)
+    if robot.at_start == "absent":
+        exists &= ts >= traj.t_start
+    if robot.at_goal == "leave":
+        exists &= ts <= traj.arrival_time
+    return np.where(exists, p, 0.0)
+
+
+def _dense_worst(sc: Scenario, result) -> float:  # type: ignore[no-untyped-def]
+    """The largest pair probability of a plan on a dense grid (and far out)."""
+    from pvtplan.geometry import scenario_zones
+
+    trs = result.trajectories
+    t_hi = max(tr.arrival_time for tr in trs.values())
+    ts = np.concatenate((np.linspace(-20.0, t_hi + 30.0, 200001), [1e3, 3e3, 1e4, 1e6]))
+    worst = 0.0
+    for (a, b), zones in scenario_zones(sc).items():
+        for z in zones:
+            prod = (_model_prob(sc.robot(a), trs[a], z.zone_a, ts) * _model_prob(sc.robot(b), trs[b], z.zone_b, ts))
+            worst = max(worst, float(prod.max()))
+    return worst
+
+
+def _parking() -> Scenario:
+    """The issue's example: a parks at (30, 0), the crossing b drives through from t = 20 s."""
+    return Scenario(
+        robots=(Robot("a", ((0.0, 0.0), (30.0, 0.0)), limits=LIM, sigma=0.3, v_goal=(0.0, 0.0)),
+                Robot("b", ((30.0, -30.0), (30.0, 30.0)), limits=LIM, sigma=0.3, t_start=20.0)),
+        safety=Safety(p_eps=0.01, cover="safe", zones="geometric"),
+        name="parking",
+    )
+
+
+@pytest.mark.parametrize("method,order", [("prior", ["b", "a"]), ("pcbs", None)])
+def test_a_robot_parking_at_a_crossing_waits_for_the_one_that_crosses(method: str, order: list[str] | None) -> None:
+    from pvtplan.verify import verify_plan
+
+    sc = _parking()
+    got = plan(sc, method, order=order)
+    assert got.status == "solved" and got.stats["conflicts_remaining"] == 0
+    assert _dense_worst(sc, got) <= 0.01 * (1 + 1e-6)
+    assert verify_plan(sc, got).ok
+    a, b = got.trajectories["a"], got.trajectories["b"]
+    # b drives as it would alone (20 s + 21.25 s for 60 m from rest to rest);
+    # a, which alone would park at 11.25 s, holds back until b has passed
+    b_alone = plan_motion(60.0, LIM, v_goal=0.0, t_start=20.0)
+    assert b.arrival_time == pytest.approx(b_alone.arrival_time, abs=1e-9) == pytest.approx(41.25)
+    assert got.makespan == pytest.approx(41.25, abs=1e-9)
+    assert a.arrival_time > 11.25 + 20.0 and a.v_arrival == 0.0
+    past = _first_time_at(b, 31.5)  # b leaves its zone (28.5, 31.5) around the crossing
+    assert a.arrival_time > past - 1.0
+    # in the other order, a parks first and b can never pass
+    other = plan(sc, "prior", order=["a", "b"])
+    assert other.status == "infeasible" and "'b'" in other.reason
+
+
+def test_parked_robots_do_not_conflict_thousands_of_seconds_later() -> None:
+    # Both park 4 m past the crossing on their own paths, on the time clock.
+    # With a drift that kept growing (the old model), both probabilities of
+    # being back at the crossing would peak around t = 3000 s above p_eps;
+    # parked drifts are frozen, so nothing happens then.
+    sc = Scenario(
+        robots=(Robot("a", ((0.0, 0.0), (35.5, 0.0)), limits=LIM, sigma=0.1, noise="time"),
+                Robot("b", ((30.0, -30.0), (30.0, 5.5)), limits=LIM, sigma=0.1, noise="time", t_start=3.0)),
+        safety=Safety(p_eps=0.01, cover="safe", zones="geometric"),
+        name="parked",
+    )
+    got = plan(sc, "pcbs")
+    assert got.status == "solved" and got.stats["conflicts_remaining"] == 0
+    assert _dense_worst(sc, got) <= 0.01 * (1 + 1e-6)
+    # the old model's growing drift would conflict late: the test can tell
+    from pvtplan.geometry import scenario_zones
+    from scipy.special import ndtr
+
+    zone = scenario_zones(sc)[("a", "b")][0]
+    late = []
+    for rid, zn in (("a", zone.zone_a), ("b", zone.zone_b)):
+        tr = got.trajectories[rid]
+        s = 0.1 * math.sqrt(3000.0 - tr.t_start)
+        late.append(float(ndtr((zn[1] - tr.path_length) / s) - ndtr((zn[0] - tr.path_length) / s)))
+    assert late[0] * late[1] > 0.01
+    assert got.stats.get("warnings") is None
+
+
+def test_the_final_check_refuses_a_plan_left_above_p_eps() -> None:
+    # a planner that ignores every box: prioritized planning "solves" the
+    # crossing, the final check finds the pair above p_eps and refuses it
+    def blind(length, limits, obstacles=(), v_start=0.0, v_goal=None, t_start=0.0, horizon=None):  # type: ignore[no-untyped-def]
+        return plan_motion(length, limits, (), v_start=v_start, v_goal=v_goal, t_start=t_start, horizon=horizon)
+
+    sc = _cross(sigma=0.2)
+    for cover in ("safe", "tight"):
+        got = plan(sc, "prior", planner=blind, cover=cover)
+        assert got.status == "infeasible" and got.trajectories == {}
+        assert got.stats["failed_phase"] == "check" and got.stats["conflicts_remaining"] == 1
+        assert "'h' and 'v'" in got.reason and "peak" in got.reason and "[33.5, 36.5] m" in got.reason
+    # the paper's cover is not always a cover: the plan stands, its conflict in stats
+    paper = plan(sc, "prior", planner=blind, cover="paper")
+    assert paper.status == "solved" and paper.stats["conflicts_remaining"] == 1
+    # a method that does not resolve conflicts is not refused either
+    assert plan(sc, "independent", cover="safe").status == "solved"
+
+
+def test_a_robot_that_waits_a_thousand_times_its_free_time_is_warned_about() -> None:
+    from pvtplan.model import KnownObstacle
+
+    robot = Robot("a", ((0.0, 0.0), (10.0, 0.0)), limits=LIM, **PAPER_MODEL)  # alone: 10 m in about 5.8 s
+    shut = KnownObstacle("a", p=(4.0, 6.0), t=(0.0, 20000.0))
+    got = plan(Scenario(robots=(robot,), obstacles=(shut,), name="shut"), "prior")
+    assert got.status == "solved" and got.makespan > 20000.0
+    assert len(got.stats["warnings"]) == 1 and "'a'" in got.stats["warnings"][0]
+    assert "times its obstacle-free" in got.stats["warnings"][0]
+    short = KnownObstacle("a", p=(4.0, 6.0), t=(0.0, 100.0))
+    assert "warnings" not in plan(Scenario(robots=(robot,), obstacles=(short,), name="x"), "prior").stats
+
+
+def test_the_domain_reads_boxes_with_each_robots_presence() -> None:
+    from pvtplan.coordinate.domain import RiskDomain, enters
+    from pvtplan.geometry import scenario_zones
+
+    tr = plan_motion(30.0, LIM, v_goal=0.0, t_start=10.0)  # from t = 10 to 10 + 11.25
+    after = [Box(30.0, 40.0, 29.0, 31.0)]  # over the goal after the arrival
+    before = [Box(0.0, 5.0, -1.0, 1.0)]  # over the start before the start
+    assert enters(tr, after, at_goal="stay") and not enters(tr, after, at_goal="leave")
+    assert enters(tr, before, at_start="present") and not enters(tr, before, at_start="absent")
+    assert not enters(tr, [Box(30.0, 40.0, 10.0, 20.0)], at_goal="stay")  # behind it: passed before
+    # the domain hands each robot's presence to the planner and to cuts()
+    sc = Scenario(robots=(Robot("a", ((0.0, 0.0), (30.0, 0.0)), limits=LIM, t_start=10.0),
+                          Robot("b", ((0.0, 5.0), (30.0, 5.0)), limits=LIM, at_goal="leave", at_start="absent")),
+                  name="presence")
+    dom = RiskDomain(sc, scenario_zones(sc))
+    a = dom.plan_single("a", ())
+    assert a.v_arrival == 0.0 and dom.cuts("a", after, a) and dom.cuts("a", before, a)
+    b = dom.plan_single("b", ())
+    assert not dom.cuts("b", [Box(100.0, 200.0, 29.0, 31.0)], b) and not dom.cuts("b", [Box(-9.0, -1.0, -1.0, 1.0)], b)
+    from pvtplan.errors import Infeasible
+
+    with pytest.raises(Infeasible):
+        dom.plan_single("a", before)  # it stands inside the box before it starts
+    assert dom.plan_single("a", after).arrival_time >= 40.0  # it may park once the box has gone
