@@ -10,7 +10,9 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from ..errors import InvalidInput
-from .base import CoverChoice, ZonesChoice, console, handle_errors, scenario_app
+from .base import SEED, CoverChoice, Input, Output, Range, ZonesChoice, console, handle_errors, scenario_app
+from .base import P_EPS as P_EPS_RANGE
+from .base import SIGMA as SIGMA_RANGE
 
 if TYPE_CHECKING:
     from ..model import Scenario
@@ -62,17 +64,17 @@ def _report(sc: Scenario, output: Path) -> None:
 @scenario_app.command("warehouse")
 @handle_errors
 def scenario_warehouse_cmd(
-    output: Annotated[Path, typer.Option("-o", "--output", help="Scenario file to write (.yaml or .json).", show_default=False)],
-    aisles: Annotated[int, typer.Option(help=f"Aisles (horizontal), in [2, {MAX_AISLES}].")] = AISLES,
-    cross: Annotated[int, typer.Option(help=f"Cross aisles (vertical), in [2, {MAX_AISLES}].")] = CROSS,
-    spacing: Annotated[float, typer.Option(help="Distance between neighbouring (cross) aisles, m.")] = SPACING,
-    lanes: Annotated[int, typer.Option(help="Lanes per aisle: 1 (both ways) or 2 (one per direction).")] = LANES,
-    robots: Annotated[int, typer.Option(help=f"Robots, in [1, {MAX_ROBOTS}] and at most the layout's spots.")] = ROBOTS,
-    seed: Annotated[int, typer.Option(help="Random seed of the start and goal spots, >= 0.")] = 0,
+    output: Annotated[Path, typer.Option("-o", "--output", help="Scenario file to write (.yaml or .json).", show_default=False), Output()],
+    aisles: Annotated[int, typer.Option(help=f"Aisles (horizontal), in [2, {MAX_AISLES}]."), Range(2, MAX_AISLES)] = AISLES,
+    cross: Annotated[int, typer.Option(help=f"Cross aisles (vertical), in [2, {MAX_AISLES}]."), Range(2, MAX_AISLES)] = CROSS,
+    spacing: Annotated[float, typer.Option(help="Distance between neighbouring (cross) aisles, m."), Range(0, 1e4, lo_open=True, unit="m")] = SPACING,
+    lanes: Annotated[int, typer.Option(help="Lanes per aisle: 1 (both ways) or 2 (one per direction)."), Range(1, 2)] = LANES,
+    robots: Annotated[int, typer.Option(help=f"Robots, in [1, {MAX_ROBOTS}] and at most the layout's spots."), Range(1, MAX_ROBOTS)] = ROBOTS,
+    seed: Annotated[int, typer.Option(help="Random seed of the start and goal spots, >= 0."), SEED] = 0,
     park: Annotated[bool, typer.Option("--park", help="Robots stand at their start and park at their goal "
                                                       "(default: they come from and leave to stations).")] = False,
-    sigma: Annotated[float, typer.Option(help="Noise of every robot, sqrt(m) (distance clock), >= 0.")] = SIGMA,
-    p_eps: Annotated[float, typer.Option("--p-eps", help="Per-instant conflict bound, in (0, 1).")] = P_EPS,
+    sigma: Annotated[float, typer.Option(help="Noise of every robot, sqrt(m) (distance clock), >= 0."), SIGMA_RANGE] = SIGMA,
+    p_eps: Annotated[float, typer.Option("--p-eps", help="Per-instant conflict bound, in (0, 1)."), P_EPS_RANGE] = P_EPS,
     zones: Annotated[ZonesChoice, typer.Option(help="Conflict zone model.")] = ZonesChoice.geometric,
     cover: Annotated[CoverChoice, typer.Option(help="Cover of probabilistic regions.")] = CoverChoice.safe,
 ) -> None:
@@ -117,13 +119,13 @@ def scenario_warehouse_cmd(
 @scenario_app.command("movingai")
 @handle_errors
 def scenario_movingai_cmd(
-    map_file: Annotated[Path, typer.Argument(metavar="MAP", help="MovingAI .map file (type octile).", show_default=False)],
-    scen_file: Annotated[Path, typer.Argument(metavar="SCEN", help="MovingAI .scen file (version 1).", show_default=False)],
-    agents: Annotated[int, typer.Option(help="Agents: the first N of the .scen file.", show_default=False)],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Scenario file to write (.yaml or .json).", show_default=False)],
-    cell: Annotated[float, typer.Option(help="Cell size, m (2.5: robots in neighbouring cells never touch).")] = CELL,
-    sigma: Annotated[float, typer.Option(help="Noise of every robot, sqrt(m) (distance clock), >= 0.")] = SIGMA,
-    p_eps: Annotated[float, typer.Option("--p-eps", help="Per-instant conflict bound, in (0, 1).")] = P_EPS,
+    map_file: Annotated[Path, typer.Argument(metavar="MAP", help="MovingAI .map file (type octile).", show_default=False), Input("map file")],
+    scen_file: Annotated[Path, typer.Argument(metavar="SCEN", help="MovingAI .scen file (version 1).", show_default=False), Input("scen file")],
+    agents: Annotated[int, typer.Option(help="Agents: the first N of the .scen file.", show_default=False), Range(1, MAX_ROBOTS)],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Scenario file to write (.yaml or .json).", show_default=False), Output()],
+    cell: Annotated[float, typer.Option(help="Cell size, m (2.5: robots in neighbouring cells never touch)."), Range(0, 1e3, lo_open=True, unit="m")] = CELL,
+    sigma: Annotated[float, typer.Option(help="Noise of every robot, sqrt(m) (distance clock), >= 0."), SIGMA_RANGE] = SIGMA,
+    p_eps: Annotated[float, typer.Option("--p-eps", help="Per-instant conflict bound, in (0, 1)."), P_EPS_RANGE] = P_EPS,
 ) -> None:
     """Write a scenario from a MovingAI MAPF benchmark map and scenario file.
 
