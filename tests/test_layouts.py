@@ -283,7 +283,7 @@ def test_routes_match_the_benchmark_lengths() -> None:
     grid = parse_map(ROOM, "room.map")
     agents = parse_scen(scen_text(rows, pairs), "room.scen")
     assert [a.line for a in agents] == [2, 3, 4, 5, 6]
-    sc = movingai_scenario(grid, agents, len(agents), cell=2.5)
+    sc = movingai_scenario(grid, agents, len(agents), cell=2.5, skip_blocking=False)
     for robot, agent in zip(sc.robots, agents):
         # path length in cells equals the independent octile reference (and so the file's optimal length)
         assert robot.path_length / 2.5 == pytest.approx(agent.optimal, abs=1e-7)
@@ -375,6 +375,50 @@ def test_agent_without_a_route() -> None:
         movingai_scenario(grid, agents, 3)
 
 
+TWO_CORRIDORS = "type octile\nheight 3\nwidth 7\nmap\n.......\n@@@@@@.\n.......\n"
+
+
+def test_agents_that_block_others_for_ever_are_skipped(caplog: pytest.LogCaptureFixture) -> None:
+    grid = parse_map(TWO_CORRIDORS, "two.map")
+    scen = ("version 1\n"
+            "0\tt\t7\t3\t0\t0\t5\t0\t5\n"    # drives the top corridor
+            "0\tt\t7\t3\t2\t0\t3\t0\t1\n"    # stands in its way from start to goal (MAPF would let it step aside)
+            "0\tt\t7\t3\t0\t2\t5\t2\t5\n")   # the bottom corridor, 5 m away
+    agents = parse_scen(scen, "two.scen")
+    with caplog.at_level("WARNING", logger="pvtplan.layouts.movingai"):
+        sc = movingai_scenario(grid, agents, 2, scen_source="two.scen")
+    assert [r.id for r in sc.robots] == ["a1", "a3"]
+    assert "line 3" in caplog.text and "stands in a1's way" in caplog.text
+    kept = movingai_scenario(grid, agents, 2, skip_blocking=False)
+    assert [r.id for r in kept.robots] == ["a1", "a2"]
+    with pytest.raises(InvalidInput, match=r"agents: only 2 of the 3 agents of two\.scen can be planned together.*line 3"):
+        movingai_scenario(grid, agents, 3, scen_source="two.scen")
+
+
+def test_blocked_pairs_against_the_model() -> None:
+    """The hopeless pairs, each checked by hand."""
+    from pvtplan.layouts.blocking import blocked_pairs
+
+    lane = ((0.0, 0.0), (20.0, 0.0))
+    east = Robot("east", lane, at_start="absent", at_goal="leave")
+    west = Robot("west", ((10.0, 0.0), (-10.0, 0.0)), at_start="absent", at_goal="leave")
+    # head-on on one lane, both starting on the shared stretch: no plan can part them
+    assert [b.drop for b in blocked_pairs([east, west], [0, 1])] == [1]
+    # following on the lane 10 m apart: the headway band keeps them apart at the start
+    ahead = Robot("ahead", ((10.0, 0.0), (30.0, 0.0)), at_start="absent", at_goal="leave")
+    assert blocked_pairs([east, ahead], [0, 1]) == []
+    # a robot standing on the lane from start to goal blocks one that drives through
+    stander = Robot("stander", ((8.0, 0.0), (12.0, 0.0)))
+    found = blocked_pairs([east, stander], [1])
+    assert [(b.drop, b.other) for b in found] == [(1, 0)] and "stands in east's way" in found[0].why
+    # ... but not one that leaves before (absent at its start, or leaving at its goal)
+    assert blocked_pairs([east, Robot("s", ((8.0, 0.0), (12.0, 0.0)), at_goal="leave")], [1]) == []
+    # two robots parked at one spot for ever
+    a = Robot("a", ((0.0, 0.0), (10.0, 0.0)), at_start="absent")
+    b = Robot("b", ((10.0, 10.0), (10.0, 0.5)), at_start="absent")
+    assert [x.why for x in blocked_pairs([a, b], [0, 1])] == ["a and b both park inside one conflict zone"]
+
+
 def test_cell_size_and_the_geometry() -> None:
     """At the default 2.5 m, robots in neighbouring rows or cells never touch;
     rows closer than the 1 m robot width do, as the geometry says."""
@@ -387,9 +431,9 @@ def test_cell_size_and_the_geometry() -> None:
     a, b = wide.robots
     assert geometry.conflict_zones(a, b) == []
     assert geometry.swept_area(a).distance(geometry.swept_area(b)) == pytest.approx(2.5 - 1.0)
-    touching = movingai_scenario(grid, agents, 2, cell=1.0)  # side by side, touching: no conflict
+    touching = movingai_scenario(grid, agents, 2, cell=1.0, skip_blocking=False)  # side by side, touching
     assert geometry.conflict_zones(*touching.robots) == []
-    narrow = movingai_scenario(grid, agents, 2, cell=0.9)
+    narrow = movingai_scenario(grid, agents, 2, cell=0.9, skip_blocking=False)
     assert geometry.conflict_zones(*narrow.robots) != []
     # parked in neighbouring cells, any heading: within hypot(1, 0.5) of their centres, 2 x 1.118 < 2.5
     r = math.hypot(1.0, 0.5)
@@ -399,7 +443,8 @@ def test_cell_size_and_the_geometry() -> None:
 def test_cli_movingai(tmp_path: Path) -> None:
     rows = ROOM.splitlines()[4:]
     mp = write(tmp_path, "room.map", ROOM)
-    sp = write(tmp_path, "room.scen", scen_text(rows, [((0, 0), (6, 4)), ((0, 4), (6, 0)), ((4, 2), (0, 2))]))
+    sp = write(tmp_path, "room.scen", scen_text(rows, [((0, 0), (6, 4)), ((0, 4), (6, 0)), ((6, 2), (2, 0)),
+                                                      ((4, 2), (0, 2))]))
     out = tmp_path / "room.yaml"
     result = runner.invoke(app, ["scenario", "movingai", str(mp), str(sp), "--agents", "3", "-o", str(out)])
     assert result.exit_code == 0, result.output
@@ -412,7 +457,9 @@ def test_cli_movingai(tmp_path: Path) -> None:
     cases = [
         ([str(bad_map), str(sp), "--agents", "1"], f"{bad_map}:6: map row 1: unknown cell '?'"),
         ([str(mp), str(bad_scen), "--agents", "1"], f"{bad_scen}:2: start (1, 1) is a blocked cell"),
-        ([str(mp), str(sp), "--agents", "4"], "--agents must be an integer in [1, 3]"),
+        ([str(mp), str(sp), "--agents", "5"], "--agents must be an integer in [1, 4]"),
+        # the 4th agent and the 1st both start on one corridor, head-on: only 3 can be planned together
+        ([str(mp), str(sp), "--agents", "4"], "--agents: only 3 of the 4 agents"),
         ([str(mp), str(sp), "--agents", "1", "--cell", "0"], "--cell"),
         ([str(tmp_path / "none.map"), str(sp), "--agents", "1"], "none.map"),
     ]
@@ -423,6 +470,9 @@ def test_cli_movingai(tmp_path: Path) -> None:
         assert not (tmp_path / "bad.yaml").exists()
     result = runner.invoke(app, ["scenario", "movingai", str(mp), str(sp), "--agents", "1", "-o", str(mp)])
     assert result.exit_code == 2 and mp.read_text() == ROOM
+    result = runner.invoke(app, ["scenario", "movingai", str(mp), str(sp), "--agents", "4", "--no-skip", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    assert len(load_scenario(out).robots) == 4
 
 
 def test_scenario_keeps_its_roadmap_type() -> None:

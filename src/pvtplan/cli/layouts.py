@@ -126,14 +126,20 @@ def scenario_movingai_cmd(
     cell: Annotated[float, typer.Option(help="Cell size, m (2.5: robots in neighbouring cells never touch)."), Range(0, 1e3, lo_open=True, unit="m")] = CELL,
     sigma: Annotated[float, typer.Option(help="Noise of every robot, sqrt(m) (distance clock), >= 0."), SIGMA_RANGE] = SIGMA,
     p_eps: Annotated[float, typer.Option("--p-eps", help="Per-instant conflict bound, in (0, 1)."), P_EPS_RANGE] = P_EPS,
+    no_skip: Annotated[bool, typer.Option("--no-skip", help="Take the first N agents as they are, even pairs "
+                                                            "that no plan can separate.")] = False,
 ) -> None:
     """Write a scenario from a MovingAI MAPF benchmark map and scenario file.
 
     Free cells become a roadmap (8-connected, no corner cutting, as the
     benchmark's optimal lengths assume); each agent takes its shortest route,
     straight runs becoming single segments. MAPF semantics: agents stand at
-    their start and stay at their goal. A malformed file, an agent on a
-    blocked cell or without a route exits 2 naming the file and line.
+    their start and stay at their goal. MAPF agents may step aside, ours keep
+    to their paths: an agent that no plan could separate from one before it
+    (both starting in one conflict zone, or one standing in the other's way
+    for ever) is skipped for the next one of the file, with a warning, unless
+    --no-skip. A malformed file, an agent on a blocked cell or without a
+    route exits 2 naming the file and line.
     """
     from ..io import save_scenario
     from ..layouts import movingai
@@ -146,7 +152,7 @@ def scenario_movingai_cmd(
         if _same_file(output, given):
             raise InvalidInput(f"-o {output} would replace the {what}")
     try:
-        sc = movingai(map_file, scen_file, agents, cell=cell, sigma=sigma, p_eps=p_eps)
+        sc = movingai(map_file, scen_file, agents, cell=cell, sigma=sigma, p_eps=p_eps, skip_blocking=not no_skip)
     except InvalidInput as exc:
         raise _flagged(exc) from None
     save_scenario(sc, output)

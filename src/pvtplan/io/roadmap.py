@@ -80,14 +80,10 @@ class EdgeIn(_Strict):
     @model_validator(mode="before")
     @classmethod
     def _from_list(cls, data: Any) -> Any:
-        if isinstance(data, (list, tuple)):
-            if len(data) == 2:
-                return {"u": data[0], "v": data[1]}
-            if len(data) == 3 and isinstance(data[2], dict):
-                return {"u": data[0], "v": data[1], **data[2]}
-            raise PydanticCustomError(
-                "edge", "must be [u, v] or [u, v, {{one_way, lanes, speed}}], got {value}", {"value": repr(data)}
-            )
+        if isinstance(data, (list, tuple)) and len(data) == 2:
+            return {"u": data[0], "v": data[1]}
+        if isinstance(data, (list, tuple)) and len(data) == 3 and isinstance(data[2], dict):
+            return {"u": data[0], "v": data[1], **data[2]}
         raise PydanticCustomError(
             "edge", "must be [u, v] or [u, v, {{one_way, lanes, speed}}], got {value}", {"value": repr(data)}
         )

@@ -27,7 +27,10 @@ whose routes share or cross cells can conflict (tests check it with
 pvtplan.geometry).
 
 Presence is MAPF's: agents stand at their start and stay at their goal
-(``present``, ``stay``). Noise: the model's default clock (``distance``),
+(``present``, ``stay``). MAPF agents may step aside; ours keep to their fixed
+paths, so an agent that no plan could separate from one taken before it
+(:mod:`.blocking`: e.g. its whole path lies in another's way) is skipped
+and the file's next agent taken, with a warning naming the lines. Noise: the model's default clock (``distance``),
 sigma 0.1 sqrt(m); p_eps 0.01. The scenario keeps the roadmap of the edges
 its routes drive.
 
@@ -45,6 +48,7 @@ from typing import NamedTuple
 from ..errors import InvalidInput
 from ..model import Cover, Limits, Robot, Safety, Scenario, ZoneModel
 from ..roadmap import Edge, Node, Roadmap
+from .blocking import blocked_pairs
 
 __all__ = ["CELL", "GridMap", "ScenAgent", "grid_roadmap", "movingai", "movingai_scenario", "parse_map", "parse_scen"]
 
@@ -224,55 +228,82 @@ def movingai_scenario(
     cover: Cover = "safe",
     zones: ZoneModel = "geometric",
     name: str | None = None,
+    skip_blocking: bool = True,
 ) -> Scenario:
     """The first ``count`` agents of ``agents`` on ``grid`` as a scenario (see the module).
 
+    skip_blocking: skip an agent that no plan could separate from one taken
+        before it (:mod:`.blocking`; MAPF agents may step aside, ours keep to
+        their paths) and take the next one of the file; False takes the first
+        ``count`` as they are.
     InvalidInput names the scen file and line of an agent out of the map, on
     a blocked cell, sharing a start or goal with an earlier agent, or without
-    a route; and ``agents`` when count is out of range.
+    a route; and ``agents`` when count is out of range or too few agents can
+    be planned together.
     """
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= len(agents):
         raise InvalidInput(f"agents must be an integer in [1, {len(agents)}] ({scen_source} has {len(agents)}), "
                            f"got {count!r}")
     roadmap = grid_roadmap(grid, cell)
-    chosen = agents[:count]
+    lim = limits if limits is not None else Limits()
+    digits = len(str(len(agents)))
     starts: dict[tuple[int, int], int] = {}
     goals: dict[tuple[int, int], int] = {}
-    for a in chosen:
-        where = f"{scen_source}:{a.line}"
-        if (a.width, a.height) != (grid.width, grid.height):
-            raise InvalidInput(f"{where}: the agent's map is {a.width} x {a.height}, {grid.source} is "
-                               f"{grid.width} x {grid.height}")
-        for what, (x, y), seen in (("start", a.start, starts), ("goal", a.goal, goals)):
-            if not (0 <= x < grid.width and 0 <= y < grid.height):
-                raise InvalidInput(f"{where}: {what} ({x}, {y}) is outside the {grid.width} x {grid.height} map")
-            if not grid.passable(x, y):
-                raise InvalidInput(f"{where}: {what} ({x}, {y}) is a blocked cell ({grid.rows[y][x]!r})")
-            if (x, y) in seen:
-                raise InvalidInput(f"{where}: {what} ({x}, {y}) is also the {what} of the agent on line {seen[(x, y)]}")
-            seen[(x, y)] = a.line
-        if a.start == a.goal:
-            raise InvalidInput(f"{where}: start and goal are the same cell {a.start}")
-    lim = limits if limits is not None else Limits()
-    digits = len(str(count))
     fleet: list[Robot] = []
     routes: list[tuple[str, ...]] = []
-    for k, a in enumerate(chosen):
-        try:
-            route = roadmap.shortest_route(_node(*a.start), _node(*a.goal))
-        except InvalidInput:
-            raise InvalidInput(f"{scen_source}:{a.line}: no route from {a.start} to {a.goal} on {grid.source}") from None
-        cells = sum(math.dist(roadmap.position(u), roadmap.position(v)) for u, v in zip(route, route[1:])) / cell
-        if a.optimal > 0 and abs(cells - a.optimal) > 1e-6 * max(1.0, a.optimal):
-            logger.warning("%s:%d: route is %.6f cells long, the file's optimal length is %.6f (another map?)",
-                           scen_source, a.line, cells, a.optimal)
+    skipped: list[str] = []
+    for k, a in enumerate(agents):
+        if len(fleet) == count:
+            break
+        route = _route(grid, roadmap, a, scen_source, starts, goals, cell)
         rp = roadmap.route_path(route)
+        robot = Robot(f"a{k + 1:0{digits}d}", rp.path, length=length, width=width, limits=lim, sigma=sigma,
+                      at_start="present", at_goal="stay")
+        if skip_blocking:
+            hopeless = blocked_pairs([*fleet, robot], [len(fleet)], zones)
+            if hopeless:
+                skipped.append(f"line {a.line} ({hopeless[0].why})")
+                continue
+        starts[a.start], goals[a.goal] = a.line, a.line
+        fleet.append(robot)
         routes.append(route)
-        fleet.append(Robot(f"a{k + 1:0{digits}d}", rp.path, length=length, width=width, limits=lim, sigma=sigma,
-                           at_start="present", at_goal="stay"))
+    if len(fleet) < count:
+        raise InvalidInput(f"agents: only {len(fleet)} of the {len(agents)} agents of {scen_source} can be planned "
+                           f"together on their fixed paths, {count} asked; skipped {', '.join(skipped)}")
+    if skipped:
+        logger.warning("%s: skipped %d agent(s) that no plan could separate from the ones before: %s",
+                       scen_source, len(skipped), "; ".join(skipped))
     label = name if name is not None else f"{Path(grid.source).stem}-n{count}"
     return Scenario(tuple(fleet), safety=Safety(p_eps=p_eps, cover=cover, zones=zones), name=label,
                     roadmap=roadmap.restricted_to(routes))
+
+
+def _route(grid: GridMap, roadmap: Roadmap, a: ScenAgent, scen_source: str, starts: dict[tuple[int, int], int],
+           goals: dict[tuple[int, int], int], cell: float) -> tuple[str, ...]:
+    """Agent ``a``'s shortest route, after checking it against the map and the
+    agents taken so far (InvalidInput naming its line)."""
+    where = f"{scen_source}:{a.line}"
+    if (a.width, a.height) != (grid.width, grid.height):
+        raise InvalidInput(f"{where}: the agent's map is {a.width} x {a.height}, {grid.source} is "
+                           f"{grid.width} x {grid.height}")
+    for what, (x, y), seen in (("start", a.start, starts), ("goal", a.goal, goals)):
+        if not (0 <= x < grid.width and 0 <= y < grid.height):
+            raise InvalidInput(f"{where}: {what} ({x}, {y}) is outside the {grid.width} x {grid.height} map")
+        if not grid.passable(x, y):
+            raise InvalidInput(f"{where}: {what} ({x}, {y}) is a blocked cell ({grid.rows[y][x]!r})")
+        if (x, y) in seen:
+            raise InvalidInput(f"{where}: {what} ({x}, {y}) is also the {what} of the agent on line {seen[(x, y)]}")
+    if a.start == a.goal:
+        raise InvalidInput(f"{where}: start and goal are the same cell {a.start}")
+    try:
+        route = roadmap.shortest_route(_node(*a.start), _node(*a.goal))
+    except InvalidInput:
+        raise InvalidInput(f"{where}: no route from {a.start} to {a.goal} on {grid.source}") from None
+    cells = sum(math.dist(roadmap.position(u), roadmap.position(v)) for u, v in zip(route, route[1:])) / cell
+    if a.optimal > 0 and abs(cells - a.optimal) > 1e-6 * max(1.0, a.optimal):
+        logger.warning("%s: route is %.6f cells long, the file's optimal length is %.6f (another map?)",
+                       where, cells, a.optimal)
+    return route
 
 
 def movingai(
@@ -284,6 +315,7 @@ def movingai(
     sigma: float = 0.1,
     p_eps: float = 0.01,
     name: str | None = None,
+    skip_blocking: bool = True,
 ) -> Scenario:
     """Read a ``.map`` and a ``.scen`` file and build the scenario of their
     first ``agents`` agents (see :func:`movingai_scenario`). FileNotFoundError
@@ -291,4 +323,4 @@ def movingai(
     grid = parse_map(_read(map_path), str(map_path))
     entries = parse_scen(_read(scen_path), str(scen_path))
     return movingai_scenario(grid, entries, agents, cell=cell, scen_source=str(scen_path), sigma=sigma,
-                             p_eps=p_eps, name=name)
+                             p_eps=p_eps, name=name, skip_blocking=skip_blocking)

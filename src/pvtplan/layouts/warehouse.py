@@ -15,11 +15,12 @@ heading the route decides, counts as the disc its footprint may turn in): on
 one lane that is centre distance >= length + clearance. Each robot gets its
 own start spot and its own goal spot (starts distinct, goals distinct, never
 its own start's node), drawn at random from the seed, and the shortest route
-between them (:meth:`pvtplan.roadmap.Roadmap.shortest_route`). A robot that
-shares a conflict zone with another while both stand in it (both at their
-start at t = 0, e.g. head-on on one lane; or, parked, both at their goal) is
-drawn again: such a pair could never be planned. Generating fails (naming
-``robots``) only when that does not succeed within 100 rounds.
+between them (:meth:`pvtplan.roadmap.Roadmap.shortest_route`). Of a pair that
+no plan could separate (:mod:`.blocking`: both starting in one conflict zone,
+e.g. head-on on one lane; or, parked, both at their goal in one, or one
+standing in the other's way from its start to its goal) one robot is drawn
+again. Generating fails (naming ``robots``) only when that does not succeed
+within 100 rounds.
 
 Presence: in a warehouse robots come from and go to stations beside the
 aisles, so by default a robot is ``absent`` before its start and ``leave`` s
@@ -45,6 +46,7 @@ from shapely.geometry import Polygon
 from ..errors import InvalidInput
 from ..model import Cover, Limits, Robot, Safety, Scenario, ZoneModel
 from ..roadmap import CLEARANCE, Edge, Node, Roadmap, lane_offset_for
+from .blocking import blocked_pairs
 
 __all__ = ["Spot", "warehouse", "warehouse_roadmap", "warehouse_spots"]
 
@@ -183,7 +185,8 @@ def _draw_goals(rng: np.random.Generator, spots: list[Spot], starts: list[int]) 
     """Distinct goal spots, none on its robot's start node."""
     n = len(starts)
     goals = [int(k) for k in rng.permutation(len(spots))[:n]]
-    unused = [k for k in range(len(spots)) if k not in set(goals)]
+    taken = set(goals)
+    unused = [k for k in range(len(spots)) if k not in taken]
     for i in range(n):
         if spots[goals[i]].node != spots[starts[i]].node:
             continue
@@ -201,35 +204,6 @@ def _draw_goals(rng: np.random.Generator, spots: list[Spot], starts: list[int]) 
 
 
 _MAX_REDRAWS = 100
-
-
-def _inside(zone: tuple[float, float], p: float) -> bool:
-    # the model's rule for a noiseless robot (docs/model.md, section 3)
-    return zone[0] + 1e-6 < p < zone[1] - 1e-6
-
-
-def _stuck(fleet: list[Robot], changed: set[int], park: bool, model: ZoneModel) -> set[int]:
-    """Robots (among those of a pair with a changed robot) that share a conflict
-    zone with another robot while both stand still in it: both at their start
-    at t = 0, or, parked, both at their goal for ever. Of each such pair the
-    later robot is returned, to be drawn again."""
-    from ..geometry import conflict_zones, swept_area
-
-    areas = [swept_area(r) for r in fleet]
-    tree = shapely.STRtree(areas)
-    out: set[int] = set()
-    for i in sorted(changed):
-        for j in (int(x) for x in tree.query(areas[i], predicate="intersects")):
-            if j == i or (j in changed and j < i):
-                continue
-            a, b = fleet[i], fleet[j]
-            for z in conflict_zones(a, b, model):
-                both_start = _inside(z.zone_a, 0.0) and _inside(z.zone_b, 0.0)
-                both_goal = park and _inside(z.zone_a, a.path_length) and _inside(z.zone_b, b.path_length)
-                if both_start or both_goal:
-                    out.add(max(i, j))
-                    break
-    return out
 
 
 def _redraw(rng: np.random.Generator, spots: list[Spot], starts: list[int], goals: list[int], k: int) -> bool:
@@ -307,7 +281,7 @@ def warehouse(
     fleet = [robot(k) for k in range(count)]
     changed = set(range(count))
     for _ in range(_MAX_REDRAWS):
-        stuck = _stuck(fleet, changed, park, zones)
+        stuck = {b.drop for b in blocked_pairs(fleet, changed, zones)}
         if not stuck:
             break
         redrawn = False
@@ -319,11 +293,11 @@ def warehouse(
             break
         changed = stuck  # the robots drawn again, and those that could not be, are checked again
     else:
-        stuck = _stuck(fleet, changed, park, zones)
+        stuck = {b.drop for b in blocked_pairs(fleet, changed, zones)}
     if stuck:
         raise InvalidInput(
-            f"robots: could not place {count} robots so that no two of them {'start or park' if park else 'start'} "
-            f"inside one conflict zone (such a pair can never be planned); try fewer robots or two lanes"
+            f"robots: could not place {count} robots so that no pair is hopeless (both starting or parking in "
+            f"one conflict zone, or one standing in the other's way for ever); try fewer robots or two lanes"
         )
     label = name if name is not None else (
         f"warehouse-{aisles}x{cross}-{lanes}lane-n{count}-s{seed if isinstance(seed, int) else 'rng'}")
