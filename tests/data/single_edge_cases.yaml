@@ -11,8 +11,11 @@
 # reach v_max, so p(t) = t^2/2 for t <= 2 and 2 + 2 (t - 2) after; 10 m takes 6 s.
 #
 # Boxes are read on the robot's own span [t_start, arrival] (see
-# tests/reference/feasibility.py); no case depends on what happens after the
-# arrival.
+# tests/reference/feasibility.py), as for a robot that leaves at its goal and
+# appears at its start (the defaults). Optional keys: at_goal (leave | stay),
+# at_start (absent | present) and speed_limits [[p_lo, p_hi, v_max], ...]
+# (docs/model.md); a robot that stays brakes to rest and stands at its goal
+# from its arrival on.
 
 defaults:
   limits: {v_min: 0.0, v_max: 2.0, a_min: -1.0, a_max: 1.0}
@@ -264,4 +267,59 @@ cases:
     t_start: 5.0
     horizon: 11.0
     boxes: []
+    expected: 11.0
+
+  # ---- presence (docs/model.md section 2)
+
+  - name: stay_waits_until_goal_is_free
+    # (0,9)x(9.5,10.5) covers the goal: a parked robot must be at p <= 9.5 at
+    # t = 9, at most at 1 m/s to stop within the last 0.5 m (sqrt(2 * 1 * 0.5)),
+    # which it can: then 1 s of braking.
+    length: 10.0
+    at_goal: stay
+    boxes: [[0.0, 9.0, 9.5, 10.5]]
+    expected: 10.0
+
+  - name: leave_passes_the_same_box_at_speed
+    # the robot that leaves only needs p(9) <= 9.5 (the box is clipped to the
+    # path): 2 m/s there, then 0.5 m in 0.25 s.
+    length: 10.0
+    boxes: [[0.0, 9.0, 9.5, 10.5]]
+    expected: 9.25
+
+  - name: stay_box_after_free_arrival
+    # the free stop arrives at 7 s, but parked at p = 10 it would be inside
+    # (10,12)x(9,11): it must be at p <= 9 at t = 12, at most at sqrt(2) m/s to
+    # stop within 1 m: 12 + sqrt(2).
+    length: 10.0
+    at_goal: stay
+    boxes: [[10.0, 12.0, 9.0, 11.0]]
+    expected: 13.414213562373096
+
+  - name: leave_ignores_box_after_arrival
+    # the same box begins after a robot that leaves has gone: the free stop.
+    length: 10.0
+    v_goal: [0.0, 0.0]
+    boxes: [[10.0, 12.0, 9.0, 11.0]]
+    expected: 7.0
+
+  - name: stay_goal_blocked_forever
+    length: 10.0
+    at_goal: stay
+    boxes: [[20.0, .inf, 9.0, 11.0]]
+    expected: infeasible
+
+  - name: present_inside_box_before_start
+    # standing at p = 0 before t_start = 5, inside (0,4)x(-1,1).
+    length: 10.0
+    t_start: 5.0
+    at_start: present
+    boxes: [[0.0, 4.0, -1.0, 1.0]]
+    expected: infeasible
+
+  - name: absent_before_start_ignores_box
+    # the same box, the robot not there yet: free motion from t = 5.
+    length: 10.0
+    t_start: 5.0
+    boxes: [[0.0, 4.0, -1.0, 1.0]]
     expected: 11.0

@@ -4,7 +4,13 @@ It reads the segments' fields directly (not ``Trajectory.at``) and checks a
 trajectory on its own time span [t_start, arrival]: a box matters only while
 the robot is on the path, so a box that begins at or after the arrival is
 met, and a box reaching past the goal can be passed before only by having
-arrived by its t_lo.
+arrived by its t_lo. With ``at_goal='stay'`` the robot also stands at the
+goal from its arrival on, so a box whose open p-range contains the goal must
+end by the arrival; with ``at_start='present'`` it stands at p = 0 before
+t_start, so no box may contain p = 0 then. Speed limits (p_lo, p_hi, v_max)
+are checked exactly per segment: speed is linear in time on a segment, so its
+largest value where p lies in [p_lo, p_hi] is at an end of that time range,
+found by bisection on the segment's own position.
 """
 
 from __future__ import annotations
@@ -38,6 +44,10 @@ def violations(
     t_start: float = 0.0,
     tol: float = 1e-7,
     samples_per_segment: int = 40,
+    *,
+    at_goal: str = "leave",
+    at_start: str = "absent",
+    speed_limits: Sequence[Sequence[float]] = (),
 ) -> list[str]:
     """Everything wrong with ``traj`` as a solution; empty when it is feasible."""
     lim = limits
@@ -45,6 +55,8 @@ def violations(
     segs = list(traj.segments)
     s_lo, s_hi = _interval(v_start, (0.0, 0.0))
     g_lo, g_hi = _interval(v_goal, (lim.v_min, lim.v_max))
+    if at_goal == "stay":
+        g_lo, g_hi = 0.0, 0.0
     first, last = segs[0], segs[-1]
     if abs(first.t - t_start) > tol:
         out.append(f"starts at t={first.t}, not t_start={t_start}")
@@ -114,6 +126,49 @@ def violations(
         if np.any(inside):
             k = int(np.argmax(inside))
             out.append(f"box {b.t_lo, b.t_hi, b.p_lo, b.p_hi}: inside at t={ts[k]}, p={ps[k]}")
+    boxes_ = [bb if isinstance(bb, Box) else Box(*bb) for bb in boxes]
+    if at_goal == "stay":
+        for b in boxes_:
+            if not b.empty and b.p_lo < length - tol and b.p_hi > length + tol and b.t_hi > t_arr + tol:
+                out.append(f"box {b.t_lo, b.t_hi, b.p_lo, b.p_hi}: parked inside it from t={t_arr}")
+    if at_start == "present":
+        for b in boxes_:
+            if not b.empty and b.p_lo < -tol and b.p_hi > tol and b.t_lo < t_start - tol:
+                out.append(f"box {b.t_lo, b.t_hi, b.p_lo, b.p_hi}: standing inside it before t_start")
+    for k, (z_lo, z_hi, z_v) in enumerate(speed_limits):
+        for i, s in enumerate(segs):
+            worst = _fastest_in(s, float(z_lo), float(z_hi))
+            if worst is not None and worst > z_v + tol:
+                out.append(f"segment {i}: speed {worst} above speed limit {k} ({z_v} on [{z_lo}, {z_hi}])")
     if not math.isfinite(t_arr):
         out.append("arrival time is not finite")
     return out
+
+
+def _fastest_in(s: Segment, z_lo: float, z_hi: float) -> float | None:
+    """Largest speed of segment s while its position lies in [z_lo, z_hi] (None: never)."""
+    if s.dt <= 0:
+        return None
+
+    def p(t: float) -> float:
+        return s.p + s.v * t + 0.5 * s.a * t * t
+
+    def first(level: float) -> float:
+        # first time in [0, dt] with p >= level; p is non-decreasing when v >= 0 on the segment
+        lo, hi = 0.0, s.dt
+        if p(lo) >= level:
+            return lo
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if p(mid) >= level:
+                hi = mid
+            else:
+                lo = mid
+        return hi
+
+    p0, p1 = p(0.0), p(s.dt)
+    if p1 < z_lo or p0 > z_hi:
+        return None
+    t_in = first(z_lo)
+    t_out = s.dt if p1 <= z_hi else first(z_hi)  # beyond z_hi right after t_out
+    return max(s.v + s.a * t_in, s.v + s.a * t_out)

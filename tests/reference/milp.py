@@ -19,6 +19,20 @@ and reads the boxes on the robot's own time span [t_start, arrival]: a box that
 only begins after the arrival is irrelevant, and a box that reaches past the
 goal (p_hi > length) can only be passed "before" by having arrived by t_lo.
 
+Presence (docs/model.md section 2): with ``at_goal='stay'`` the goal speed is
+0 and the robot stands at p = length from its arrival on, so a box whose open
+p-range contains the goal must be passed after and the arrival step may not
+come before its t_hi; with ``at_start='present'`` a box containing p = 0
+before t_start makes the problem infeasible.
+
+Speed limits (p_lo, p_hi, v_max): step k may go faster than v_max only if
+its whole position range [p_k, p_{k+1}] misses [p_lo, p_hi]. Two binaries per
+step and zone say "ends at or before p_lo" (p_{k+1} <= p_lo) and "starts at or
+after p_hi" (p_k >= p_hi); unless one holds, v_k and v_{k+1} <= v_max (a
+big-M row with M = v_max - limit). Speed is linear within a step, so its
+endpoints bound it: the motion obeys the limit everywhere (and a little
+beyond the zone, which only makes the bound more conservative).
+
 Every solution is therefore a truly feasible trajectory, so its arrival is an
 UPPER bound on the optimum, and it tends to the optimum as h shrinks (the gap
 is O(h): the arrival and the acceleration switches are rounded to the grid).
@@ -50,6 +64,7 @@ _GRID_SNAP = 1e-9
 
 # Above this many steps, a coarser grid is solved first to shorten the horizon.
 _COARSE_STEPS = 150
+_VERBOSE = False
 
 
 @dataclass(frozen=True)
@@ -217,6 +232,8 @@ def _solve_grid(
     first_possible: int,
     exact_arrival: bool,
     time_limit: float,
+    stay: bool = False,
+    speed_limits: Sequence[tuple[float, float, float]] = (),
 ) -> tuple[str, int | None, NDArray[np.float64], tuple[bool | None, ...], float]:
     """Build and solve the MILP on the grid of ``n_steps`` steps of ``h``.
 
@@ -232,13 +249,20 @@ def _solve_grid(
     Z = A + K
     Y = Z + K + 1
     used: list[tuple[int, Box]] = []
+    park = 0  # first step a staying robot may arrive at
     for i, b in enumerate(boxes):
         if b.empty or b.t_hi <= t_start or b.p_hi <= 0.0 or b.p_lo >= length:
             continue
-        if _grid_index_floor(b.t_lo, t_start, h) >= K:
+        if stay and b.p_hi > length:
+            park = max(park, _grid_index_ceil(b.t_hi, t_start, h))
+        elif _grid_index_floor(b.t_lo, t_start, h) >= K:
             continue  # starts no earlier than the last possible arrival
         used.append((i, b))
-    n_col = Y + len(used)
+    if park > K:
+        return "infeasible", None, np.zeros(0), (), 0.0
+    zones = [(float(a), float(b), float(v)) for a, b, v in speed_limits if v < lim.v_max and b > 0 and a < length]
+    W = Y + len(used)  # per zone and step: "ends before the zone", "starts after it"
+    n_col = W + 2 * K * len(zones)
 
     lo = np.zeros(n_col)
     hi = np.zeros(n_col)
@@ -249,7 +273,9 @@ def _solve_grid(
     lo[A : A + K], hi[A : A + K] = lim.a_min, lim.a_max
     lo[Z : Z + K + 1], hi[Z : Z + K + 1] = 0.0, 1.0
     lo[Y:], hi[Y:] = 0.0, 1.0
-    first = K if exact_arrival else max(first_possible, 1)
+    first = K if exact_arrival else max(first_possible, 1, park)
+    if first > K:
+        return "infeasible", None, np.zeros(0), (), 0.0
     hi[Z : Z + first] = 0.0
     lo[Z + K] = 1.0
 
@@ -283,10 +309,43 @@ def _solve_grid(
             hi[y] = 0.0  # the robot is at p = 0 < p_hi when the box begins
         else:
             m.row([(P + kb, 1.0), (y, -p_hi)], 0.0, inf)
+        if stay and b.p_hi > length:
+            hi[y] = 0.0  # parked at the goal, inside it: only after
         if jb > K:
             lo[y] = 1.0  # arrived (at p = length > p_lo) before the box ends
         else:
             m.row([(P + jb, 1.0), (y, -(length - b.p_lo))], -inf, b.p_lo)
+    for zi, (z_lo, z_hi, z_v) in enumerate(zones):
+        big = lim.v_max - z_v
+        # no motion reaches z_lo (z_hi) before full acceleration from the top start speed does
+        k_lo = _grid_index_floor(t_start + _earliest(z_lo, s_iv[1], lim), t_start, h)
+        k_hi = _grid_index_floor(t_start + _earliest(z_hi, s_iv[1], lim), t_start, h)
+        base = W + 2 * zi * K
+        for k in range(K):
+            e = base + 2 * k  # e: step k ends at or before z_lo; e + 1: it starts at or after z_hi
+            if k + 1 <= k_lo:
+                lo[e] = 1.0
+            if k < k_hi:
+                hi[e + 1] = 0.0
+            # p_{k+1} <= z_lo + (length - z_lo)(1 - e);  p_k >= z_hi (e + 1)
+            m.row([(P + k + 1, 1.0), (e, length - z_lo)], -inf, length)
+            m.row([(P + k, 1.0), (e + 1, -z_hi)], 0.0, inf)
+            if k:
+                # positions never decrease: once past z_lo (z_hi), a step stays past it
+                m.row([(e, 1.0), (e - 2, -1.0)], -inf, 0.0)
+                m.row([(e + 1, 1.0), (e - 1, -1.0)], 0.0, inf)
+        # grid point k is free of the limit only if both steps around it miss the
+        # zone; with the binaries monotone that is e_k or f_(k-1) (p_k cannot be
+        # both <= z_lo and >= z_hi)
+        for k in range(K + 1):
+            e_k = base + 2 * min(k, K - 1)
+            f_prev = base + 2 * max(k - 1, 0) + 1
+            terms = [(V + k, 1.0), (e_k, -big), (f_prev, -big)]
+            if k == 0:
+                terms = [(V, 1.0), (base, -big), (base + 1, -big)]
+            elif k == K:
+                terms = [(V + K, 1.0), (base + 2 * (K - 1), -big), (base + 2 * (K - 1) + 1, -big)]
+            m.row(terms, -inf, z_v)
 
     lp = highspy.HighsLp()
     lp.num_col_ = n_col
@@ -306,13 +365,20 @@ def _solve_grid(
     integrality = [highspy.HighsVarType.kContinuous] * n_col
     for c in list(range(Z, Z + K + 1)) + list(range(Y, n_col)):
         integrality[c] = highspy.HighsVarType.kInteger
+
     lp.integrality_ = integrality
 
     solver = highspy.Highs()
-    solver.setOptionValue("output_flag", False)
+    solver.setOptionValue("output_flag", _VERBOSE)
     solver.setOptionValue("time_limit", float(time_limit))
     solver.setOptionValue("mip_rel_gap", 0.0)
     solver.setOptionValue("mip_abs_gap", 0.5)  # objective is integral
+    if zones:
+        # on these models HiGHS spends seconds in presolve and heuristics and then
+        # closes the gap at the root node; without them it takes a fifth of the time
+        solver.setOptionValue("presolve", "off")
+        solver.setOptionValue("mip_heuristic_effort", 0.0)
+        solver.setOptionValue("mip_heuristic_run_feasibility_jump", False)
     solver.passModel(lp)
     t0 = time.perf_counter()
     solver.run()
@@ -332,6 +398,16 @@ def _solve_grid(
         before[i] = bool(x[Y + j] > 0.5)
     kind = "solved" if status == highspy.HighsModelStatus.kOptimal else "limit"
     return kind, n, x, tuple(before), wall
+
+
+def _earliest(dist: float, v0: float, lim: Limits) -> float:
+    """Shortest time to cover ``dist`` m from speed v0 (full acceleration, then v_max)."""
+    if dist <= 0.0:
+        return 0.0
+    d_acc = (lim.v_max**2 - v0 * v0) / (2.0 * lim.a_max)
+    if dist <= d_acc:
+        return (math.sqrt(v0 * v0 + 2.0 * lim.a_max * dist) - v0) / lim.a_max
+    return (lim.v_max - v0) / lim.a_max + (dist - d_acc) / lim.v_max
 
 
 def _default_horizon(length: float, lim: Limits, boxes: Sequence[Box], t_start: float) -> float:
@@ -354,6 +430,9 @@ def milp_min_arrival(
     *,
     refine: bool = False,
     time_limit: float = 30.0,
+    at_goal: str = "leave",
+    at_start: str = "absent",
+    speed_limits: Sequence[Sequence[float]] = (),
 ) -> MilpResult:
     """Earliest arrival on a time grid of step ``dt`` (an upper bound on the optimum).
 
@@ -369,6 +448,8 @@ def milp_min_arrival(
     refine: also search arrivals between the last two grid points by
         stretching the grid (a few extra small MILPs); still an upper bound.
     time_limit: wall-clock limit of each HiGHS call, s.
+    at_goal, at_start: presence, as in docs/model.md ("leave" / "absent" by default).
+    speed_limits: (p_lo, p_hi, v_max) triples, m, m, m/s.
     """
     if not length > 0:
         raise ValueError(f"length must be > 0, got {length}")
@@ -380,12 +461,20 @@ def milp_min_arrival(
     s_iv = (max(s_iv[0], lim.v_min), min(s_iv[1], lim.v_max))
     g_iv = (lim.v_min, lim.v_max) if v_goal is None else _speed_interval("v_goal", v_goal)
     g_iv = (max(g_iv[0], lim.v_min), min(g_iv[1], lim.v_max))
+    stay = at_goal == "stay"
+    if stay:
+        g_iv = (0.0, 0.0)
+    zones = tuple((float(a), float(b), float(v)) for a, b, v in speed_limits)
     t_end = _default_horizon(length, lim, bxs, t_start) if t_max is None else float(t_max)
     K = _grid_index_floor(t_end, t_start, dt)
     t_free = free_space_min_arrival(length, lim, s_iv, g_iv, t_start)
     empty = MilpResult("infeasible", None, None, dt, t_start)
     if s_iv[0] > s_iv[1] or g_iv[0] > g_iv[1] or t_free is None or K < 1:
         return empty
+    if at_start == "present" and any(
+        not b.empty and b.t_lo < t_start and b.p_lo < 0.0 < b.p_hi for b in bxs
+    ):
+        return empty  # standing at p = 0 inside a box before the start
     first = max(1, _grid_index_ceil(t_free, t_start, dt))
     if first > K:
         return empty
@@ -394,16 +483,17 @@ def milp_min_arrival(
         # box is read at a grid time at least as favourable), so its arrival
         # caps the horizon; fewer arrival binaries make the fine MILP faster.
         coarse = milp_min_arrival(
-            length, lim, bxs, s_iv, g_iv, t_start, 2.0 * dt, t_end, time_limit=time_limit
+            length, lim, bxs, s_iv, g_iv, t_start, 2.0 * dt, t_end, time_limit=time_limit,
+            at_goal=at_goal, speed_limits=zones,
         )
         if coarse.steps is not None and coarse.status == "solved":
             K = min(K, 2 * coarse.steps)
     status, n, x, before, wall = _solve_grid(
-        length, lim, bxs, s_iv, g_iv, t_start, dt, K, first, False, time_limit
+        length, lim, bxs, s_iv, g_iv, t_start, dt, K, first, False, time_limit, stay, zones
     )
     if n is None:
         return MilpResult(status, None, None, dt, t_start, solve_time_s=wall)
-    best = (status, n, dt, x, before)
+    best = (status, n, dt, x, before, K)
     if refine and n >= 2:
         # Try arrival times T in (t_{n-1}, t_n) on n steps of (T - t_start)/n.
         lo_t, hi_t = t_start + (n - 1) * dt, t_start + n * dt
@@ -412,16 +502,16 @@ def milp_min_arrival(
             mid = 0.5 * (lo_t + hi_t)
             h = (mid - t_start) / n
             st, nn, xx, bb, w = _solve_grid(
-                length, lim, bxs, s_iv, g_iv, t_start, h, n, n, True, time_limit
+                length, lim, bxs, s_iv, g_iv, t_start, h, n, n, True, time_limit, stay, zones
             )
             wall += w
             if nn is not None:
-                best = (st, nn, h, xx, bb)
+                best = (st, nn, h, xx, bb, n)
                 hi_t = mid
             else:
                 lo_t = mid
-    status, n, h, x, before = best
-    return _pack(status, n, h, x, before, t_start, wall)
+    status, n, h, x, before, k_steps = best
+    return _pack(status, n, h, x, before, t_start, wall, k_steps)
 
 
 def _pack(
@@ -432,9 +522,8 @@ def _pack(
     before: tuple[bool | None, ...],
     t_start: float,
     wall: float,
+    K: int,
 ) -> MilpResult:
-    n_used = sum(b is not None for b in before)
-    K = (len(x) - n_used - 3) // 4  # 4K + 3 columns before the box binaries
     P, V, A = 0, K + 1, 2 * (K + 1)
     return MilpResult(
         status=status,

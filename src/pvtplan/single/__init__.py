@@ -44,7 +44,7 @@ from ..tolerances import POS_TOL, TIME_TOL
 from .checks import RANGE, AtGoal, AtStart, Spec, check_args, check_box_times
 from .planner import Planner
 from .profiles import Dyn, FArr, free_time, goal_profile
-from .rebuild import finish
+from .rebuild import finish, merge_short
 
 __all__ = ["plan_motion", "min_time_free", "RANGE"]
 
@@ -161,16 +161,20 @@ def _free_trajectory(dyn: Dyn, spec: Spec) -> Trajectory:
         raise Infeasible(_goal_reason(spec))
     v, durs, _ = prof
     # built directly: a Motion would double the cost of a free plan
-    segs: list[Segment] = []
-    t, p = spec.t_start, 0.0
-    for a, dt in zip((dyn.A, 0.0, -dyn.B), durs):
-        if dt > TIME_TOL:
+    a1, a2, a3 = durs
+    t0 = spec.t_start
+    if a1 > TIME_TOL and a3 <= TIME_TOL:  # the common shapes, built without the general merge
+        segs = [Segment(t0, 0.0, v, dyn.A, a1)]
+        if a2 > TIME_TOL:
+            segs.append(Segment(t0 + a1, (v + 0.5 * dyn.A * a1) * a1, v + dyn.A * a1, 0.0, a2 + a3))
+        else:
+            segs[0] = segs[0]._replace(dt=a1 + a2 + a3)
+    else:
+        segs, t, p = [], t0, 0.0
+        for a, dt in zip((dyn.A, 0.0, -dyn.B), durs):
             segs.append(Segment(t, p, v, a, dt))
-        # a phase too short to keep still moves the state the next one starts from
-        t, p, v = t + dt, p + (v + 0.5 * a * dt) * dt, v + a * dt
-    if not segs:  # below the supported range's shortest motion; kept for safety
-        k = max(range(3), key=durs.__getitem__)
-        segs.append(Segment(spec.t_start, 0.0, prof[0], (dyn.A, 0.0, -dyn.B)[k], sum(durs)))
+            t, p, v = t + dt, p + (v + 0.5 * a * dt) * dt, v + a * dt
+        segs = merge_short(segs, TIME_TOL)
     return Trajectory(finish(segs, vg))
 
 

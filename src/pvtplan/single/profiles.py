@@ -45,9 +45,14 @@ def goal_profile(
 ) -> tuple[float, tuple[float, float, float], float] | None:
     """Fastest motion over distance D >= 0 from a start speed in [k_lo, k_hi] to an
     end speed in [g_lo, g_hi]: (start speed, (accelerate, cruise, brake) durations,
-    end speed), or None when no such motion exists."""
+    end speed), or None when no such motion exists.
+
+    Durations avoid the cancellation of sqrt(w^2 + 2 a D) - w (a path of a
+    micrometre at 7.5 m/s lost 8 digits that way): a difference of speeds
+    is a difference of squares over a sum.
+    """
     A, B, vmax = dyn.A, dyn.B, dyn.vmax
-    if D <= POS_TOL:
+    if D <= 0.0 or (D <= POS_TOL and k_hi <= 0.0):
         w = min(k_hi, g_hi)
         if w < max(k_lo, g_lo) - POS_TOL:
             return None
@@ -62,16 +67,19 @@ def goal_profile(
         return None
     if v_fwd <= g_hi:
         if v_top2 <= vmax * vmax:
-            return w, ((v_fwd - w) / A, 0.0, 0.0), v_fwd
-        d_acc = (vmax * vmax - w * w) / (2.0 * A)
+            return w, (2.0 * D / (v_fwd + w), 0.0, 0.0), v_fwd
+        d_acc = (vmax - w) * (vmax + w) / (2.0 * A)
         return w, ((vmax - w) / A, max(D - d_acc, 0.0) / vmax, 0.0), vmax
-    u = math.sqrt((2.0 * A * B * D + B * w * w + A * g_hi * g_hi) / (A + B))
-    cruise = 0.0
-    if u > vmax:
-        d = D - (vmax * vmax - w * w) / (2.0 * A) - (vmax * vmax - g_hi * g_hi) / (2.0 * B)
-        u, cruise = vmax, max(d, 0.0) / vmax
-    u = max(u, w, g_hi)
-    return w, ((u - w) / A, cruise, (u - g_hi) / B), g_hi
+    g = g_hi
+    u2 = (2.0 * A * B * D + B * w * w + A * g * g) / (A + B)
+    if u2 > vmax * vmax:
+        d = D - (vmax - w) * (vmax + w) / (2.0 * A) - (vmax - g) * (vmax + g) / (2.0 * B)
+        return w, (max(vmax - w, 0.0) / A, max(d, 0.0) / vmax, max(vmax - g, 0.0) / B), g
+    u = math.sqrt(u2)
+    # u^2 - w^2 = A (2 B D + g^2 - w^2) / (A + B), u^2 - g^2 = B (2 A D + w^2 - g^2) / (A + B)
+    up = (2.0 * B * D + (g - w) * (g + w)) / ((A + B) * (u + w))
+    down = (2.0 * A * D + (w - g) * (w + g)) / ((A + B) * (u + g))
+    return w, (max(up, 0.0), 0.0, max(down, 0.0)), g
 
 
 def free_time(dyn: Dyn, D: float, vs: tuple[float, float], vg: tuple[float, float]) -> float | None:

@@ -205,16 +205,32 @@ def _at_speed(nd: Node, nid: int, w: float, memo: dict[tuple[int, int], Motion],
 
 
 def segments(path: Motion, t_start: float) -> list[Segment]:
-    """The motion as Segments from t_start, each from its own breakpoint
-    state; intervals shorter than the time tolerance are left out (the next
-    one starts from the state they lead to)."""
+    """The motion as Segments from t_start, each from its own breakpoint state."""
     t, p, v, d, a = path.t, path.p, path.v, path.d, path.a
-    tol = _time_tol(t[-1])
-    segs = [Segment(t_start + t[k], p[k], v[k], a[k], d[k]) for k in range(len(a)) if d[k] > tol]
-    if not segs and a:
-        k = max(range(len(d)), key=d.__getitem__)
-        segs = [Segment(t_start + t[k], p[k], v[k], a[k], d[k])]
-    return segs
+    return merge_short([Segment(t_start + t[k], p[k], v[k], a[k], d[k]) for k in range(len(a))], _time_tol(t[-1]))
+
+
+def merge_short(segs: list[Segment], tol: float) -> list[Segment]:
+    """Segments without those shorter than tol: each such one is absorbed by the
+    next (which then starts at its start, in time and state), the last one by
+    the one before; so the motion still starts at its start, and the speed it
+    loses is at most its acceleration times tol."""
+    out: list[Segment] = []
+    pending: Segment | None = None
+    for s in segs:
+        if pending is not None:
+            s = Segment(pending.t, pending.p, pending.v, s.a, pending.dt + s.dt)
+            pending = None
+        if s.dt > tol:
+            out.append(s)
+        else:
+            pending = s
+    if pending is not None and pending.dt > 0.0:
+        if out:
+            out[-1] = out[-1]._replace(dt=out[-1].dt + pending.dt)
+        else:
+            out.append(pending)
+    return out
 
 
 def finish(segs: list[Segment], goal: tuple[float, float]) -> tuple[Segment, ...]:
