@@ -416,7 +416,17 @@ def test_blocked_pairs_against_the_model() -> None:
     # two robots parked at one spot for ever
     a = Robot("a", ((0.0, 0.0), (10.0, 0.0)), at_start="absent")
     b = Robot("b", ((10.0, 10.0), (10.0, 0.5)), at_start="absent")
-    assert [x.why for x in blocked_pairs([a, b], [0, 1])] == ["a and b both park inside one conflict zone"]
+    assert [x.why for x in blocked_pairs([a, b], [0, 1])] == ["a and b both park in one conflict zone"]
+    # parked just past each other's zones: apart without noise, not with the drift they park with
+    a = Robot("a", ((0.0, 0.0), (6.6, 0.0)), at_start="absent")
+    b = Robot("b", ((5.0, 10.0), (5.0, -2.0)), at_start="absent")
+    (z,) = geometry.conflict_zones(a, b)
+    assert z.zone_a == pytest.approx((3.5, 6.5)) and z.zone_b == pytest.approx((8.5, 11.5))
+    assert blocked_pairs([a, b], [0, 1]) == []
+    noisy = [Robot(r.id, r.path, at_start="absent", sigma=0.1) for r in (a, b)]
+    # P_a = Phi(-0.1 / (0.1 sqrt 6.6)) = 0.35, P_b = Phi(-0.5 / (0.1 sqrt 12)) = 0.074: 0.026 > 0.01
+    assert [x.why for x in blocked_pairs(noisy, [0, 1])] == ["a and b both park in one conflict zone"]
+    assert blocked_pairs(noisy, [0, 1], p_eps=0.05) == []
 
 
 def test_cell_size_and_the_geometry() -> None:

@@ -6,18 +6,24 @@ sections 2-4), a pair (a, b) is hopeless when, in one conflict zone:
 
 - **both start inside it**: both exist at t = 0 standing in it (for a
   following zone with a headway band: and their footprints touch there);
-- **both park inside it**: both ``stay`` at goals inside it, for ever;
-- **one never leaves it**: a robot ``present`` at its start and ``stay`` ing
-  at its goal with both inside the zone is in it for ever (a zone is an
-  interval of its path), while the other's path drives through it (with a
-  band: the other passes that robot both where it starts and where it parks).
+- **both park in it**: both ``stay`` at their goals, and the chance that both
+  lie in it, with the drift they carry for ever, exceeds ``p_eps`` (with a
+  band: the smaller of that and the chance that their gap lies in the band);
+- **one never leaves it**: a robot ``present`` at its start inside the zone
+  that ``stay`` s at a goal where it lies in the zone with a chance above
+  ``p_eps`` is in the way for ever, while the other's path drives through
+  the zone (with a band: the other passes that robot both where it starts
+  and where it parks).
 
-Positions count as inside by the model's rule for a noiseless robot,
-``a + 1e-6 < p < b - 1e-6``: at t = 0 nobody has drifted yet.
+At t = 0 nobody has drifted: a start is inside by the model's rule for a
+noiseless robot, ``a + 1e-6 < p < b - 1e-6``. A parked robot's drift is
+``sigma sqrt(L)`` on the ``distance`` clock; on the ``time`` clock it depends
+on the plan, so its goal counts as inside by the noiseless rule.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Iterable, NamedTuple, Sequence
 
 import shapely
@@ -50,6 +56,36 @@ def _band_touches(z: ConflictZone, pa: float, pb: float) -> bool:
     return z.band is None or abs(pb - pa - z.band.offset) < z.band.half
 
 
+def _phi(x: float) -> float:
+    return 0.5 * math.erfc(-x / math.sqrt(2.0))
+
+
+def _parked_drift(r: Robot) -> float:
+    return r.sigma * math.sqrt(r.path_length) if r.noise == "distance" else 0.0
+
+
+def _parked_in(zone: Interval, r: Robot) -> float:
+    """The chance that robot r, parked at its goal for ever, lies in ``zone``."""
+    s, p = _parked_drift(r), r.path_length
+    if s == 0.0:
+        return 1.0 if _inside(zone, p) else 0.0
+    return _phi((zone[1] - p) / s) - _phi((zone[0] - p) / s)
+
+
+def _both_parked(a: Robot, b: Robot, z: ConflictZone) -> float:
+    """The conflict probability of a and b both parked for ever (docs/model.md, section 4)."""
+    product = _parked_in(z.zone_a, a) * _parked_in(z.zone_b, b)
+    if z.band is None:
+        return product
+    gap = b.path_length - a.path_length - z.band.offset
+    spread = math.hypot(_parked_drift(a), _parked_drift(b))
+    if spread == 0.0:
+        in_band = 1.0 if abs(gap) < z.band.half else 0.0
+    else:
+        in_band = _phi((z.band.half - gap) / spread) - _phi((-z.band.half - gap) / spread)
+    return min(product, in_band)
+
+
 def _band_meets(z: ConflictZone, stand: float, drive: Interval, sign: float) -> bool:
     """Whether one robot, driving ``drive``, comes within the band of the other
     standing at ``stand``: the driver's positions p with |p - stand - sign offset| < half
@@ -60,18 +96,17 @@ def _band_meets(z: ConflictZone, stand: float, drive: Interval, sign: float) -> 
     return drive[0] - z.band.half < target < drive[1] + z.band.half
 
 
-def _verdict(a: Robot, b: Robot, z: ConflictZone) -> tuple[str, str] | None:
+def _verdict(a: Robot, b: Robot, z: ConflictZone, p_eps: float) -> tuple[str, str] | None:
     """('a' | 'b', why) for the robot of a hopeless pair that should go, or None."""
     la, lb = a.path_length, b.path_length
     za, zb = z.zone_a, z.zone_b
     if _inside(za, 0.0) and _inside(zb, 0.0) and _band_touches(z, 0.0, 0.0):
         return "b", f"{a.id} and {b.id} both start inside one conflict zone"
-    parks_a, parks_b = a.at_goal == "stay", b.at_goal == "stay"
-    if parks_a and parks_b and _inside(za, la) and _inside(zb, lb) and _band_touches(z, la, lb):
-        return "b", f"{a.id} and {b.id} both park inside one conflict zone"
+    if a.at_goal == "stay" and b.at_goal == "stay" and _both_parked(a, b, z) > p_eps:
+        return "b", f"{a.id} and {b.id} both park in one conflict zone"
     for who, r, other, mine, theirs, lo in (("a", a, b, za, zb, lb), ("b", b, a, zb, za, la)):
         stays = r.at_start == "present" and r.at_goal == "stay"
-        if not (stays and _inside(mine, 0.0) and _inside(mine, r.path_length) and _passes(theirs, lo)):
+        if not (stays and _inside(mine, 0.0) and _parked_in(mine, r) > p_eps and _passes(theirs, lo)):
             continue
         drive = (max(theirs[0], 0.0), min(theirs[1], lo))
         sign = 1.0 if who == "a" else -1.0
@@ -80,10 +115,12 @@ def _verdict(a: Robot, b: Robot, z: ConflictZone) -> tuple[str, str] | None:
     return None
 
 
-def blocked_pairs(robots: Sequence[Robot], check: Iterable[int], model: ZoneModel = "geometric") -> list[Blocked]:
+def blocked_pairs(
+    robots: Sequence[Robot], check: Iterable[int], model: ZoneModel = "geometric", p_eps: float = 0.01
+) -> list[Blocked]:
     """The hopeless pairs (see the module) among ``robots`` that involve a robot
     of ``check``, as the index to drop and the reason; pairs of two checked
-    robots are looked at once."""
+    robots are looked at once. ``p_eps``: the scenario's bound."""
     from ..geometry import conflict_zones, swept_area
 
     areas = [swept_area(r) for r in robots]
@@ -97,7 +134,7 @@ def blocked_pairs(robots: Sequence[Robot], check: Iterable[int], model: ZoneMode
                 continue
             lo, hi = min(i, j), max(i, j)
             for z in conflict_zones(robots[lo], robots[hi], model):
-                verdict = _verdict(robots[lo], robots[hi], z)
+                verdict = _verdict(robots[lo], robots[hi], z, p_eps)
                 if verdict is not None:
                     drop = hi if verdict[0] == "b" else lo
                     out.append(Blocked(drop, lo + hi - drop, verdict[1]))

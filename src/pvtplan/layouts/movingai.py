@@ -260,7 +260,7 @@ def movingai_scenario(
         robot = Robot(f"a{k + 1:0{digits}d}", rp.path, length=length, width=width, limits=lim, sigma=sigma,
                       at_start="present", at_goal="stay")
         if skip_blocking:
-            hopeless = blocked_pairs([*fleet, robot], [len(fleet)], zones)
+            hopeless = blocked_pairs([*fleet, robot], [len(fleet)], zones, p_eps)
             if hopeless:
                 skipped.append(f"line {a.line} ({hopeless[0].why})")
                 continue

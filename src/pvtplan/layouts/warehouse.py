@@ -281,7 +281,7 @@ def warehouse(
     fleet = [robot(k) for k in range(count)]
     changed = set(range(count))
     for _ in range(_MAX_REDRAWS):
-        stuck = {b.drop for b in blocked_pairs(fleet, changed, zones)}
+        stuck = {b.drop for b in blocked_pairs(fleet, changed, zones, p_eps)}
         if not stuck:
             break
         redrawn = False
@@ -293,7 +293,7 @@ def warehouse(
             break
         changed = stuck  # the robots drawn again, and those that could not be, are checked again
     else:
-        stuck = {b.drop for b in blocked_pairs(fleet, changed, zones)}
+        stuck = {b.drop for b in blocked_pairs(fleet, changed, zones, p_eps)}
     if stuck:
         raise InvalidInput(
             f"robots: could not place {count} robots so that no pair is hopeless (both starting or parking in "
