@@ -631,3 +631,19 @@ def test_turns() -> None:
     assert [a for _, a in got] == pytest.approx([90.0, 90.0, 180.0 - math.degrees(math.atan2(4, 3))])  # west, then (3, 4)
     assert turns(((0, 0), (10, 0), (0, 0)))[0][1] == pytest.approx(180.0)
     assert turns(((0, 0), (5, 0), (10, 0)))[0][1] == pytest.approx(0.0)
+
+
+def test_a_piece_met_only_at_a_corner_gives_a_real_interval() -> None:
+    # two lanes 1.5 m apart (0.5 m between the footprints' sides); b turns off at (20.75, 0.75), where
+    # only its turning disc reaches a's lane: the exact set is the vertex alone, a zero-width zone
+    from pvtplan.geometry import MIN_ZONE_HALF, polygon_interval
+    from pvtplan.tolerances import DET_TOL
+
+    a = Robot("a", ((0.0, -0.75), (40.0, -0.75)))
+    b = Robot("b", ((40.0, 0.75), (20.75, 0.75), (20.75, 20.0)))
+    (zone,) = conflict_zones(a, b)
+    lo, hi = zone.zone_b
+    assert lo + DET_TOL < 19.25 < hi - DET_TOL and hi - lo == pytest.approx(2 * MIN_ZONE_HALF)
+    assert zone.zone_a[1] - zone.zone_a[0] > 2.0
+    got = polygon_interval(b, _square(20.0, 21.5, -0.4, -0.3))  # below b's lane, inside the disc only
+    assert got is not None and got[0] < 19.25 < got[1]

@@ -88,6 +88,7 @@ from .errors import InvalidInput, PvtplanError
 from .model import ZONE_MODELS, Band, ConflictZone, Interval, Point, Robot, Scenario
 
 __all__ = [
+    "MIN_ZONE_HALF",
     "THICKNESS_TOL",
     "Crossing",
     "arc_lengths",
@@ -107,6 +108,10 @@ __all__ = [
 
 THICKNESS_TOL = 1e-9
 """Pieces of overlap thinner than this (m, as 2 * area / perimeter) count as touching."""
+
+MIN_ZONE_HALF = 1e-3
+"""m. A zone (or a floor polygon's interval) is at least twice this wide: one
+met at a single position (a corner's turning disc) is widened around it."""
 
 _DISC_SIDES = 32
 _CONTACT_TOL = 1e-7  # m: how near a centre-line contact must be to a piece to belong to it
@@ -333,6 +338,13 @@ def _zone_on(sw: _Sweep, piece: Any) -> Interval:
     if lo > hi:
         # Cannot happen for a piece of the swept area; stay conservative anyway.
         return sw.p_range
+    if hi - lo < 2.0 * MIN_ZONE_HALF:
+        # a piece that only a corner's turning disc reaches (lanes closer than
+        # the corner's reach, a path that turns back) is met at one position,
+        # the vertex: widen it, since a zero-width interval holds nobody (pair
+        # checks count a noiseless robot inside only DET_TOL from the ends)
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - MIN_ZONE_HALF, mid + MIN_ZONE_HALF
     return (lo, hi)
 
 
