@@ -347,18 +347,31 @@ class Roadmap:
         return 0 if abs(cross) < _STRAIGHT and dot > 0 else 1
 
     def _dist_to(self, target: str, source: str) -> tuple[dict[str, float], float] | None:
-        """Dijkstra towards ``target`` on the reversed lanes, stopped once every
-        node no farther than ``source`` is settled; None when source cannot reach it."""
+        """Distances to ``target`` (on the reversed lanes) of every node that can
+        lie on a shortest route from ``source``; None when there is none.
+
+        A* towards ``source``: the straight-line distance to it never exceeds
+        a route's length (edges are straight), so every node of a shortest
+        route is settled, with its exact distance, before the search passes
+        the route's length.
+        """
         g = self.lane_graph
+        pos = self._positions
+        sx, sy = pos[source]
+
+        def h(u: str) -> float:
+            x, y = pos[u]
+            return math.hypot(x - sx, y - sy)
+
         dist: dict[str, float] = {}
-        heap: list[tuple[float, str]] = [(0.0, target)]
+        heap: list[tuple[float, float, str]] = [(h(target), 0.0, target)]
         limit = math.inf
         tol = 0.0
         while heap:
-            d, u = heapq.heappop(heap)
+            f, d, u = heapq.heappop(heap)
             if u in dist:
                 continue
-            if d > limit + tol:
+            if f > limit + tol:
                 break
             dist[u] = d
             if u == source:
@@ -366,7 +379,8 @@ class Roadmap:
                 tol = 1e-9 * max(1.0, d)
             for w, data in g.pred[u].items():
                 if w not in dist:
-                    heapq.heappush(heap, (d + data["length"], w))
+                    dw = d + data["length"]
+                    heapq.heappush(heap, (dw + h(w), dw, w))
         if source not in dist:
             return None
         return dist, tol
