@@ -519,13 +519,7 @@ def test_roadmap_example_routes() -> None:
     assert [(sl.p_lo, sl.p_hi, sl.v_max) for sl in r4.speed_limits] == [(0.0, 20.0 - o, 1.5)]
 
 
-@pytest.mark.parametrize("name", [
-    pytest.param("warehouse_small.yaml", marks=pytest.mark.xfail(
-        reason="geometry gives a zone of one position (a robot's corner disc alone meets the other's lane: "
-               "(21.75, 21.75)) and risk refuses zones with a == b; remove this mark once one of them handles it")),
-    pytest.param("roadmap.yaml", marks=pytest.mark.xfail(
-        reason="the same one-position zone, (19.25, 19.25)")),
-])
+@pytest.mark.parametrize("name", ["warehouse_small.yaml", "roadmap.yaml"])
 def test_planning_the_examples_ends_with_a_status(name: str, tmp_path: Path) -> None:
     out = tmp_path / "plan.json"
     result = runner.invoke(app, ["plan", str(EXAMPLES / name), "-o", str(out), "--time-limit", "60"])
