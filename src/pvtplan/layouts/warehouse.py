@@ -153,7 +153,7 @@ def warehouse_spots(
     mids: list[Spot] = []
     for n in roadmap.nodes:
         if n.id.endswith(("e", "n")):
-            a, b = sorted(g.successors(n.id))  # west/south and east/north neighbours (by id: c{j} < c{j+1}, r{i} < r{i+1})
+            a, b = sorted(g.successors(n.id))  # its two neighbours along the aisle; both directions get a spot
             (ax, ay), (bx, by) = roadmap.position(a), roadmap.position(b)
             d = math.hypot(bx - ax, by - ay)
             dx, dy = (bx - ax) / d, (by - ay) / d
