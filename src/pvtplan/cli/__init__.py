@@ -2,7 +2,9 @@
 
 Exit codes: 0 success; 1 infeasible, search limit, violations found or
 simulated risk above the bound; 2 bad input (unreadable or invalid file,
-bad option); 3 an internal error. Commands stay thin: they read files, call
+bad option); 3 an internal error; 128 + the signal's number when stopped by
+Ctrl-C (130), SIGTERM (143) or SIGHUP (129). The rules every command keeps
+are in :mod:`.base` (:func:`.base.handle_errors`). Commands stay thin: they read files, call
 the library, and render results (:mod:`.render`). Each command imports the
 library parts it needs when it runs, so ``pvtplan --version`` and ``--help``
 stay fast.
@@ -17,6 +19,7 @@ import sys
 from . import plan, simulate, figures, demo  # noqa: F401  (registration)
 from . import scenario, bench  # noqa: F401  (registration)
 from . import layouts  # noqa: F401  (registration: scenario warehouse, scenario movingai)
+from . import execute  # noqa: F401  (registration: execute, replan, export)
 from .base import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_OK, app, bench_app, scenario_app
 
 app.add_typer(scenario_app, name="scenario")
