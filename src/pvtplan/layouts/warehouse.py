@@ -8,8 +8,9 @@ and the midpoints between them (``r{i}c{j}e``, east of r{i}c{j} on aisle i;
 
 Spots: robots start and end at intersections and midpoints. On two-lane
 aisles a midpoint has a spot on each lane (a station on each side, the robot
-leaving or arriving in that lane's direction); an intersection has one spot
-whatever the lanes. Spots are kept only if the footprints of robots standing
+leaving or arriving in that lane's direction: it takes the lane its shortest
+route leaves or arrives by when that spot is free, else it turns back at the
+next node); an intersection has one spot whatever the lanes. Spots are kept only if the footprints of robots standing
 at them are at least ``clearance`` apart (a robot at an intersection, whose
 heading the route decides, counts as the disc its footprint may turn in): on
 one lane that is centre distance >= length + clearance. Each robot gets its
@@ -271,7 +272,27 @@ def warehouse(
     lim = limits if limits is not None else Limits()
     digits = len(str(count))
 
+    lane_spot = {(sp.node, sp.leave_to): k for k, sp in enumerate(spots) if sp.leave_to is not None}
+    goal_spot = {(sp.node, sp.arrive_from): k for k, sp in enumerate(spots) if sp.arrive_from is not None}
+
+    def align(k: int) -> None:
+        """Robot k on the lanes of its start and goal nodes that its shortest route takes, when
+        those spots are free: a robot drawn on the other lane would have to turn back."""
+        start, goal = spots[starts[k]], spots[goals[k]]
+        if start.leave_to is not None:
+            first = roadmap.shortest_route(start.node, goal.node, arrive_from=goal.arrive_from)[1]
+            other = lane_spot.get((start.node, first))
+            if other is not None and other not in starts:
+                starts[k] = other
+                start = spots[other]
+        if goal.arrive_from is not None:
+            last = roadmap.shortest_route(start.node, goal.node, leave_to=start.leave_to)[-2]
+            other = goal_spot.get((goal.node, last))
+            if other is not None and other not in goals:
+                goals[k] = other
+
     def robot(k: int) -> Robot:
+        align(k)
         start, goal = spots[starts[k]], spots[goals[k]]
         route = roadmap.shortest_route(start.node, goal.node, leave_to=start.leave_to, arrive_from=goal.arrive_from)
         rp = roadmap.route_path(route)
