@@ -257,3 +257,32 @@ def test_time_limit_stops_the_zone_geometry(tmp_path: Path) -> None:
         assert plan.status == "limit" and "time limit" in plan.reason, plan.reason
     else:  # stopped by the command's watchdog
         assert "time limit of 3 s ran out" in proc.stderr, proc.stderr
+
+
+# ---------------------------------------------------------------- a signal that lands in a finalizer
+
+
+def test_a_time_limit_swallowed_by_a_finalizer_fires_again() -> None:
+    """Python ignores an exception raised in a weakref callback or __del__ (found by the fuzz test:
+    the watchdog's exception landed in a WeakKeyDictionary callback and the command ran on)."""
+    import types
+
+    from pvtplan.cli.base import TimeLimitReached, Watchdog, _unraisable
+
+    with Watchdog() as watchdog:
+        watchdog.arm(time.perf_counter() + 600, "the time limit ran out")
+        began = time.monotonic()
+        with pytest.raises(TimeLimitReached):
+            _unraisable(types.SimpleNamespace(exc_value=TimeLimitReached("x"), object=None))
+            while time.monotonic() - began < 5:
+                pass
+        assert time.monotonic() - began < 1.0
+
+
+def test_other_ignored_exceptions_are_one_warning_line(capsys: pytest.CaptureFixture[str]) -> None:
+    import types
+
+    from pvtplan.cli.base import _unraisable
+
+    _unraisable(types.SimpleNamespace(exc_value=ValueError("bad"), object="<finalizer>"))
+    assert capsys.readouterr().err == "pvtplan: warning: ignored ValueError in '<finalizer>': bad\n"

@@ -439,7 +439,10 @@ def _dask_results(todo: Sequence[Instance], scheduler: str | Any, sink: Sink) ->
     from . import __version__
 
     own = not isinstance(scheduler, Client)
-    client: Any = Client(scheduler, timeout=_CONNECT_S) if own else scheduler  # type: ignore[no-untyped-call]
+    try:
+        client: Any = Client(scheduler, timeout=_CONNECT_S) if own else scheduler  # type: ignore[no-untyped-call]
+    except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address at all
+        raise InvalidInput(f"cannot use the dask scheduler {scheduler!r}: {exc}") from None
     where = scheduler if own else client.scheduler.address
     futures: list[Any] = []
     delivered: set[Any] = set()

@@ -55,7 +55,8 @@ EXIT_INTERNAL = 3
 app = typer.Typer(
     name="pvtplan",
     help="Time-optimal, risk-bounded motion planning for robot fleets on fixed paths.",
-    epilog="Exit codes: 0 ok; 1 infeasible / limit / violations; 2 bad input; 3 internal error.",
+    epilog="Exit codes: 0 ok; 1 infeasible / limit / violations; 2 bad input; 3 internal error; "
+           "130 Ctrl-C, 143 SIGTERM, 129 SIGHUP (what was kept is said on stderr).",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
@@ -298,8 +299,10 @@ class Watchdog:
         self._active = threading.current_thread() is threading.main_thread()
 
     def __enter__(self) -> Watchdog:
+        global _watchdog
         if self._active:
             self._previous = signal.signal(signal.SIGALRM, self._fire)
+            _watchdog = self
         return self
 
     def arm(self, at: float, phase: str) -> None:
@@ -312,9 +315,36 @@ class Watchdog:
         raise TimeLimitReached(self.phase)
 
     def __exit__(self, *exc: object) -> None:
+        global _watchdog
         if self._active:
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, self._previous)
+            _watchdog = None
+
+    def fire_again(self) -> None:
+        """Raise once more, at once: the last raise landed where Python ignores exceptions."""
+        if self._active:
+            signal.setitimer(signal.ITIMER_REAL, 1e-3)
+
+
+_watchdog: Watchdog | None = None
+
+
+def _unraisable(info: Any) -> None:
+    """``sys.unraisablehook`` of a command. A signal's exception that landed in a
+    finalizer (a weakref callback, a __del__) is ignored by Python: raise it again
+    from where the program is, so that the command still stops. Anything else is
+    one warning line, not a traceback."""
+    exc = info.exc_value
+    if isinstance(exc, TimeLimitReached):
+        if _watchdog is not None:
+            _watchdog.fire_again()
+        return
+    if isinstance(exc, KeyboardInterrupt):
+        os.kill(os.getpid(), exc.signum if isinstance(exc, Interrupted) else signal.SIGINT)
+        return
+    where = f" in {info.object!r}" if info.object is not None else ""
+    typer.echo(f"pvtplan: warning: ignored {type(exc).__name__}{where}: {exc}", err=True)
 
 
 def _raise_interrupted(signum: int, frame: FrameType | None) -> None:
@@ -458,29 +488,34 @@ def handle_errors(func: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         global _run
         _run = Run()
-        with _Signals(), warnings.catch_warnings():
-            warnings.showwarning = _plain_warnings()
-            # addressed to developers (they see them under pytest), not to a user of the command
-            for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
-                warnings.simplefilter("ignore", category)
-            try:
-                _check_declared(spec, kwargs)
-                return func(*args, **kwargs)
-            except (typer.Exit, typer.Abort):
-                raise
-            except KeyboardInterrupt as exc:
-                # not an error: the user stopped it
-                typer.echo(f"pvtplan: interrupted; {_what_was_kept()}", err=True)
-                raise typer.Exit(exit_code_of(exc)) from None
-            except TimeLimitReached as exc:
-                raise fail(f"{exc}; {_what_was_kept()}", EXIT_FAILED) from None
-            except (InvalidScenario, InvalidPlan, InvalidInput) as exc:
-                raise fail(str(exc), EXIT_BAD_INPUT) from None
-            except OSError as exc:
-                raise fail(describe_os_error(exc), EXIT_BAD_INPUT) from None
-            except Exception as exc:  # a bug: show where, but still exit with our code
-                traceback.print_exc(file=sys.stderr)
-                raise fail(f"internal error: {type(exc).__name__}: {exc}", EXIT_INTERNAL) from None
+        previous_hook = sys.unraisablehook
+        sys.unraisablehook = _unraisable
+        try:
+            with _Signals(), warnings.catch_warnings():
+                warnings.showwarning = _plain_warnings()
+                # addressed to developers (they see them under pytest), not to a user of the command
+                for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+                    warnings.simplefilter("ignore", category)
+                try:
+                    _check_declared(spec, kwargs)
+                    return func(*args, **kwargs)
+                except (typer.Exit, typer.Abort):
+                    raise
+                except KeyboardInterrupt as exc:
+                    # not an error: the user stopped it
+                    typer.echo(f"pvtplan: interrupted; {_what_was_kept()}", err=True)
+                    raise typer.Exit(exit_code_of(exc)) from None
+                except TimeLimitReached as exc:
+                    raise fail(f"{exc}; {_what_was_kept()}", EXIT_FAILED) from None
+                except (InvalidScenario, InvalidPlan, InvalidInput) as exc:
+                    raise fail(str(exc), EXIT_BAD_INPUT) from None
+                except OSError as exc:
+                    raise fail(describe_os_error(exc), EXIT_BAD_INPUT) from None
+                except Exception as exc:  # a bug: show where, but still exit with our code
+                    traceback.print_exc(file=sys.stderr)
+                    raise fail(f"internal error: {type(exc).__name__}: {exc}", EXIT_INTERNAL) from None
+        finally:
+            sys.unraisablehook = previous_hook
 
     return wrapper  # type: ignore[return-value]
 
