@@ -62,9 +62,9 @@ class BandLike(Protocol):
 
 
 def zone_band(zone: ConflictZone) -> BandLike | None:
-    """The zone's headway band, or None for a crossing zone (zones gain the
-    ``band`` field with the following-zone geometry; until then every zone is
-    a crossing)."""
+    """The zone's headway band (pvtplan.geometry gives following zones one), or
+    None for a crossing or head-on zone; read by attribute, so any zone-like
+    object without one is a crossing."""
     band: BandLike | None = getattr(zone, "band", None)
     return band
 
