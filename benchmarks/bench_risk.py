@@ -1,9 +1,14 @@
 """Per-call cost of the risk primitives the coordinator calls.
 
 Run by hand:  .venv/bin/python benchmarks/bench_risk.py [--n 6] [--sigmas 0.1,0.5] [--repeat 15] [--warm] [--pcbs 10]
+                  [--floor]
 
 Setting: grid(n, sigma, zones='paper') planned with method 'independent'
-(every robot alone), its conflict zones from geometry.scenario_zones. For
+(every robot alone), its conflict zones from geometry.scenario_zones; the
+paper's robots (absent before their start, gone at their goal, drift on the
+time clock), or with --floor the real floor's (present, parked at their
+goal, drift on the distance clock: docs/model.md). Every call passes each
+robot's risk.RobotModel (and the cover the goal's path length). For
 each (pair, zone) one call of pair_peak and pair_conflict (level p_eps), and
 induced_region_cover both ways (cover 'safe'); active_windows for each
 (robot, zone) at p_eps. Each call is timed alone (perf_counter) after one
@@ -20,6 +25,7 @@ ms, and the targets.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import platform
 import statistics
@@ -31,7 +37,7 @@ import numpy as np
 from pvtplan import risk
 from pvtplan.coordinate import plan
 from pvtplan.geometry import scenario_zones
-from pvtplan.model import Trajectory
+from pvtplan.model import Scenario, Trajectory
 from pvtplan.scenarios import grid
 
 TARGETS_MS = {
@@ -42,38 +48,50 @@ TARGETS_MS = {
 }
 
 
-def _calls(n: int, sigma: float, p_eps: float, cache: risk.OccupancyCache | None
-           ) -> tuple[list[Trajectory], dict[str, list[Callable[[], object]]]]:
+def _scenario(n: int, sigma: float, p_eps: float, floor: bool) -> Scenario:
     sc = grid(n, sigma=sigma, p_eps=p_eps, zones="paper")
+    if not floor:
+        return sc
+    robots = tuple(dataclasses.replace(r, at_start="present", at_goal="stay", noise="distance") for r in sc.robots)
+    return dataclasses.replace(sc, robots=robots)
+
+
+def _calls(n: int, sigma: float, p_eps: float, cache: risk.OccupancyCache | None, floor: bool
+           ) -> tuple[list[Trajectory], dict[str, list[Callable[[], object]]]]:
+    sc = _scenario(n, sigma, p_eps, floor)
     trs = plan(sc, "independent").trajectories
     zmap = scenario_zones(sc)
     rob = {r.id: r for r in sc.robots}
+    mod = {r.id: risk.RobotModel.of(r) for r in sc.robots}
     out: dict[str, list[Callable[[], object]]] = {k: [] for k in TARGETS_MS}
     seen: set[tuple[str, tuple[float, float]]] = set()
     for zones in zmap.values():
         for z in zones:
             ta, tb = trs[z.a], trs[z.b]
             ra, rb = rob[z.a], rob[z.b]
+            ma, mb = mod[z.a], mod[z.b]
             out["pair_peak"].append(
-                lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_peak(
-                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, cache=cache
+                lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z, ma=ma, mb=mb: risk.pair_peak(
+                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, model_i=ma, model_j=mb, cache=cache
                 )
             )
             out["pair_conflict"].append(
-                lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z: risk.pair_conflict(
-                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, p_eps, cache=cache
+                lambda ta=ta, tb=tb, ra=ra, rb=rb, z=z, ma=ma, mb=mb: risk.pair_conflict(
+                    ta, ra.sigma, z.zone_a, tb, rb.sigma, z.zone_b, p_eps, model_i=ma, model_j=mb, cache=cache
                 )
             )
             for (me, mz), (ot, oz, otr) in (((rb, z.zone_b), (ra, z.zone_a, ta)), ((ra, z.zone_a), (rb, z.zone_b, tb))):
                 out["induced_region_cover"].append(
                     lambda otr=otr, ot=ot, oz=oz, me=me, mz=mz: risk.induced_region_cover(
-                        otr, ot.sigma, oz, mz, me.sigma, me.t_start, p_eps, cover="safe", cache=cache
+                        otr, ot.sigma, oz, mz, me.sigma, me.t_start, p_eps, cover="safe", model_i=mod[ot.id],
+                        model_j=mod[me.id], length_j=me.path_length, cache=cache
                     )
                 )
                 if (ot.id, oz) not in seen:
                     seen.add((ot.id, oz))
                     out["active_windows"].append(
-                        lambda otr=otr, ot=ot, oz=oz: risk.active_windows(otr, ot.sigma, oz, p_eps, cache=cache)
+                        lambda otr=otr, ot=ot, oz=oz: risk.active_windows(otr, ot.sigma, oz, p_eps,
+                                                                          model=mod[ot.id], cache=cache)
                     )
     return list(trs.values()), out
 
@@ -85,12 +103,12 @@ def _forget_motions(trs: list[Trajectory]) -> None:
         tr.__dict__.pop("_motion", None)
 
 
-def _pcbs(n: int, sigmas: list[float], p_eps: float) -> None:
+def _pcbs(n: int, sigmas: list[float], p_eps: float, floor: bool) -> None:
     """Whole P-CBS plans of grid(n), as the coordinator calls risk."""
-    print(f"# P-CBS on grid({n}) = {2 * n} robots, zones=paper, p_eps={p_eps}")
+    print(f"# P-CBS on grid({n}) = {2 * n} robots, zones=paper, p_eps={p_eps}, {'floor' if floor else 'paper'} robots")
     print(f"{'sigma':>5} {'time_s':>7} {'conflicts_s':>11} {'constraints_s':>13} {'nodes':>6} {'makespan':>9}")
     for sigma in sigmas:
-        sc = grid(n, sigma=sigma, p_eps=p_eps, zones="paper")
+        sc = _scenario(n, sigma, p_eps, floor)
         t = time.perf_counter()
         pl = plan(sc, "pcbs", time_limit=120)
         dt = time.perf_counter() - t
@@ -109,9 +127,12 @@ def main() -> int:
     ap.add_argument("--warm", action="store_true", help="all calls share one OccupancyCache")
     ap.add_argument("--pcbs", type=int, default=0, metavar="N",
                     help="also time whole P-CBS plans of grid(N) (N=10: 20 robots)")
+    ap.add_argument("--floor", action="store_true",
+                    help="the real floor's robots (present, stay, distance clock) instead of the paper's")
     args = ap.parse_args()
     print(f"# bench_risk  python {platform.python_version()}  {time.strftime('%Y-%m-%d')}  "
-          f"grid({args.n}) zones=paper p_eps={args.p_eps} cover=safe  {'warm' if args.warm else 'cold'}")
+          f"grid({args.n}) zones=paper p_eps={args.p_eps} cover=safe  {'warm' if args.warm else 'cold'}"
+          f"  {'floor' if args.floor else 'paper'} robots")
     print(f"{'sigma':>5} {'function':>22} {'calls':>6} {'median_ms':>10} {'p95_ms':>8} {'max_ms':>8} "
           f"{'target_ms':>10} {'ok':>3}")
     ok_all = True
@@ -119,7 +140,7 @@ def main() -> int:
     cache = risk.OccupancyCache() if args.warm else None
     groups: list[tuple[float, str, list[Trajectory], list[Callable[[], object]]]] = []
     for sigma in sigmas:
-        trs, calls = _calls(args.n, sigma, args.p_eps, cache)
+        trs, calls = _calls(args.n, sigma, args.p_eps, cache, args.floor)
         groups.extend((sigma, name, trs, fns) for name, fns in calls.items() if fns)
     for _, _, trs, fns in groups:  # warm-up (imports, first-call overheads)
         for f in fns:
@@ -153,7 +174,7 @@ def main() -> int:
     print(f"# one small numpy call (np.maximum, 100 floats) took {calib * 1e6:.2f} us at best")
     print("# targets: median <= target_ms and p95 <= 3 x median")
     if args.pcbs:
-        _pcbs(args.pcbs, sigmas, args.p_eps)
+        _pcbs(args.pcbs, sigmas, args.p_eps, args.floor)
     return 0 if ok_all else 1
 
 

@@ -476,3 +476,23 @@ def test_the_domain_reads_boxes_with_each_robots_presence() -> None:
     with pytest.raises(Infeasible):
         dom.plan_single("a", before)  # it stands inside the box before it starts
     assert dom.plan_single("a", after).arrival_time >= 40.0  # it may park once the box has gone
+
+
+def test_a_robot_standing_at_its_start_blocks_the_lane_until_it_leaves() -> None:
+    # b stands at (20, -1), on a's lane (footprints 2 m x 1 m overlap), until
+    # it starts north at t = 20 s; a, which alone passes x = 20 at about 8 s,
+    # must wait for it to leave. Absent until then, b would not be in the way.
+    from pvtplan.verify import verify_plan
+
+    a = Robot("a", ((0.0, 0.0), (40.0, 0.0)), limits=LIM, sigma=0.2)
+    b = Robot("b", ((20.0, -1.0), (20.0, 30.0)), limits=LIM, sigma=0.2, t_start=20.0)
+    sc = Scenario(robots=(a, b), safety=Safety(p_eps=0.01, cover="safe", zones="geometric"), name="standing")
+    got = plan(sc, "pcbs")
+    assert got.status == "solved" and got.stats["conflicts_remaining"] == 0
+    assert _dense_worst(sc, got) <= 0.01 * (1 + 1e-6) and verify_plan(sc, got).ok
+    assert _first_time_at(got.trajectories["a"], 21.0) > 20.0
+    import dataclasses
+
+    away = dataclasses.replace(sc, robots=(a, dataclasses.replace(b, at_start="absent")))
+    free = plan(away, "pcbs")
+    assert free.status == "solved" and _first_time_at(free.trajectories["a"], 21.0) < 12.0

@@ -167,7 +167,10 @@ SLOW_FACTOR = 1000.0
 def _slow_warnings(scenario: Scenario, trajectories: dict[str, Trajectory]) -> list[str]:
     out: list[str] = []
     for rid, tr in trajectories.items():
-        free = free_duration(scenario.robot(rid))
+        robot = scenario.robot(rid)
+        if tr.duration <= SLOW_FACTOR * robot.path_length / robot.limits.v_max:
+            continue  # the free duration is at least L / v_max: no planner call needed
+        free = free_duration(robot)
         if free is not None and free > 0.0 and tr.duration > SLOW_FACTOR * free:
             out.append(f"robot {rid!r} takes {tr.duration:.6g} s, {tr.duration / free:.3g} times its "
                        f"obstacle-free {free:.6g} s: it waits that long for something in its way (a robot "

@@ -45,8 +45,9 @@ from ..errors import InvalidInput
 from ._arrays import Array, quiet
 
 #: The noise clock over a batch of intervals, for _log_curvature_lower: tau at
-#: both ends, then the ranges of tau' and of tau'' (each a lo, hi pair).
-Clock = tuple[Array, Array, Array, Array, Array, Array]
+#: both ends, then the ranges of tau' and of tau'' (each a lo, hi pair; None
+#: for a tau'' that is 0 throughout, as on the elapsed-time clock).
+Clock = tuple[Array, Array, Array, Array, Array | None, Array | None]
 
 __all__ = ["drift_std", "prob_inside", "region_half_width"]
 
@@ -55,7 +56,9 @@ _SQRT_E = math.sqrt(math.e)
 
 
 def drift_std(sigma: float, t: ArrayLike, t0: float) -> Array:
-    """Standard deviation of the drift at time(s) t, m: sigma * sqrt(max(t - t0, 0)).
+    """Standard deviation of the drift at time(s) t, m: sigma * sqrt(max(t - t0, 0)),
+    the elapsed-time clock of a robot that has not yet arrived (its drift
+    freezes once it does: Occupancy.std has the whole clock).
 
     sigma: noise, m/sqrt(s), >= 0 (0 gives exactly 0 at every t, also t = inf).
     t: time(s), s; t0: the robot's start time, s.
@@ -330,7 +333,6 @@ def _log_curvature_lower(a: Array, b: Array, xl: Array, xh: Array, clock: Clock)
             1.0,
         ),
     )
-    ez2_lo = np.where(ez_lo > 0.0, ez_lo * ez_lo, np.where(ez_hi < 0.0, ez_hi * ez_hi, 0.0))
     inv_lo, inv_hi = 1.0 / s_hi, 1.0 / s_lo
     itau_lo, itau_hi = 1.0 / tau_hi, 1.0 / tau_lo
     # r = tau'/tau >= 0, and v r / s >= 0
@@ -339,16 +341,21 @@ def _log_curvature_lower(a: Array, b: Array, xl: Array, xh: Array, clock: Clock)
     # A/s and tau''/(2 tau): a factor of any sign times a positive one
     as_lo = np.minimum(acc_lo * inv_lo, acc_lo * inv_hi)
     as_hi = np.maximum(acc_hi * inv_lo, acc_hi * inv_hi)
-    h_lo = 0.5 * np.minimum(k_lo * itau_lo, k_lo * itau_hi)
-    h_hi = 0.5 * np.maximum(k_hi * itau_lo, k_hi * itau_hi)
     c1_lo = as_lo - 2.0 * vr_hi
     c1_hi = as_hi - 2.0 * vr_lo
     t2_lo = np.minimum(np.minimum(ez_lo * c1_lo, ez_lo * c1_hi), np.minimum(ez_hi * c1_lo, ez_hi * c1_hi))
     r2_lo, r2_hi = r_lo * r_lo, r_hi * r_hi
-    c2_hi = r2_hi - h_lo
-    # -E[z^2] C2 >= -max over E[z^2] in [ez2_lo, ez2_hi] of E[z^2] C2_hi
-    t3_lo = -np.where(c2_hi >= 0.0, ez2_hi, ez2_lo) * c2_hi
-    out: Array = -(v_hi * inv_hi) ** 2 + t2_lo + t3_lo + 0.5 * r2_lo - h_hi
+    if k_lo is None or k_hi is None:
+        # tau'' = 0: C2 = (tau'/tau)^2 >= 0, so -E[z^2] C2 >= -E[z^2]_hi C2_hi
+        out: Array = -(v_hi * inv_hi) ** 2 + t2_lo - ez2_hi * r2_hi + 0.5 * r2_lo
+    else:
+        h_lo = 0.5 * np.minimum(k_lo * itau_lo, k_lo * itau_hi)
+        h_hi = 0.5 * np.maximum(k_hi * itau_lo, k_hi * itau_hi)
+        ez2_lo = np.where(ez_lo > 0.0, ez_lo * ez_lo, np.where(ez_hi < 0.0, ez_hi * ez_hi, 0.0))
+        c2_hi = r2_hi - h_lo
+        # -E[z^2] C2 >= -max over E[z^2] in [ez2_lo, ez2_hi] of E[z^2] C2_hi
+        t3_lo = -np.where(c2_hi >= 0.0, ez2_hi, ez2_lo) * c2_hi
+        out = -(v_hi * inv_hi) ** 2 + t2_lo + t3_lo + 0.5 * r2_lo - h_hi
     out[~((tau_lo > 0.0) & (s_lo > 0.0))] = -np.inf
     return out
 
@@ -360,8 +367,7 @@ def elapsed_clock(t1: Array, t2: Array, t0: float | Array, t_end: float | Array)
     tau_lo = np.minimum(np.maximum(t1, t0), t_end) - t0
     tau_hi = np.minimum(np.maximum(t2, t0), t_end) - t0
     g = ((t1 >= t0) & (t2 <= t_end)).astype(float)
-    zero = np.zeros(g.shape)
-    return tau_lo, tau_hi, g, g, zero, zero
+    return tau_lo, tau_hi, g, g, None, None
 
 
 def distance_clock(xl: Array, xh: Array) -> Clock:

@@ -50,6 +50,7 @@ from ._arrays import Array, quiet, rep
 from .bnb import _INITIAL_PIECES, _MAX_LEVELS, _T_EPS, _dense_partition, _level_set, _merge, _split
 from .covers import _PARK_HALF, _WIDTH_ATOL, _WIDTH_RTOL, _check_common, _join_equal
 from .gaussian import (
+    Clock,
     _half_width,
     _half_width_upper,
     _log_curvature_lower,
@@ -340,11 +341,14 @@ def _max_half_width(
         cs = np.concatenate((np.full(m, c_i), np.full(m, half)))
         hs = np.concatenate((np.full(m, half_i), np.full(m, half)))
         # i on its own clock; j's std grows with the time since its start
-        c_i_clock = ti.clock_over(lo, hi, xl[:, :m], xh[:, :m])
+        tau_lo, tau_hi, g_lo, g_hi, k_lo, k_hi = ti.clock_over(lo, hi, xl[:, :m], xh[:, :m])
         one = np.ones(m)
-        c_j_clock = (lo - t0_j, hi - t0_j, one, one, zero, zero)
-        clock = tuple(np.concatenate((u, v)) for u, v in zip(c_i_clock, c_j_clock))
-        curv = _log_curvature_lower(cs - hs, cs + hs, xl, xh, clock).reshape(2, m).sum(axis=0)  # type: ignore[arg-type]
+        g_both = np.concatenate((g_lo, one))
+        clock: Clock = (np.concatenate((tau_lo, lo - t0_j)), np.concatenate((tau_hi, hi - t0_j)), g_both,
+                        g_both if g_hi is g_lo else np.concatenate((g_hi, one)),
+                        None if k_lo is None else np.concatenate((k_lo, zero)),
+                        None if k_hi is None else np.concatenate((k_hi, zero)))
+        curv = _log_curvature_lower(cs - hs, cs + hs, xl, xh, clock).reshape(2, m).sum(axis=0)
         ends = np.log(_prob_d(np.abs(np.concatenate((xl[0], xh[0])) - rep(cs, 2)), np.concatenate((xl[1], xh[1])), rep(hs, 2)))
         g = ends.reshape(2, 2, m).sum(axis=1)
         return _quadratic_upper(lo, hi, g[0], g[1], curv)

@@ -114,7 +114,8 @@ class Occupancy:
         self._kinematics = motion.kinematics
         self._first_reach = motion.first_reach
         #: the closed time interval in which the robot exists
-        self.exists: Interval = (-math.inf if model.present else self.t0, math.inf if model.stays else self.t1)
+        present, stays = model.at_start == "present", model.at_goal == "stay"
+        self.exists: Interval = (-math.inf if present else self.t0, math.inf if stays else self.t1)
         # Before t0 a present robot stands at p = 0 without drift, so it is
         # inside exactly when 0 is det_tol past the edges (for sigma = 0 the
         # zone is already narrowed).
@@ -122,9 +123,9 @@ class Occupancy:
         if self.sigma > 0.0 and self.b - self.a > 2.0 * det_tol > 0.0:
             a_d, b_d = self.a + det_tol, self.b - det_tol
         #: P before t0 and after t1 (constants: 0 where the robot does not exist)
-        self.pre = 1.0 if model.present and a_d < 0.0 < b_d else 0.0
+        self.pre = 1.0 if present and a_d < 0.0 < b_d else 0.0
         self.post = 0.0
-        if model.stays:
+        if stays:
             s_end = self.sigma * math.sqrt(self.length if self._distance else max(self.t1 - self.t0, 0.0))
             with np.errstate(all="ignore"):  # s_end = 0 without noise: the indicator
                 self.post = float(_prob(np.array([self.length]), np.array([s_end]), self.a, self.b)[0])
@@ -148,7 +149,8 @@ class Occupancy:
         return self._position(t)
 
     def kinematics(self, t: Array) -> tuple[Array, Array, Array, Array]:
-        """Planned position, drift std, speed and acceleration at times t (1-D)."""
+        """Planned position, drift std, speed and acceleration at times t (1-D)
+        where the robot exists (as eval)."""
         q, v, acc = self._kinematics(t)
         return q, self._std(t, q), v, acc
 
@@ -170,28 +172,42 @@ class Occupancy:
     # -- the noise clock ----------------------------------------------------------
 
     def _std(self, t: Array, q: Array) -> Array:
+        # (the searches' inner loop: a robot that leaves is never asked after
+        # t1, where it does not exist, so its clock is not clamped there)
         if self.sigma == 0.0:
             return np.zeros(t.shape)
         if self._distance:
             out: Array = self.sigma * np.sqrt(np.maximum(q, 0.0))
             return out
-        out = self.sigma * np.sqrt(np.minimum(np.maximum(t, self.t0), self.t1) - self.t0)
+        if self.exists[1] < math.inf:
+            out = self.sigma * np.sqrt(np.maximum(t - self.t0, 0.0))
+            return out
+        out = self.sigma * np.sqrt(np.maximum(np.minimum(t, self.t1) - self.t0, 0.0))
         return out
 
     def std(self, t: Array) -> Array:
         """Drift std at times t (1-D), m: sigma sqrt(tau(t)), tau the noise
         clock (0 before t0, frozen after t1)."""
-        return self._std(t, self._position(t) if self._distance else t)
+        if self._distance:
+            return self._std(t, self._position(t))
+        return self._std(np.minimum(t, self.t1), t)
 
     def std_and_rate(self, t: Array) -> tuple[Array, Array]:
         """Drift std and its time derivative at times t in (t0, t1) (noisy only)."""
         q, v, _ = self._kinematics(t)
+        return self._std_and_rate(t, q, v)
+
+    def _std_and_rate(self, t: Array, q: Array, v: Array) -> tuple[Array, Array]:
         s = self._std(t, q)
+        # d(sigma sqrt(tau))/dt = sigma^2 tau' / (2 s), tau' = v or 1
         rate = (0.5 * self.sigma * self.sigma) / s
         return s, (rate * v if self._distance else rate)
 
     def _std_at(self, t: float) -> float:
-        return float(self.std(np.array([t]))[0])
+        if self._distance:
+            return float(self.std(np.array([t]))[0])
+        # (scalar arithmetic: a numpy call costs ten times more here)
+        return self.sigma * math.sqrt(min(max(t, self.t0), self.t1) - self.t0)
 
     def clock_over(self, t_lo: Array, t_hi: Array, xl: Array, xh: Array) -> Clock:
         """The noise clock over intervals [t_lo, t_hi] within one piece (xl, xh:
@@ -203,7 +219,8 @@ class Occupancy:
     # -- probabilities ----------------------------------------------------------
 
     def eval(self, t: Array) -> tuple[Array, Array]:
-        """Planned position and drift std at times t (1-D)."""
+        """Planned position and drift std at times t (1-D) where the robot
+        exists (for one that leaves, the std after t1 is not frozen)."""
         q = self._position(t)
         return q, self._std(t, q)
 
@@ -214,15 +231,16 @@ class Occupancy:
         q, s = self.eval(flat)
         p = _prob(q, s, self.a, self.b)
         e_lo, e_hi = self.exists
-        gone = (flat < e_lo) | (flat > e_hi)
-        if gone.any():
-            p[gone] = 0.0
+        if e_lo > -math.inf:
+            p[flat < e_lo] = 0.0
+        if e_hi < math.inf:
+            p[flat > e_hi] = 0.0
         return p.reshape(tt.shape)
 
     def prob_and_slope(self, t: Array) -> tuple[Array, Array]:
         """P(t) and dP/dt at times t in (t0, t1) (1-D; noisy only)."""
         q, dq, _ = self._kinematics(t)
-        s, ds = self.std_and_rate(t)
+        s, ds = self._std_and_rate(t, q, dq)
         u = (self.a - q) / s
         w = (self.b - q) / s
         p = _prob(q, s, self.a, self.b)
@@ -374,12 +392,15 @@ class OccupancyCache:
             who: str = "") -> Occupancy:
         """Occupancy(tr, sigma, zone, model=model, det_tol=det_tol, who=who), built once."""
         sigma_f, a, b = _checked(sigma, zone, det_tol, who)
-        key = (id(tr), sigma_f, a, b, det_tol, model)
+        # det_tol changes a noisy robot's occupancy only where it stands at its
+        # start next to a zone edge; elsewhere pair checks and covers share one
+        tol = det_tol if model.at_start == "present" and min(abs(a), abs(b)) <= det_tol else 0.0
+        key = (id(tr), sigma_f, a, b, tol, model)
         hit = self._entries.get(key)
         if hit is not None and hit.tr is tr:
             self._entries.move_to_end(key)
             return hit
-        occ = Occupancy(tr, sigma, zone, model=model, det_tol=det_tol, who=who)
+        occ = Occupancy(tr, sigma, zone, model=model, det_tol=tol if sigma_f > 0.0 else det_tol, who=who)
         self._entries[key] = occ
         if len(self._entries) > self.size:
             self._entries.popitem(last=False)
@@ -454,7 +475,7 @@ def _level_set_of(ti: Occupancy, w_lo: float, w_hi: float, level: float) -> list
     a, b, t0 = ti.a, ti.b, ti.t0
     lo, hi = _dense_partition(ti.breakpoints(), w_lo, w_hi, _INITIAL_PIECES, t0)
     pts = np.append(lo, hi[-1])
-    vals = ti.prob(pts)
+    vals = _prob(*ti.eval(pts), a, b)  # (within [t0, t1]: the robot exists)
     above = vals > level
     k = np.flatnonzero(above[:-1] != above[1:])
     if k.size:

@@ -49,7 +49,7 @@ from ..model import Interval, Trajectory
 from ..tolerances import DET_TOL
 from ._arrays import Array, quiet, rep
 from .bnb import _INITIAL_PIECES, _dense_partition, _maximise
-from .gaussian import _log_curvature_lower, _prob_d, _quadratic_upper, _s_peak
+from .gaussian import Clock, _log_curvature_lower, _prob_d, _quadratic_upper, _s_peak
 from .occupancy import Occupancy, OccupancyCache, occupancy_of
 from .presence import PAPER, RobotModel
 
@@ -109,6 +109,7 @@ class _Product:
         self._cen = np.array([0.5 * (t.a + t.b) for t in self.terms])
         self._hal = np.array([0.5 * (t.b - t.a) for t in self.terms])
         self._consts: dict[int, tuple[Array, Array]] = {}
+        self._clocks: dict[int, tuple[Array, Array, Array | None]] = {}
 
     @property
     def noisy(self) -> bool:
@@ -157,6 +158,33 @@ class _Product:
             hit = self._consts[n] = (np.repeat(self._cen, n), np.repeat(self._hal, n))
         return hit
 
+    def _clock(self, t1: Array, t2: Array, xl: Array, xh: Array) -> Clock:
+        """Every factor's noise clock over the intervals at once (rows as in
+        refine): the elapsed-time clock (Occupancy.clock_over) where a factor
+        has it, tau = q with tau' = v and tau'' = A where it has the distance
+        clock."""
+        n = t1.size // self.nt
+        t0s, t1s, dist = self._clock_consts(n)
+        tau_lo = np.minimum(np.maximum(t1, t0s), t1s) - t0s
+        tau_hi = np.minimum(np.maximum(t2, t0s), t1s) - t0s
+        g = ((t1 >= t0s) & (t2 <= t1s)).astype(float)
+        if dist is None:
+            return tau_lo, tau_hi, g, g, None, None
+        v_lo, v_hi = np.minimum(xl[2], xh[2]), np.maximum(xl[2], xh[2])
+        a_lo, a_hi = np.minimum(xl[3], xh[3]), np.maximum(xl[3], xh[3])
+        zero = np.zeros(g.shape)
+        return (np.where(dist, xl[0], tau_lo), np.where(dist, xh[0], tau_hi), np.where(dist, v_lo, g),
+                np.where(dist, v_hi, g), np.where(dist, a_lo, zero), np.where(dist, a_hi, zero))
+
+    def _clock_consts(self, n: int) -> tuple[Array, Array, Array | None]:
+        hit = self._clocks.get(n)
+        if hit is None:
+            dist = np.repeat(np.array([t.model.noise == "distance" for t in self.terms]), n)
+            hit = self._clocks[n] = (np.repeat(np.array([t.t0 for t in self.terms]), n),
+                                     np.repeat(np.array([t.t1 for t in self.terms]), n),
+                                     dist if dist.any() else None)
+        return hit
+
     def feat(self, t: Array) -> Array:
         kin = [term.kinematics(t) for term in self.terms]
         q = np.concatenate([kk[0] for kk in kin]) if self.nt > 1 else kin[0][0]
@@ -196,9 +224,7 @@ class _Product:
         if nt == 1:
             clock = self.terms[0].clock_over(t1, t2, xl, xh)
         else:
-            parts = [term.clock_over(t1, t2, xl[:, k * n:(k + 1) * n], xh[:, k * n:(k + 1) * n])
-                     for k, term in enumerate(self.terms)]
-            clock = tuple(np.concatenate([c[r] for c in parts]) for r in range(6))  # type: ignore[assignment]
+            clock = self._clock(rep(t1, nt), rep(t2, nt), xl, xh)
         curv = _log_curvature_lower(cs - hs, cs + hs, xl, xh, clock).reshape(nt, n).sum(axis=0)
         g = np.log(np.concatenate((xl[4], xh[4]))).reshape(2, nt, n).sum(axis=1)
         return _quadratic_upper(t1, t2, g[0], g[1], curv)

@@ -75,7 +75,16 @@ def superlevel_hull(sigma: float, zone: Interval, r: float) -> Interval | None:
         def lower(x_lo: Array, x_hi: Array) -> Array:
             return _prob_lower(x_lo[0], x_hi[0], x_lo[1], x_hi[1], a, b)
 
-        p_lo, p_hi = _dense_partition([a, b], q_lo, q_hi, _INITIAL_PIECES, 0.0)
+        p_lo, p_hi = _dense_partition([a, b, 0.5 * (a + b)], q_lo, q_hi, _INITIAL_PIECES, 0.0)
+        pts = np.append(p_lo, p_hi[-1])
+        above = np.flatnonzero(value(feat(pts)) > r)
+        if above.size:
+            # only the hull is wanted: between the outermost samples above r
+            # everything is in it, so only the two ends are searched
+            q_l, q_r = float(pts[above[0]]), float(pts[above[-1]])
+            lo, hi = min(lo, q_l), max(hi, q_r)
+            keep = (p_hi <= q_l) | (p_lo >= q_r)
+            p_lo, p_hi = p_lo[keep], p_hi[keep]
         for w_lo, w_hi in _level_set(feat, value, upper, lower, p_lo, p_hi, r, 0.0):
             lo, hi = min(lo, w_lo), max(hi, w_hi)
     return (lo, hi) if lo < hi else None
