@@ -11,25 +11,31 @@ handling of what is refused or extreme, not the planner's speed.
 
 from __future__ import annotations
 
+import enum
 import faulthandler
+import inspect
+import math
 import os
 import random
 import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import pytest
+import typer
 from typer.testing import CliRunner
 
 from pvtplan.cli import app
+from pvtplan.cli.base import Input, Output, Range
 
 runner = CliRunner()
 
 LANE = "version: 1\nname: lane\nrobots:\n  - id: r1\n    path: [[0, 0], [70, 0]]\n    at_goal: leave\n"
 CROSS = ("version: 1\nname: cross\ndefaults: {sigma: 0.1, at_goal: leave}\nrobots:\n"
          "  - {id: a, path: [[0, 0], [40, 0]]}\n  - {id: b, path: [[20, -20], [20, 20]]}\n")
+LATE = LANE.replace("name: lane", "name: late") + "horizon: 10\n"  # 70 m need 24 s: infeasible
 
 #: seconds one case may take before it counts as a hang (the slowest accepted case is a
 #: small bench sweep on two processes)
@@ -64,6 +70,8 @@ class Files:
         (self.root / "cross.yaml").write_text(CROSS)
         shutil.copy(PLANS / "lane.json", self.root / "lane.json")
         shutil.copy(PLANS / "cross.json", self.root / "cross.json")
+        (self.root / "late.yaml").write_text(LATE)
+        shutil.copy(PLANS / "late.json", self.root / "late.json")
         (self.root / "binary.yaml").write_bytes(b"\xff\xfe\x00\x01")
         (self.root / "empty.yaml").write_text("")
         (self.root / "dir").mkdir()
@@ -80,12 +88,13 @@ class Files:
                 if p.is_file() and not p.is_symlink() and str(p.resolve()) in named}
 
     def scenario(self, rng: random.Random) -> str:
-        return mix(rng, (["lane.yaml", "cross.yaml", "cross.yaml", "link.yaml"],
+        return mix(rng, (["lane.yaml", "cross.yaml", "cross.yaml", "link.yaml", "late.yaml"],
                          ["missing.yaml", "dir", "loop", "lane.yaml/x", "n" * 300, "binary.yaml", "empty.yaml",
                           "lane.json", "/dev/null"]))
 
     def plan(self, rng: random.Random, scenario: str) -> str:
-        matching = {"lane.yaml": "lane.json", "link.yaml": "lane.json", "cross.yaml": "cross.json"}.get(scenario)
+        matching = {"lane.yaml": "lane.json", "link.yaml": "lane.json", "cross.yaml": "cross.json",
+                    "late.yaml": "late.json"}.get(scenario)
         return mix(rng, ([matching or "lane.json"], ["cross.json", "lane.json", "missing.json", "dir", "loop",
                                                       "lane.yaml", "binary.yaml", "/dev/null", ""]))
 
@@ -228,10 +237,10 @@ def run_case(argv: list[str], files: Files) -> Outcome:
 def plans(tmp_path_factory: pytest.TempPathFactory) -> Path:
     global PLANS
     PLANS = tmp_path_factory.mktemp("plans")
-    for name, text in (("lane", LANE), ("cross", CROSS)):
+    for name, text, code in (("lane", LANE, 0), ("cross", CROSS, 0), ("late", LATE, 1)):
         (PLANS / f"{name}.yaml").write_text(text)
         result = runner.invoke(app, ["plan", str(PLANS / f"{name}.yaml"), "-o", str(PLANS / f"{name}.json")])
-        assert result.exit_code == 0, result.output + result.stderr
+        assert result.exit_code == code, result.output + result.stderr
     return PLANS
 
 
@@ -268,3 +277,91 @@ def test_the_generator_covers_every_command(plans: Path, tmp_path: Path) -> None
     for command in ("plan", "verify", "simulate", "plot", "animate", "scenario grid", "bench noise",
                     "bench threshold", "scenario warehouse", "scenario movingai"):
         assert any(s.startswith(command) for s in seen), command
+
+
+# ---------------------------------------------------------------- every command, generically: one bad value at a time
+
+
+def _registered() -> list[tuple[str, Callable[..., Any]]]:
+    from test_cli_rules import commands
+
+    return [(n, cb) for n, cb in commands() if n != "demo"]
+
+
+def _base_argv(name: str, callback: Callable[..., Any]) -> tuple[list[str], dict[str, tuple[str, Range, bool]]]:
+    """A command line with every required parameter given an acceptable value, and the
+    command's ranges: parameter -> (flag, range, integer)."""
+    from test_cli_rules import bare
+
+    from pvtplan.cli.base import _flag
+
+    argv = name.split()
+    ranges: dict[str, tuple[str, Range, bool]] = {}
+    for pname, p in inspect.signature(callback, eval_str=True).parameters.items():
+        kind, meta = bare(p.annotation)
+        info = next((m for m in meta if isinstance(m, (typer.models.OptionInfo, typer.models.ArgumentInfo))), None)
+        limit = next((m for m in meta if isinstance(m, Range)), None)
+        flag = _flag(pname, info)
+        if limit is not None:
+            ranges[pname] = (flag, limit, kind is int)
+        if p.default is not inspect.Parameter.empty:
+            continue
+        if isinstance(info, typer.models.ArgumentInfo):
+            what = next((m.what for m in meta if isinstance(m, Input)), "")
+            argv.append("lane.json" if what == "plan file" else "lane.yaml")
+            continue
+        if limit is not None:
+            value = limit.lo if not limit.lo_open else limit.lo + min(1.0, (limit.hi - limit.lo) / 2)
+            argv += [flag, str(int(math.ceil(value))) if kind is int else repr(float(value))]
+        elif any(isinstance(m, Output) for m in meta):
+            argv += [_flag(pname, info, short=True), "out.json"]
+        elif kind is Path:
+            argv += [flag, "lane.yaml"]
+        elif isinstance(kind, type) and issubclass(kind, enum.Enum):
+            argv += [flag, next(iter(kind)).value]
+        else:
+            argv += [flag, "1"]
+    return argv, ranges
+
+
+REGISTERED = _registered()
+
+
+@pytest.mark.parametrize("name, callback", REGISTERED, ids=[n for n, _ in REGISTERED])
+def test_every_command_refuses_each_bad_number(plans: Path, tmp_path: Path, name: str,
+                                               callback: Callable[..., Any]) -> None:
+    """Whatever the command (those of other issues too): a value outside a declared range is
+    refused with exit 2 naming the flag and the range, before anything is read or written."""
+    files = Files(tmp_path / "case")
+    base, ranges = _base_argv(name, callback)
+    cases = 0
+    for pname, (flag, limit, integer) in ranges.items():
+        below = limit.lo - 1 if integer else (limit.lo - 1 if limit.lo != 0 else -1e-3)
+        above = limit.hi + 1 if integer else limit.hi * 2 + 1
+        values = [str(int(below)), str(int(above))] if integer else [repr(below), repr(above), "nan", "inf"]
+        for value in values:
+            argv = [a for a in base]
+            if flag in argv:  # a required option: replace its value
+                argv[argv.index(flag) + 1] = value
+            else:
+                argv += [flag, value]
+            outcome = run_case(argv, files)
+            cases += 1
+            assert not outcome.problem, (argv, outcome.problem)
+            assert outcome.code == 2, (argv, outcome.code)
+            assert os.listdir(files.root / "dir") == [], "nothing written"
+    assert cases or not ranges
+
+
+@pytest.mark.parametrize("name, callback", REGISTERED, ids=[n for n, _ in REGISTERED])
+def test_every_command_refuses_each_bad_input_path(plans: Path, tmp_path: Path, name: str,
+                                                   callback: Callable[..., Any]) -> None:
+    files = Files(tmp_path / "case")
+    base, _ = _base_argv(name, callback)
+    positions = [i for i, a in enumerate(base) if a in ("lane.yaml", "lane.json")]
+    for i in positions:
+        for bad in ("missing.yaml", "dir", "loop", "lane.yaml/x", "n" * 300, "binary.yaml"):
+            argv = base[:i] + [bad] + base[i + 1:]
+            outcome = run_case(argv, files)
+            assert not outcome.problem, (argv, outcome.problem)
+            assert outcome.code == 2, (argv, outcome.code)
