@@ -12,7 +12,7 @@ from scipy.stats import norm
 from pvtplan import risk
 from pvtplan.errors import InvalidInput
 from pvtplan.risk import RobotModel
-from pvtplan.risk.gaussian import _log_curvature_lower, _s_entry
+from pvtplan.risk.gaussian import _log_curvature_lower, _s_range
 from pvtplan.risk.occupancy import Occupancy
 
 
@@ -110,27 +110,31 @@ def test_log_curvature_bound_holds(noise: str) -> None:
     assert checked > 2000
 
 
-def test_s_entry_is_the_smallest_std_above_the_level() -> None:
-    # against a dense scan of P(d, s) over s: below s_a every P <= r, just
-    # above it some P > r; None exactly when no s gets above r
+def test_s_range_holds_exactly_the_drifts_above_the_level() -> None:
+    # against a dense scan of P(d, s) over s: outside (s_a, s_b) every P <= r,
+    # and the ends are within a scan step of where P crosses r; None exactly
+    # when no s gets above r
     rng = np.random.default_rng(33)
     seen = {"inside": 0, "outside": 0, "none": 0}
+    ss = np.geomspace(1e-6, 1e4, 40001)
     for _ in range(300):
         half = float(rng.uniform(0.2, 3.0))
         d = float(rng.choice([rng.uniform(0.0, half), rng.uniform(half, 6.0 * half)]))
         r = float(10 ** rng.uniform(-5.0, -0.05))
-        s_a = _s_entry(d, half, r)
-        ss = np.geomspace(1e-6, 1e3, 20001)
+        got = _s_range(d, half, r)
         ps = norm.cdf((half - d) / ss) - norm.cdf((-half - d) / ss)
-        if s_a is None:
+        above = ss[ps > r * (1 + 1e-9)]
+        if got is None:
             seen["none"] += 1
-            assert np.all(ps <= r * (1 + 1e-9))
+            assert above.size == 0
             continue
         seen["inside" if d < half else "outside"] += 1
-        assert np.all(ps[ss < s_a] <= r * (1 + 1e-9))
-        above = ss[ps > r]
-        assert above.size == 0 or above[0] >= s_a * (1 - 1e-12)
+        s_a, s_b = got
+        assert s_a < s_b
+        assert np.all(ps[(ss < s_a) | (ss > s_b)] <= r * (1 + 1e-9))
         if above.size:
-            assert s_a <= above[0]
-            assert above[0] <= max(s_a * 1.01, s_a + 1e-5) or s_a == 0.0
+            step = 1.0 + 1e-3  # the scan's ratio between neighbours, about
+            assert s_a <= above[0] and s_b >= above[-1]
+            assert above[0] <= max(s_a * step * 1.01, 2e-6)
+            assert above[-1] >= s_b / (step * 1.01) or s_b > ss[-1]
     assert min(seen.values()) >= 20

@@ -50,13 +50,18 @@ def ref_region(tr_i: Trajectory, si: float, zi: tuple[float, float], mi: RobotMo
 
 
 def ref_parked(tr_i: Trajectory, si: float, zi: tuple[float, float], mi: RobotModel, zj: tuple[float, float],
-               sj: float, t0_j: float, length_j: float, p_eps: float, ts: np.ndarray) -> np.ndarray:
-    """Times at which j parked at L with some drift in (0, s_j(t)] conflicts."""
+               sj: float, t0_j: float, length_j: float, p_eps: float, ts: np.ndarray,
+               arrive_j: float | None = None) -> np.ndarray:
+    """Times at which j, parked at L since some arrival t_a in [arrive_j, t)
+    (so with a drift sj sqrt(t_a - t0_j)), conflicts with i."""
+    arrive = t0_j if arrive_j is None else arrive_j
     p_i = ref_prob(tr_i, si, zi, ts, mi)
     s_top = sj * np.sqrt(np.maximum(ts - t0_j, 0.0))
-    ss = s_top[:, None] * np.geomspace(1e-4, 1.0, 400)[None, :]
+    s_min = sj * math.sqrt(arrive - t0_j)
+    frac = np.linspace(0.0, 1.0, 400)[None, :]
+    ss = np.maximum(s_min + (s_top[:, None] - s_min) * frac, 1e-12)
     best = _prob(np.full(ss.shape, length_j), ss, zj).max(axis=1)
-    return (p_i * best > p_eps) & (ts > t0_j)
+    return (p_i * best > p_eps) & (ts > arrive)
 
 
 def _grid_for(tr_i: Trajectory, zone_j: tuple[float, float], boxes: list[Box], extra_q: float
@@ -86,7 +91,8 @@ def test_induced_covers_contain_the_exact_region() -> None:
         p_eps = float(10 ** rng.uniform(-4.0, -1.0))
         mi, mj = MODELS[case % len(MODELS)], random_model(rng)
         length_j = float(rng.choice([rng.uniform(10.0, 10.0 + lj), rng.uniform(10.0 + lj, 20.0 + lj)]))
-        kw = dict(model_i=mi, model_j=mj, length_j=length_j)
+        arrive_j = t0_j + float(rng.choice([0.0, rng.uniform(0.0, 10.0)]))
+        kw = dict(model_i=mi, model_j=mj, length_j=length_j, arrive_j=arrive_j)
         safe = risk.induced_region_cover(tr_i, si, zi, zj, sj, t0_j, p_eps, cover="safe", source="i", **kw)
         tight = risk.induced_region_cover(tr_i, si, zi, zj, sj, t0_j, p_eps, cover="tight", pieces=5, **kw)
         extra = max([b.p_hi - zj[1] for b in safe] + [0.0]) + 2.0
@@ -100,7 +106,7 @@ def test_induced_covers_contain_the_exact_region() -> None:
             assert np.all(inside_any(boxes, tt[mask], qq[mask])), f"case {case}"
             assert all(b.kind == "robot" for b in boxes)
             if mj.stays and mj.noise == "time" and sj > 0.0:
-                t_park = ts[ref_parked(tr_i, si, zi, mi, zj, sj, t0_j, length_j, p_eps, ts)]
+                t_park = ts[ref_parked(tr_i, si, zi, mi, zj, sj, t0_j, length_j, p_eps, ts, arrive_j)]
                 assert np.all(inside_any(boxes, t_park, np.full(t_park.size, length_j))), f"case {case} parked"
                 parked += t_park.size > 0
         assert all(b.source == "i" for b in safe)
@@ -285,6 +291,17 @@ def test_parking_boxes_keep_a_staying_robot_off_its_goal() -> None:
     assert len(thin) == 1 and thin[0].p_lo < 10.0 < thin[0].p_hi
     window = risk.active_windows(tr_i, 0.2, (19.0, 22.0), 0.01)[0]
     assert thin[0].t_lo == pytest.approx(window[0], abs=1e-9) and thin[0].t_hi == pytest.approx(window[1], abs=1e-9)
+    # j cannot be parked before it can arrive, nor with less drift than then:
+    # the box starts no earlier, and with the drift of a late earliest
+    # arrival (L at the zone's centre, P falls with the drift) it is shorter
+    late = risk.induced_region_cover(tr_i, 0.2, (19.0, 22.0), (8.5, 11.5), 0.3, 0.0, 0.01, model_j=stay,
+                                     length_j=10.0, arrive_j=20.0)
+    thin_late = [b for b in late if b.p_hi - b.p_lo < 1e-3]
+    assert len(thin_late) == 1 and thin_late[0].t_lo >= 20.0 - 1e-12
+    assert thin_late[0].t_hi - thin_late[0].t_lo < thin[0].t_hi - thin[0].t_lo
+    ts = np.linspace(0.0, 40.0, 40001)
+    need = ts[ref_parked(tr_i, 0.2, (19.0, 22.0), PAPER, (8.5, 11.5), 0.3, 0.0, 10.0, 0.01, ts, 20.0)]
+    assert need.size and np.all(inside_any(thin_late, need, np.full(need.size, 10.0)))
     # a goal far from the zone needs none; a robot that leaves needs none
     assert all(b.p_hi - b.p_lo > 1e-3 for b in risk.induced_region_cover(
         tr_i, 0.2, (19.0, 22.0), (8.5, 11.5), 0.3, 0.0, 0.01, model_j=stay, length_j=40.0))

@@ -110,6 +110,10 @@ def test_staying_robot_gets_a_parking_box_on_the_time_clock() -> None:
     assert np.all(risk.prob_inside(14.0, ss, 9.0, 11.0) <= 0.01 * (1 + 1e-9))
     s_top = 0.3 * math.sqrt(thin[0].t_lo * 1.01)
     assert float(np.max(risk.prob_inside(14.0, np.linspace(1e-6, s_top, 4000), 9.0, 11.0))) > 0.01
+    # it cannot be parked before its earliest arrival (here 20 s), with less drift than then
+    late = [b for b in risk.obstacle_cover(box, 0.3, 0.0, 0.01, model=stay, length=14.0, arrive=30.0)
+            if b.p_hi - b.p_lo < 1e-3]
+    assert len(late) == 1 and late[0].t_lo == 30.0
     # far away: never; and a robot that leaves never parks
     assert all(b.p_hi - b.p_lo > 1e-3 for b in risk.obstacle_cover(box, 0.3, 0.0, 0.01, model=stay, length=60.0))
     assert risk.obstacle_cover(box, 0.3, 0.0, 0.01, length=10.0) == risk.obstacle_cover(box, 0.3, 0.0, 0.01)

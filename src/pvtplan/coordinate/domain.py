@@ -133,6 +133,10 @@ class RiskDomain:
         self.cover = scenario.safety.cover
         self._robots = {r.id: r for r in scenario.robots}
         self._models = {r.id: RobotModel.of(r) for r in scenario.robots}
+        # when a robot that parks on the time clock can arrive at the earliest
+        # (its parked drift is at least the one it has then)
+        self._arrive = {r.id: r.t_start + (free_duration(r) or 0.0) if r.at_goal == "stay" and r.noise == "time"
+                        else r.t_start for r in scenario.robots}
         accepted = _PLAN_MOTION_KWARGS if planner is plan_motion else _accepted(planner)
         self._single_kwargs = {r.id: planner_kwargs(r, accepted) for r in scenario.robots}
         self._order = {rid: k for k, rid in enumerate(self.ids)}
@@ -155,7 +159,8 @@ class RiskDomain:
             boxes: list[Box] = []
             for ob in scenario.obstacles_of(r.id):
                 boxes.extend(obstacle_cover(ob.box(), r.sigma, r.t_start, self.p_eps, self.cover,
-                                            model=self._models[r.id], length=r.path_length))
+                                            model=self._models[r.id], length=r.path_length,
+                                            arrive=self._arrive[r.id]))
             self._static[r.id] = tuple(boxes)
         # keyed by id(); each entry holds its trajectories so no id is reused
         self._peak_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float]]] = {}
@@ -277,6 +282,7 @@ class RiskDomain:
                     model_i=self._models[other],
                     model_j=self._models[rid],
                     length_j=me.path_length,
+                    arrive_j=self._arrive[rid],
                     cache=self._occupancies,
                 )
             )

@@ -25,9 +25,9 @@ Everything here is a function of (q, s), not of time:
   the distance d to the centre; in s it falls inside the zone, and rises
   then falls outside it with its peak at s*^2 = d L / ln((d + L/2) /
   (d - L/2))), and so has an upper bound of the half-width over an s range;
-  and the smallest s with which a robot at a fixed point can be inside with
-  probability above a level (_s_entry, for robots parked with a drift
-  anywhere below a bound);
+  and the drifts with which a robot at a fixed point is inside with
+  probability above a level (_s_range, for robots parked with a drift
+  known only to lie in a range);
 - second order: a lower bound of (log P)'' along a trajectory over a time
   interval (_log_curvature_lower), for either noise clock, and the bound it
   gives on a product of probabilities (_quadratic_upper).
@@ -377,35 +377,50 @@ def distance_clock(xl: Array, xh: Array) -> Clock:
             np.minimum(xl[3], xh[3]), np.maximum(xl[3], xh[3]))
 
 
-def _s_entry(d: float, half: float, r: float) -> float | None:
-    """inf{s > 0 : P(d, s) > r} (taken on its low side), the smallest drift
-    std with which a robot standing at distance d from the centre of a zone
-    of half-length ``half`` can be inside it with probability above r; None
-    when P(d, s) <= r for every s > 0 (including the limit s -> 0+).
+def _s_range(d: float, half: float, r: float) -> tuple[float, float] | None:
+    """(s_a, s_b): a robot standing at distance d from the centre of a zone of
+    half-length ``half``, with drift std s, is inside it with probability
+    above r only for s in (s_a, s_b) (s_a taken on its low side, s_b on its
+    high side; s_a = 0 counts the limit s -> 0+); None when P(d, s) <= r
+    for every s > 0.
 
     P is decreasing in s inside the zone (from 1 as s -> 0+, 1/2 on its
     edge), and outside rises from 0 to its peak at s* then falls (see
-    _s_peak), so the set {s : P > r} is an interval and its low end is 0
-    inside or found by bisection on the rising branch [0, s*]."""
-    if not 0.0 <= r < 1.0:
-        return None if r >= 1.0 else 0.0
-    if d < half:
-        return 0.0
+    _s_peak); it is at most L / (s sqrt(2 pi)), so <= r from s = L / (r
+    sqrt(2 pi)) on. {s : P > r} is therefore an interval, its ends found by
+    bisection on the rising and the falling branch."""
+    if r >= 1.0:
+        return None
+    if not r >= 0.0:
+        return (0.0, math.inf)
+    length = 2.0 * half
+    s_cap = length / (r * math.sqrt(2.0 * math.pi)) if r > 0.0 else math.inf
+    if d < half or (d == half and r < 0.5):
+        return (0.0, _bisect_std(d, half, r, 0.0, s_cap, rising=False))
     if d == half:
-        return 0.0 if r < 0.5 else None
+        return None
     s_star = float(_s_peak(np.array([d]), np.array([0.0]), np.array([math.inf]), half)[0])
     p_star = float(_prob_d(np.array([d]), np.array([s_star]), half)[0])
     if not p_star * (1.0 + 1e-12) > r:
         return None
-    lo, hi = 0.0, s_star
+    return (_bisect_std(d, half, r, 0.0, s_star, rising=True),
+            _bisect_std(d, half, r, s_star, max(s_cap, s_star), rising=False))
+
+
+def _bisect_std(d: float, half: float, r: float, lo: float, hi: float, rising: bool) -> float:
+    """The crossing of P(d, s) = r on a monotone branch [lo, hi] of s, taken
+    on the side where P <= r (lo when rising, hi when falling)."""
+    if not math.isfinite(hi):
+        return hi
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         if not lo < mid < hi:
             break
-        if float(_prob_d(np.array([d]), np.array([mid]), half)[0]) > r:
+        above = float(_prob_d(np.array([d]), np.array([mid]), half)[0]) > r
+        if above == rising:
             hi = mid
         else:
             lo = mid
         if hi - lo <= 1e-14 * hi:
             break
-    return lo
+    return lo if rising else hi

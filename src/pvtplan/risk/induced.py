@@ -19,10 +19,12 @@ active windows, Occupancy.windows, which already hold i's presence). Covers
   interval (c - h(t), c + h(t)) around the centre c of j's zone, where
   P_j(c +- h, t) = p_eps / P_i(t), empty where even the centre is below;
   boxes are as wide as a certified max of h over their time range. A j that
-  stays is parked at q = L from its arrival on with a frozen std anywhere
-  in (0, s_j(t)]: thin parking boxes (t in T) x (L - _PARK_HALF, L +
-  _PARK_HALF) with T = {t : sup_{s in (0, s_j(t)]} P_i(t) P_j(L, s) >
-  p_eps} keep it from parking where a conflict would be possible.
+  stays is parked at q = L from its arrival on with a frozen std between
+  that of its earliest arrival, s_min, and s_j(t): thin parking boxes (t in
+  T) x (L - _PARK_HALF, L + _PARK_HALF) with T = {t : sup_{s in [s_min,
+  s_j(t)]} P_i(t) P_j(L, s) > p_eps} keep it from parking where a conflict
+  would be possible (boxes cannot tell an early arrival with a small drift
+  from a later one, so parking is forbidden for all of T: conservative).
 
 A j that is absent before its start cannot be anywhere then: its boxes start
 at t0_j.
@@ -59,7 +61,7 @@ from .gaussian import (
     _prob_lower,
     _prob_upper,
     _quadratic_upper,
-    _s_entry,
+    _s_range,
     _s_peak,
     drift_std,
     prob_inside,
@@ -132,6 +134,7 @@ def induced_region_cover(
     model_i: RobotModel = PAPER,
     model_j: RobotModel = PAPER,
     length_j: float | None = None,
+    arrive_j: float | None = None,
     cache: OccupancyCache | None = None,
 ) -> list[Box]:
     """Boxes in robot j's path-time plane covering where j must not plan to be,
@@ -155,6 +158,9 @@ def induced_region_cover(
         paper's robot).
     length_j: robot j's path length, m: needed when j stays at its goal on
         the time clock (its parking boxes; every cover adds them).
+    arrive_j: the earliest time j can arrive, s (its obstacle-free arrival;
+        default t0_j): it cannot be parked before, nor with less drift than
+        it would have then.
     cache: reuse i's occupancy built before (a coordinator's); default none.
 
     Boxes never contain empty parts; the list is empty when P_i never exceeds
@@ -172,6 +178,9 @@ def induced_region_cover(
         raise InvalidInput(f"robot j: zone must be a finite interval with a < b, got {zone_j!r}")
     if not math.isfinite(t0_j):
         raise InvalidInput(f"robot j: t0 must be finite, got {t0_j!r}")
+    arrive = t0_j if arrive_j is None else float(arrive_j)
+    if not (math.isfinite(arrive) and arrive >= t0_j):
+        raise InvalidInput(f"robot j: arrive_j must be a finite time >= t0_j = {t0_j!r}, got {arrive_j!r}")
     parks = model_j.stays and model_j.noise == "time" and sigma_j > 0.0
     if parks and not (isinstance(length_j, (int, float)) and math.isfinite(length_j) and length_j > 0.0):
         raise InvalidInput(f"robot j: length_j must be its path length (> 0) for a robot that stays on the "
@@ -188,7 +197,7 @@ def induced_region_cover(
     boxes = strategy.induced(region, pieces)
     if parks:
         assert length_j is not None
-        boxes.extend(_parking_boxes(ti, windows, (a_j, b_j), sigma_j, t0_j, float(length_j), p_eps, source))
+        boxes.extend(_parking_boxes(ti, windows, (a_j, b_j), sigma_j, t0_j, float(length_j), arrive, p_eps, source))
     return boxes
 
 
@@ -200,30 +209,34 @@ def _argmax_prob(ti: Occupancy) -> tuple[float, float]:
 
 
 def _parking_boxes(ti: Occupancy, windows: list[Interval], zone_j: Interval, sigma_j: float, t0_j: float,
-                   length_j: float, p_eps: float, source: str) -> list[Box]:
-    """Thin boxes around j's goal L over T = {t >= t0_j : sup_{s in (0, s_j(t)]}
-    P_i(t) P_j(L, s) > p_eps}, s_j(t) = sigma_j sqrt(t - t0_j): the times at
-    which j, parked at L with whatever drift it arrived with (at most s_j(t),
+                   length_j: float, arrive_j: float, p_eps: float, source: str) -> list[Box]:
+    """Thin boxes around j's goal L over T = {t >= arrive_j : sup_{s in
+    [s_min, s_j(t)]} P_i(t) P_j(L, s) > p_eps}, s_j(t) = sigma_j sqrt(t -
+    t0_j), s_min = s_j(arrive_j): the times at which j, parked at L with the
+    drift it arrived with (between that of its earliest arrival and s_j(t),
     since it arrived before t), could conflict with i.
 
-    g(t) = sup_{s in (0, s_j(t)]} P_j(L, s) has a closed form (_s_peak) and
-    is non-decreasing in t. Where P_i is a constant c (i at rest before its
-    start or after its arrival, or i noiseless), T is {t : s_j(t) > s_a} with
-    s_a the smallest std that gives P_j(L, s) > p_eps / c (_s_entry). On
-    [t0_i, t1_i] T is a level set of P_i(t) g(t), found by branch and bound
-    (bounds: P_i's rectangle bounds times g at the interval's ends)."""
+    g(t) = sup_{s in [s_min, s_j(t)]} P_j(L, s) has a closed form (_s_peak)
+    and is non-decreasing in t. Where P_i is a constant c (i at rest before
+    its start or after its arrival, or i noiseless), T is {t : s_j(t) > s_a}
+    when s_min < s_b, (s_a, s_b) the drifts that give P_j(L, s) > p_eps / c
+    (_s_range). On [t0_i, t1_i] T is a level set of P_i(t) g(t), found by
+    branch and bound (bounds: P_i's rectangle bounds times g at the
+    interval's ends)."""
     a_j, b_j = zone_j
     half = 0.5 * (b_j - a_j)
     d = abs(length_j - 0.5 * (a_j + b_j))
+    s_min = sigma_j * math.sqrt(arrive_j - t0_j)
     found_lo: list[float] = []
     found_hi: list[float] = []
 
     def constant(lo: float, hi: float, c: float) -> None:
         if not (lo < hi and c > p_eps):
             return
-        s_a = _s_entry(d, half, p_eps / c)
-        if s_a is not None:
-            start = max(lo, t0_j + (s_a / sigma_j) * (s_a / sigma_j))
+        drifts = _s_range(d, half, p_eps / c)
+        if drifts is not None and s_min < drifts[1]:
+            s_a = drifts[0] / sigma_j
+            start = max(lo, t0_j + s_a * s_a)
             if start < hi:
                 found_lo.append(start)
                 found_hi.append(hi)
@@ -231,7 +244,7 @@ def _parking_boxes(ti: Occupancy, windows: list[Interval], zone_j: Interval, sig
     dyn_lo: list[Array] = []
     dyn_hi: list[Array] = []
     for w_lo, w_hi in windows:
-        lo = max(w_lo, t0_j)
+        lo = max(w_lo, arrive_j)
         if not lo < w_hi:
             continue
         if ti.deterministic:
@@ -250,7 +263,7 @@ def _parking_boxes(ti: Occupancy, windows: list[Interval], zone_j: Interval, sig
 
         def g(s_j: Array) -> Array:
             dv = np.broadcast_to(dd, s_j.shape)
-            return _prob_d(dv, _s_peak(dv, np.zeros(s_j.shape), s_j, half), half)
+            return _prob_d(dv, _s_peak(dv, np.full(s_j.shape, s_min), np.maximum(s_j, s_min), half), half)
 
         def feat(t: Array) -> Array:
             q, s = ti.eval(t)

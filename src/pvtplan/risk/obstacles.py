@@ -12,9 +12,10 @@ smaller than the obstacle. How it looks depends on the robot's noise clock
   shrinks as s(t) grows. Covers (covers.py) widen the box by a certified
   largest z over (parts of) the window, clipped at 0. Before the robot's
   start (t < t0) there is no drift and the region is the box itself. A
-  robot that stays is parked at its goal L with a frozen drift anywhere in
-  (0, s(t)]: a thin parking box around L (as in induced.py) over the times
-  at which some such drift makes the obstacle likelier than p_eps.
+  robot that stays is parked at its goal L with a frozen drift between that
+  of its earliest arrival and s(t): a thin parking box around L (as in
+  induced.py) over the times at which some such drift makes the obstacle
+  likelier than p_eps.
 - ``distance``: s = sigma sqrt(max(q, 0)) depends on q alone, so the region
   is the window times one fixed set of positions: one box, its position
   range the hull of that set (superlevel.py) and of the obstacle.
@@ -32,7 +33,7 @@ from ..model import Box, Cover, Interval
 from ._arrays import Array, quiet
 from .bnb import _maximise
 from .covers import _PARK_HALF, _WIDTH_ATOL, _WIDTH_RTOL, _check_common
-from .gaussian import _half_width, _half_width_upper, _s_entry, drift_std, prob_inside, region_half_width
+from .gaussian import _half_width, _half_width_upper, _s_range, drift_std, prob_inside, region_half_width
 from .presence import PAPER, RobotModel
 from .superlevel import superlevel_hull
 
@@ -85,7 +86,7 @@ class _Obstacle:
 @quiet
 def obstacle_cover(
     box: Box, sigma: float, t0: float, p_eps: float, cover: Cover = "safe", pieces: int = 8, *,
-    model: RobotModel = PAPER, length: float | None = None,
+    model: RobotModel = PAPER, length: float | None = None, arrive: float | None = None,
 ) -> list[Box]:
     """Boxes covering the planned positions where a known obstacle is hit with
     probability > p_eps (paper eq. 4-8 and Sec. 4.3).
@@ -103,6 +104,9 @@ def obstacle_cover(
     model: the robot's presence and noise clock (default: the paper's robot).
     length: the robot's path length, m: needed when it stays at its goal on
         the time clock (its parking box).
+    arrive: the earliest time the robot can arrive, s (its obstacle-free
+        arrival; default t0): it cannot be parked before, nor with less drift
+        than it would have then.
 
     z is clipped at 0: a cover is never smaller than the obstacle. sigma = 0
     (or, on the time clock, a window over before t0) returns the box
@@ -124,19 +128,23 @@ def obstacle_cover(
         if not (isinstance(length, (int, float)) and math.isfinite(length) and length > 0.0):
             raise InvalidInput(f"length must be the robot's path length (> 0) for a robot that stays on the "
                                f"time clock, got {length!r}")
-        boxes.extend(_parking_box(box, sigma, t0, p_eps, float(length)))
+        t_arr = t0 if arrive is None else float(arrive)
+        if not (math.isfinite(t_arr) and t_arr >= t0):
+            raise InvalidInput(f"arrive must be a finite time >= t0 = {t0!r}, got {arrive!r}")
+        boxes.extend(_parking_box(box, sigma, t0, p_eps, float(length), t_arr))
     return boxes
 
 
-def _parking_box(box: Box, sigma: float, t0: float, p_eps: float, length: float) -> list[Box]:
-    """A thin box around the goal L over the times t in the obstacle's window
-    at which a robot parked at L with a drift in (0, s(t)] can be inside the
-    obstacle with probability > p_eps: s(t) above the smallest such drift."""
+def _parking_box(box: Box, sigma: float, t0: float, p_eps: float, length: float, arrive: float) -> list[Box]:
+    """A thin box around the goal L over the times t >= arrive in the
+    obstacle's window at which a robot parked at L with a drift in [s(arrive),
+    s(t)] can be inside the obstacle with probability > p_eps."""
     half = 0.5 * (box.p_hi - box.p_lo)
-    s_a = _s_entry(abs(length - 0.5 * (box.p_lo + box.p_hi)), half, p_eps)
-    if s_a is None:
+    drifts = _s_range(abs(length - 0.5 * (box.p_lo + box.p_hi)), half, p_eps)
+    if drifts is None or not sigma * math.sqrt(arrive - t0) < drifts[1]:
         return []
-    start = max(box.t_lo, t0 + (s_a / sigma) * (s_a / sigma))
+    s_a = drifts[0] / sigma
+    start = max(box.t_lo, arrive, t0 + s_a * s_a)
     if not start < box.t_hi:
         return []
     return [Box(start, box.t_hi, length - _PARK_HALF, length + _PARK_HALF, kind=box.kind, source=box.source)]
