@@ -261,6 +261,32 @@ def test_the_supervisor_keeps_every_example_safe_under_a_long_stop(name: str) ->
     closed = execute_plan(sc, pl, runs=150, faults=[parse_fault("stop:*:*:10")], seed=5)
     assert closed.n_collisions == 0, closed.collisions[:3]
     assert closed.n_deadlocks == 0 and closed.n_unfinished == 0
+    if not any(math.isinf(ob.t[1]) for ob in sc.obstacles):
+        assert closed.n_blocked == 0
+
+
+def test_a_robot_too_late_for_a_closure_waits_until_it_opens() -> None:
+    from pvtplan.model import KnownObstacle
+
+    r = Robot("r", ((0.0, 0.0), (70.0, 0.0)))
+    closed = KnownObstacle("r", (30.0, 35.0), (14.0, 25.0))
+    sc = Scenario((r,), obstacles=(closed,), name="late")
+    traj = plan_motion(70.0, r.limits, obstacles=[closed.box()], v_goal=(0.0, 0.0))
+    assert float(traj.position(14.0)) >= 35.0  # planned to pass before it closes
+    pl = Plan("late", "x", "solved", {"r": traj})
+    late = [Stop("r", 5.0, 4.0)]  # then it cannot reach 35 m by 14 s
+    held = execute_plan(sc, pl, runs=3, faults=late, trace_runs=3)
+    free = execute_plan(sc, pl, runs=3, faults=late, supervisor=False)
+    assert held.n_intrusions == 0 and free.n_intrusions == 3
+    assert held.trace is not None
+    inside = (held.trace.times > 14.0) & (held.trace.times < 25.0)
+    assert held.trace.s[inside, :, 0].max() <= 30.0
+    assert np.all(held.arrival[:, 0] > 25.0) and held.n_deadlocks == 0
+    # a closure that never opens leaves the late robot blocked, reported apart from deadlocks
+    forever = KnownObstacle("r", (30.0, 35.0), (14.0, math.inf))
+    sc2 = Scenario((r,), obstacles=(forever,), name="shut")
+    shut = execute_plan(sc2, pl, runs=3, faults=late)
+    assert shut.n_blocked == 3 and shut.n_deadlocks == 0 and shut.n_intrusions == 0
 
 
 def test_kinematics_of_executed_motions_stay_within_the_limits(fig1: tuple[Scenario, Plan]) -> None:

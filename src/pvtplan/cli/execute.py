@@ -39,16 +39,17 @@ def _report_table(reports: list[ExecutionReport]) -> Table:
 
     from .render import fmt
 
-    table = Table(box=box.SIMPLE_HEAD, title=f"{reports[0].runs} closed-loop runs")
-    for col in ("mode", "collisions", "deadlocks", "plan (s)", "median (s)", "p95 (s)", "waiting (s/run)",
-                "stops/run"):
-        table.add_column(col, justify="left" if col == "mode" else "right")
+    table = Table(box=box.SIMPLE_HEAD, title=f"{reports[0].runs} closed-loop runs",
+                  caption="collided, deadlock: runs; plan, median, p95: makespan (s); wait (s), stops: per run")
+    table.add_column("mode", no_wrap=True)
+    for col in ("collided", "deadlock", "plan", "median", "p95", "wait", "stops"):
+        table.add_column(col, justify="right", no_wrap=True)
     for rep in reports:
         s = rep.summary()
-        coll = f"{rep.n_collisions} runs" if rep.n_collisions else "0"
-        dead = str(rep.n_deadlocks) + (f" (+{rep.n_unfinished} unfinished)" if rep.n_unfinished else "")
+        coll = str(rep.n_collisions)
+        dead = str(rep.n_deadlocks) + (f" +{rep.n_unfinished} unfinished" if rep.n_unfinished else "")
         table.add_row(rep.label, coll, dead, fmt(rep.plan_makespan, 2), fmt(s["makespan_median_s"], 2),
-                      fmt(s["makespan_p95_s"], 2), fmt(s["waiting_total_mean_s"], 2), fmt(s["stops_mean"], 2))
+                      fmt(s["makespan_p95_s"], 2), fmt(s["waiting_total_mean_s"], 1), fmt(s["stops_mean"], 1))
     return table
 
 
@@ -113,7 +114,7 @@ def execute_cmd(
     faults = parse_faults(tuple(delay or ()), sc.ids)
     out = console()
     common: dict[str, Any] = dict(runs=samples, faults=faults, margin=margin, dt=dt)
-    wanted = ([("timetable only", False)] if mode in (Mode.both, Mode.timetable) else []) + \
+    wanted = ([("timetable", False)] if mode in (Mode.both, Mode.timetable) else []) + \
              ([("supervisor", True)] if mode in (Mode.both, Mode.supervised) else [])
     reports = []
     with console(stderr=True).status("executing") as status:
@@ -126,7 +127,7 @@ def execute_cmd(
             from ..execute import closed_loop_replanner
 
             status.update(f"executing: supervisor + replanning every {replan_every:g} s, {samples} runs")
-            reports.append(execute_plan(sc, pl, supervisor=True, seed=seed, label=f"replan every {replan_every:g} s",
+            reports.append(execute_plan(sc, pl, supervisor=True, seed=seed, label=f"replan {replan_every:g} s",
                                         replanner=closed_loop_replanner(sc), replan_every=replan_every, **common))
     out.print(_report_table(reports))
     if faults:

@@ -44,6 +44,8 @@ moves at most ``0.05 v_max`` (15 cm at 3 m/s) per step.
 A run is *deadlocked* when for 1 s every robot on the floor that has not
 parked is at rest, held by the supervisor (it would move otherwise), with no
 fault to wait out and no robot yet to start: nothing can change any more.
+When one of them is held by a known obstacle that never opens (a closed
+area, too late to pass it before it closed), the run is *blocked* instead.
 """
 
 from __future__ import annotations
@@ -81,6 +83,7 @@ _SNAP_P = 1e-3  # m
 _SNAP_V = 1e-2  # m/s
 _FREEZE_S = 1.0  # s of frozen state that make a deadlock
 _HELD_EPS = 1e-9  # m/s: a speed lowered by more than this was held
+_DOCK_TOL = 1e-6  # m: a robot this close to its goal is there
 _WAIT_BIN = 1.0  # s: time bins of the waiting profile
 
 #: A replanning hook: (run, t, measured states {id: (s, v)}, current tracks) -> new tracks, or None to keep.
@@ -198,7 +201,7 @@ class _Edges:
     (zone k's a leads b: edge 2k; b leads a: 2k + 1), active per run."""
 
     def __init__(self, zones: Sequence[ConflictZone], ids: Sequence[str], runs: int,
-                 margins: Mapping[str, float]) -> None:
+                 margins: Mapping[str, float], lengths: FloatArray) -> None:
         index = {rid: k for k, rid in enumerate(ids)}
         n = 2 * len(zones)
         self.runs = runs
@@ -209,6 +212,7 @@ class _Edges:
         self.entry = np.empty(n)
         self.margin = np.empty(n)
         self.lead_margin = np.empty(n)
+        self.goal = np.empty(n)
         self.band = np.zeros(n, dtype=bool)
         self.offset = np.zeros(n)
         self.half = np.zeros(n)
@@ -219,6 +223,7 @@ class _Edges:
                 self.entry[e] = z.zone_of(fol)[0]
                 self.margin[e] = margins[fol]
                 self.lead_margin[e] = margins[lead]
+                self.goal[e] = lengths[index[fol]]
                 band = z.band_for(fol) if getattr(z, "band", None) is not None else None
                 if band is not None:
                     self.band[e] = True
@@ -246,7 +251,7 @@ class _Edges:
     def compress(self) -> None:
         """Drop the edges no run uses (for the one-plan case)."""
         keep = np.flatnonzero(self.active.any(axis=0))
-        for name in ("follower", "leader", "entry", "margin", "lead_margin", "band", "offset", "half",
+        for name in ("follower", "leader", "entry", "margin", "lead_margin", "goal", "band", "offset", "half",
                      "exit"):
             setattr(self, name, getattr(self, name)[keep])
         for name in ("active", "released", "relaxed", "relaxed_exit"):
@@ -278,6 +283,11 @@ class _Edges:
             for e in self.band_edges:
                 exact[:, e] = np.maximum(self.entry[e], X[:, int(lead[e])] + self.offset[e] - self.half[e])
         lim = np.where(self.relaxed, exact, exact - self.margin)
+        if self.band_edges.size:
+            # a follower may always reach its own goal if the exact headway allows it
+            b = self.band_edges
+            goal = self.goal[b]
+            lim[:, b] = np.maximum(lim[:, b], np.where(goal <= exact[:, b], goal, -np.inf))
         lim_e = np.where(self.active & ~self.released, lim, np.inf)
         out = np.full((X.shape[0], self.n_robots), np.inf)
         if self.order.size:
@@ -296,18 +306,79 @@ class _Edges:
         nxt = np.full((runs, k + 1), k, dtype=np.intp)  # column k: "waits for nobody"
         r, e = np.nonzero(binding)
         nxt[r, f[e]] = lead[e]
+        flat = nxt.ravel()
+        base = (np.arange(runs) * (k + 1))[:, None]
         cur = nxt[:, :k].copy()
         own = np.arange(k)
         on_cycle = np.zeros((runs, k), dtype=bool)
         for _ in range(k):
             on_cycle |= cur == own
-            cur = np.take_along_axis(nxt, cur, axis=1)
+            cur = flat[base + cur]
+            if (cur == k).all():
+                break
         if on_cycle.any():
             live = self.active & ~self.released
             fresh = live & ((~self.relaxed & on_cycle[:, f]) | (~self.relaxed_exit & on_cycle[:, lead]))
             self.relaxations += int(fresh.any(axis=1).sum())
             self.relaxed |= live & on_cycle[:, f]
             self.relaxed_exit |= live & on_cycle[:, lead]
+
+
+class _Closures:
+    """Known obstacles (closed stretches of a robot's path for a time) as holds:
+    a robot planned to pass after one may not pass its stop line before it
+    until it opens; a robot planned to pass before one that can no longer
+    clear it in time at full speed waits for it to open too. Also counts the
+    runs in which a robot was inside one while it was closed."""
+
+    def __init__(self, scenario: Scenario, tracks: Mapping[str, Track], runs: int, margins: Mapping[str, float],
+                 vmax: FloatArray) -> None:
+        index = {rid: k for k, rid in enumerate(scenario.ids)}
+        rows = [(index[ob.robot], ob) for ob in scenario.obstacles if ob.t[0] < ob.t[1] and ob.p[0] < ob.p[1]]
+        self.robot = np.array([k for k, _ in rows], dtype=np.intp)
+        self.t_lo = np.array([ob.t[0] for _, ob in rows])
+        self.t_hi = np.array([ob.t[1] for _, ob in rows])
+        self.p_lo = np.array([ob.p[0] for _, ob in rows])
+        self.p_hi = np.array([ob.p[1] for _, ob in rows])
+        self.margin = np.array([margins[scenario.robots[k].id] for k in self.robot])
+        self.vmax = vmax[self.robot] if rows else np.zeros(0)
+        self.after = np.ones((runs, len(rows)), dtype=bool)
+        self.set_sides(tracks, slice(None), scenario.ids)
+        self.intruded = np.zeros(runs, dtype=bool)
+
+    def set_sides(self, tracks: Mapping[str, Track], runs: slice | int, ids: Sequence[str]) -> None:
+        """Which side of each closure the tracks pass (after: below its lower-right corner)."""
+        for j, k in enumerate(self.robot):
+            tr = tracks[ids[int(k)]]
+            t_lo = float(np.clip(self.t_lo[j], -1e12, 1e12))
+            self.after[runs, j] = not tr.position(t_lo) >= self.p_hi[j] - 1e-6
+
+    def limits(self, t: float, X: FloatArray, Lim: FloatArray) -> tuple[FloatArray, BoolArray, BoolArray]:
+        """The robots' limits with the closures' holds, and which robots a
+        closure holds that never opens, and one that will (runs, robots)."""
+        forever = np.zeros(Lim.shape, dtype=bool)
+        for_now = np.zeros(Lim.shape, dtype=bool)
+        if not self.robot.size:
+            return Lim, forever, for_now
+        Xo = X[:, self.robot]
+        late = self.after | (t + (self.p_hi - Xo) / self.vmax > self.t_lo)
+        hold = (t < self.t_hi) & (Xo < self.p_lo) & late
+        lim = np.where(hold, self.p_lo - self.margin, np.inf)
+        out = Lim.copy()
+        for j, k in enumerate(self.robot):
+            out[:, k] = np.minimum(out[:, k], lim[:, j])
+            forever[:, k] |= hold[:, j] & ~np.isfinite(self.t_hi[j])
+            for_now[:, k] |= hold[:, j] & np.isfinite(self.t_hi[j])
+        return out, forever, for_now
+
+    def check(self, t0: float, t1: float, X0: FloatArray, X1: FloatArray, exists: BoolArray) -> None:
+        if not self.robot.size:
+            return
+        lo = np.minimum(X0, X1)[:, self.robot]
+        hi = np.maximum(X0, X1)[:, self.robot]
+        closed = (t1 > self.t_lo) & (t0 < self.t_hi)
+        inside = (hi > self.p_lo + 1e-6) & (lo < self.p_hi - 1e-6) & closed & exists[:, self.robot]
+        self.intruded |= inside.any(axis=1)
 
 
 class _Faults:
@@ -462,7 +533,8 @@ class _Loop:
         self.times: FloatArray = np.asarray(t0 + dt * np.arange(n_steps + 1), dtype=float)
         self.ref = _Reference(self.times, tracks, self.ids)
         self.t_start = np.array([tr.traj.t_start for tr in ordered])
-        self.arr_plan = np.array([tr.traj.arrival_time for tr in ordered])
+        # per run: a replanned run has its own timetable
+        self.arr_plan = np.tile(np.array([tr.traj.arrival_time for tr in ordered]), (runs, 1))
         self.present = np.array([tr.robot.at_start == "present" or tr.offset > 0 for tr in ordered])
         self.faults = _Faults(faults, self.ids, ordered, runs, rng, self.fleet.vmax)
         self.supervisor = supervisor
@@ -471,7 +543,7 @@ class _Loop:
         self.edges: _Edges | None = None
         if supervisor:
             assert graph is not None
-            self.edges = _Edges(graph.zones, self.ids, runs, graph.margins)
+            self.edges = _Edges(graph.zones, self.ids, runs, graph.margins, self.fleet.L)
             self.edges.load(graph, slice(None))
             if replanner is None:
                 self.edges.compress()
@@ -489,6 +561,7 @@ class _Loop:
         self.pair_a = np.array([p[0] for p in pairs], dtype=np.intp)
         self.pair_b = np.array([p[1] for p in pairs], dtype=np.intp)
         self.planned = np.array([planned_stops(tr) for tr in ordered], dtype=np.int64)
+        self.closures = _Closures(scenario, tracks, runs, self.margins, self.fleet.vmax)
 
     def run(self, progress: Callable[[float, float], None] | None, faults: tuple[str, ...], label: str,
             t_wall: float) -> ExecutionReport:
@@ -509,6 +582,7 @@ class _Loop:
         pair_hit = np.zeros((R, self.pair_a.size), dtype=bool)
         collisions: list[Collision] = []
         deadlocked = np.zeros(R, dtype=bool)
+        blocked = np.zeros(R, dtype=bool)
         frozen_for = np.zeros(R)
         n_bins = int(math.ceil((self.times[-1] - self.times[0]) / _WAIT_BIN)) + 1
         wait_profile = np.zeros((n_bins, K))
@@ -546,15 +620,22 @@ class _Loop:
             else:
                 Lim = np.full((R, K), np.inf)
                 lim_e = np.zeros((R, 0))
+            if self.supervisor:
+                Lim, shut_out, shut_for_now = self.closures.limits(t0, X, Lim)
+            else:
+                shut_out = shut_for_now = np.zeros((R, K), dtype=bool)
             B = fl.B
-            cand = (on_plan & act & ~stopped & (V1 <= slow_cap + 1e-12)
+            # a robot that parks and whose timetable is done but which stands
+            # short of its goal docks: it creeps on until it truly is there
+            docking = act & fl.stay & (N >= fl.L - 1e-9) & (X < fl.L - _DOCK_TOL)
+            cand = (on_plan & act & ~stopped & ~docking & (V1 <= slow_cap + 1e-12)
                     & (P1 + E + V1 * V1 / (2.0 * B) <= Lim + 1e-12))
             # catching up with the timetable (or slowing down when ahead)
-            g = P0 - N
+            g = np.where(docking, fl.L - X, P0 - N)
             ag = np.abs(g)
-            v_des = V1 + np.sign(g) * np.minimum(np.sqrt(2.0 * Bc * ag), ag / _CHASE_TAU)
+            v_des = np.where(docking, 0.0, V1) + np.sign(g) * np.minimum(np.sqrt(2.0 * Bc * ag), ag / _CHASE_TAU)
             cap = np.minimum(fl.speed_cap(N), slow_cap)
-            goal_room = fl.L - N
+            goal_room = np.where(docking, fl.L - X, fl.L - N)
             cap = np.where(fl.stay, np.minimum(cap, np.sqrt(2.0 * B * np.maximum(goal_room, 0.0))), cap)
             v_t = np.where(stopped, 0.0, np.clip(v_des, 0.0, cap))
             lo = np.maximum(v - B * dt, 0.0)
@@ -577,7 +658,8 @@ class _Loop:
             N_new = np.where(act, N_new, N)
             v_new = np.where(act, v_new, v)
             on_new = np.where(act, cand, on_plan)
-            N_new = np.minimum(N_new, np.where(act, fl.L, np.inf))
+            # the nominal goal; a robot that parks may go on until its true position is there
+            N_new = np.minimum(N_new, np.where(act, np.where(fl.stay, fl.L - np.minimum(E, 0.0), fl.L), np.inf))
             moved = N_new - N
             # the tracking error grows while the robot moves
             if noisy:
@@ -589,16 +671,19 @@ class _Loop:
                 E_new = E
             # the floor is the path: nobody is behind its start, and a robot has
             # arrived when its nominal or its true position reaches the goal
+            # (one that parks only once it truly is at its goal)
             X_new = np.where(act, np.maximum(N_new + E_new, 0.0), N_new + E_new)
-            by_plan = act & (N_new >= fl.L - 1e-9)
-            by_floor = act & (X_new >= fl.L)
+            there = X_new >= fl.L - np.where(fl.stay, _DOCK_TOL, 0.0)
+            by_plan = act & (N_new >= fl.L - 1e-9) & (~fl.stay | there) & ~docking
+            by_floor = act & there & ~by_plan
             arrive = by_plan | by_floor
             if arrive.any():
                 with np.errstate(divide="ignore", invalid="ignore"):
                     f_plan = np.clip((fl.L - N) / np.where(moved > 0, moved, np.inf), 0.0, 1.0)
                     f_floor = np.clip((fl.L - X) / np.where(X_new > X, X_new - X, np.inf), 0.0, 1.0)
-                t_plan = np.where(cand & (t1 >= self.arr_plan), self.arr_plan, t0 + dt * f_plan)
-                t_arr = np.minimum(np.where(by_plan, t_plan, np.inf), np.where(by_floor, t0 + dt * f_floor, np.inf))
+                on_time = cand & (t0 < self.arr_plan) & (t1 >= self.arr_plan)
+                t_plan = np.where(on_time, self.arr_plan, t0 + dt * f_plan)
+                t_arr = np.where(by_plan, t_plan, t0 + dt * f_floor)
                 arrival = np.where(arrive, t_arr, arrival)
                 X_new = np.where(arrive, np.minimum(X_new, fl.L), X_new)
                 v_new = np.where(arrive & fl.stay, 0.0, v_new)
@@ -616,6 +701,7 @@ class _Loop:
             gone_new = done_new & ~fl.stay
             exists_new = (self.present | started) & ~gone_new
             exists_old = (self.present | (started & ~starting)) & ~gone
+            self.closures.check(t0, t1, X, X_new, exists_old | exists_new)
             # collisions on the footprints swept during the step
             if self.pair_a.size:
                 hit = self._overlaps(X, X_new, exists_old | exists_new)
@@ -631,8 +717,13 @@ class _Loop:
             wait_profile[int((t0 - self.times[0]) / _WAIT_BIN)] += held.mean(axis=0) * (dt / _WAIT_BIN)
             frozen = (done_new | (started & (v <= 0.0) & (v_new <= 0.0) & held)).all(axis=1)
             frozen &= started.all(axis=1) & ~done_new.all(axis=1) & ~self.faults.pending(t1)
+            frozen &= ~(shut_for_now & ~done_new).any(axis=1)  # a closure that will open is a wait, not a deadlock
             frozen_for = np.where(frozen, frozen_for + dt, 0.0)
-            deadlocked |= frozen_for >= _FREEZE_S - 1e-9
+            stuck = frozen_for >= _FREEZE_S - 1e-9
+            # frozen behind an area closed for ever is not a deadlock: nothing will open it
+            shut = stuck & (shut_out & ~done_new).any(axis=1)
+            blocked |= shut
+            deadlocked |= stuck & ~shut
             if self.edges is not None:
                 rest_held = held & (v <= 0.0) & (v_new <= 0.0)
                 if self.resolve and rest_held.any():
@@ -646,11 +737,11 @@ class _Loop:
             last = k + 1
             if progress is not None and k % 200 == 0:
                 progress(t1, float(self.times[-1]))
-            if (done.all(axis=1) | deadlocked).all():
+            if (done.all(axis=1) | deadlocked | blocked).all():
                 break
         finished = done.all(axis=1)
         makespan = np.where(finished, np.nanmax(np.where(done, arrival, -np.inf), axis=1), np.nan)
-        unfinished = ~finished & ~deadlocked
+        unfinished = ~finished & ~deadlocked & ~blocked
         if unfinished.any():
             log.warning("%d of %d runs did not finish by t=%.1f s", int(unfinished.sum()), R, float(self.times[last]))
         trace = self._trace(tr_t, tr_X, tr_v, tr_ex) if Rt else None
@@ -662,6 +753,7 @@ class _Loop:
             unfinished=unfinished, wait_times=self.times[0] + _WAIT_BIN * (np.arange(used) + 0.5),
             wait_profile=wait_profile[:used], seconds=time.perf_counter() - t_wall, replans=replans,
             relaxations=0 if self.edges is None else self.edges.relaxations, trace=trace, label=label,
+            intruded=self.closures.intruded, blocked=blocked,
         )
 
     def _overlaps(self, X0: FloatArray, X1: FloatArray, exists: BoolArray) -> BoolArray:
@@ -707,10 +799,12 @@ class _Loop:
             count += 1
             self.tracks[r] = dict(new)
             self.ref.replace(r, k, [new[rid] for rid in self.ids])
+            self.arr_plan[r] = [new[rid].traj.arrival_time for rid in self.ids]
             moving = started[r] & ~finished[r]
             N[r] = np.where(moving, X[r], N[r])
             E[r] = np.where(moving, 0.0, E[r])
             on_plan[r] = True
             if self.edges is not None:
                 self.edges.load(dependency_graph(self.scenario, new, margin=self.margin), r)
+            self.closures.set_sides(new, r, self.ids)
         return count

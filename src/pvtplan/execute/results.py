@@ -92,6 +92,10 @@ class ExecutionReport:
     replans: replans made (when replanning every few seconds).
     relaxations: times a cycle of held robots had its margins dropped
         (docs/model.md section 8).
+    intruded: (runs,) whether a robot was inside a known obstacle (a closed
+        stretch of its path) while it was closed.
+    blocked: (runs,) whether the run froze behind a known obstacle that
+        never opens (a robot too late to pass a closed area before it closed).
     """
 
     ids: tuple[str, ...]
@@ -116,6 +120,8 @@ class ExecutionReport:
     relaxations: int = 0
     trace: Trace | None = field(default=None, repr=False)
     label: str = ""
+    intruded: NDArray[np.bool_] | None = None
+    blocked: NDArray[np.bool_] | None = None
 
     @property
     def runs(self) -> int:
@@ -135,8 +141,19 @@ class ExecutionReport:
         return int(self.unfinished.sum())
 
     @property
+    def n_intrusions(self) -> int:
+        """Runs in which a robot entered a closed stretch of its path."""
+        return 0 if self.intruded is None else int(self.intruded.sum())
+
+    @property
+    def n_blocked(self) -> int:
+        """Runs frozen behind a known obstacle that never opens."""
+        return 0 if self.blocked is None else int(self.blocked.sum())
+
+    @property
     def ok(self) -> bool:
-        """No collision, no deadlock, every run finished."""
+        """No collision, no deadlock, and every run that is not blocked by a
+        closed area finished."""
         return self.n_collisions == 0 and self.n_deadlocks == 0 and self.n_unfinished == 0
 
     def makespan_quantile(self, q: float) -> float | None:
@@ -162,6 +179,8 @@ class ExecutionReport:
             "collision_runs": self.n_collisions,
             "collision_pairs": len(self.collisions),
             "deadlocks": self.n_deadlocks,
+            "closed_area_runs": self.n_intrusions,
+            "blocked_runs": self.n_blocked,
             "unfinished": self.n_unfinished,
             "waiting_total_mean_s": float(self.waiting.sum(axis=1).mean()) if self.runs else 0.0,
             "waiting_per_robot_mean_s": {rid: float(w) for rid, w in zip(self.ids, self.waiting.mean(axis=0))},
