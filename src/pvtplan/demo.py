@@ -34,6 +34,9 @@ SWEEP_COLUMNS = ["n", "robots", "sigma", "p_eps", "method", "status", "makespan"
 FIGURES = [("fig1-prior.png", "fig1, prioritized: each robot's path-time plane"),
            ("fig1-pcbs.png", "fig1, P-CBS: each robot's path-time plane"),
            ("fig1-pcbs.gif", "fig1, P-CBS: the robots crossing (band: +-2 sigma)"),
+           ("fig1-execute.png", "fig1, P-CBS plan run closed-loop 300 times, one robot stopped dead for 10 s at "
+                                "a random time: the timetable alone collides, the order-preserving supervisor "
+                                "does not (docs/execution.md)"),
            ("sweep-noise.png", "small noise sweep (paper Fig. 7 layout)"),
            ("sweep-threshold.png", "small threshold sweep (paper Fig. 8 layout)")]
 
@@ -82,6 +85,7 @@ def run_demo(
     others = sorted(p for p in ex_dir.glob("*.yaml") if p.name != "fig1.yaml")
 
     result.rows += plan_main(load_scenario(ex_dir / "fig1.yaml"), out, mc_samples, note)
+    execute_main(load_scenario(ex_dir / "fig1.yaml"), out, note)
     result.rows += plan_examples(others, out, note)
     result.sweep_rows += run_sweeps(out, sweep_ns, sweep_sigmas, sweep_p_eps, max(1000, mc_samples // 2), jobs,
                                     note)
@@ -134,6 +138,22 @@ def plan_main(fig1: Scenario, out: Path, mc_samples: int, note: Say) -> list[dic
         animation = animate_plan(fig1, plans["pcbs"], plan_zones(fig1, plans["pcbs"]))
         atomic_write_bytes(out / "fig1-pcbs.gif", animation.gif())
     return rows
+
+
+def execute_main(fig1: Scenario, out: Path, note: Say, runs: int = 300) -> None:
+    """The P-CBS plan of fig1 executed closed-loop under a 10 s stop, with and without the supervisor."""
+    from .execute import execute_plan, parse_fault
+    from .io import load_plan
+    from .plot.execution import plot_execution
+
+    p = load_plan(out / "fig1-pcbs.plan.json")
+    if not p.solved:
+        return
+    note(f"fig1/pcbs: {runs} closed-loop runs, one robot stopped for 10 s, with and without the supervisor")
+    reps = [execute_plan(fig1, p, runs=runs, faults=[parse_fault("stop:*:*:10")], supervisor=sup, seed=0,
+                         label="supervisor" if sup else "timetable only") for sup in (False, True)]
+    atomic_write_text(out / "fig1-execute.json", json.dumps([r.summary() for r in reps], indent=2))
+    save_figure(plot_execution(reps), out / "fig1-execute.png")
 
 
 def plan_examples(paths: Sequence[Path], out: Path, note: Say) -> list[dict[str, Any]]:
