@@ -191,6 +191,8 @@ def assert_exact(traj: Trajectory, inst: dict[str, object]) -> None:
     vg = inst["v_goal"]
     goal = (0.0, 0.0) if inst["at_goal"] == "stay" else (0.0, lim.v_max) if vg is None else (
         (float(vg), float(vg)) if isinstance(vg, float) else vg)  # type: ignore[arg-type]
+    # bounds below RANGE.speed_zero are 0 (docs/formats.md)
+    goal = tuple(0.0 if abs(g) < RANGE.speed_zero else g for g in goal)  # type: ignore[union-attr]
     segs = traj.segments
     assert segs[0].t == inst["t_start"] and segs[0].p == 0.0
     assert traj.path_length == pytest.approx(length, rel=1e-9, abs=0.0)

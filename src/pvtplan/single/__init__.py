@@ -32,6 +32,7 @@ module checks the arguments and handles the cases without boxes.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Iterable, Sequence
@@ -44,7 +45,9 @@ from ..tolerances import POS_TOL, TIME_TOL
 from .checks import RANGE, AtGoal, AtStart, Spec, check_args, check_box_times
 from .planner import Planner
 from .profiles import Dyn, FArr, free_time, goal_profile
-from .rebuild import finish, merge_short
+from .limited import Limited
+from .limited_search import LimitedPlanner
+from .rebuild import Motion, finish, merge_short, segments
 
 __all__ = ["plan_motion", "min_time_free", "RANGE"]
 
@@ -60,11 +63,16 @@ def min_time_free(
     limits: Limits,
     v_start: float | tuple[float, float] = 0.0,
     v_goal: float | tuple[float, float] | None = None,
+    *,
+    speed_limits: Iterable[SpeedLimit | Sequence[float]] = (),
 ) -> float:
     """Shortest duration (s) to cover ``length`` m without obstacles, from a start
-    speed in ``v_start`` to a goal speed in ``v_goal`` (None: any); raises
-    Infeasible when the goal speed cannot be met."""
-    spec = check_args(length, limits, v_start, v_goal, 0.0, None)
+    speed in ``v_start`` to a goal speed in ``v_goal`` (None: any), under
+    ``speed_limits`` (as for plan_motion); raises Infeasible when the goal speed
+    cannot be met."""
+    spec = check_args(length, limits, v_start, v_goal, 0.0, None, speed_limits=speed_limits)
+    if spec.speed_limits:
+        return plan_motion(length, limits, (), v_start, v_goal, speed_limits=spec.speed_limits).duration
     t = free_time(Dyn.of(limits), spec.length, spec.vs, spec.vg)
     if t is None:
         raise Infeasible(_goal_reason(spec))
@@ -121,33 +129,81 @@ def plan_motion(
     spec = check_args(length, limits, v_start, v_goal, t_start, horizon, at_goal, at_start, speed_limits)
     dyn = Dyn.of(limits)
     bx, t_park = _relevant_boxes(obstacles, spec)
+    if spec.speed_limits:
+        return _plan_limited(dyn, limits, spec, bx, t_park)
     horizon = spec.horizon
     if horizon is None and bx.shape[0] == 0:
         return _free_trajectory(dyn, spec)
     t_free = free_time(dyn, spec.length, spec.vs, spec.vg)
     if t_free is None:
         raise Infeasible(_goal_reason(spec))
-    t0 = spec.t_start
-    if horizon is not None and t0 + t_free > horizon + POS_TOL:
+    _check_horizon(spec, t_free, t_park)
+    if bx.shape[0] == 0:
+        return _free_trajectory(dyn, spec)
+    traj = Planner(dyn, limits, spec.length, spec.vs, spec.vg, spec.t_start, horizon, bx, t_park).solve()
+    if traj is None:
+        raise Infeasible(_blocked_reason(spec, t_free))
+    return traj
+
+
+def _check_horizon(spec: Spec, t_free: float, t_park: float) -> None:
+    t0, horizon = spec.t_start, spec.horizon
+    if horizon is None:
+        return
+    if t0 + t_free > horizon + POS_TOL:
         raise Infeasible(
             f"horizon too short: even without obstacles the earliest arrival is "
             f"{t0 + t_free:.6g} s > horizon {horizon:.6g} s"
         )
-    if bx.shape[0] == 0:
-        return _free_trajectory(dyn, spec)
-    if horizon is not None and t_park > horizon + POS_TOL:
+    if t_park > horizon + POS_TOL:
         raise Infeasible(
             f"the goal is covered by an obstacle until {t_park:.6g} s, after the horizon {horizon:.6g} s, "
             "and a robot that stays at its goal cannot park inside it"
         )
-    traj = Planner(dyn, limits, spec.length, spec.vs, spec.vg, t0, horizon, bx, t_park).solve()
-    if traj is None:
-        if horizon is None:
-            raise Infeasible("no collision-free motion reaches the goal")
+
+
+def _blocked_reason(spec: Spec, t_free: float) -> str:
+    if spec.horizon is None:
+        return "no collision-free motion reaches the goal"
+    return (
+        f"no collision-free motion reaches the goal by the horizon {spec.horizon:.6g} s "
+        f"(without obstacles the earliest arrival is {spec.t_start + t_free:.6g} s)"
+    )
+
+
+@functools.lru_cache(maxsize=256)
+def _profiles(dyn: Dyn, pieces: tuple[tuple[float, float, float], ...], length: float) -> Limited:
+    """One Limited per robot: a coordinator re-plans the same robot thousands of
+    times, and building its ceiling costs about as much as a small plan.
+    (Limited holds no state of a call.)"""
+    return Limited(dyn, pieces, length)
+
+
+def _plan_limited(dyn: Dyn, limits: Limits, spec: Spec, bx: FArr, t_park: float) -> Trajectory:
+    """plan_motion with speed limits: the same steps on the phase-plane profiles."""
+    prof = _profiles(dyn, spec.speed_limits, spec.length)
+    cap = prof.v_cap(0.0)
+    vs = spec.vs
+    if vs[0] > cap + POS_TOL * max(1.0, cap):
         raise Infeasible(
-            f"no collision-free motion reaches the goal by the horizon {horizon:.6g} s "
-            f"(without obstacles the earliest arrival is {t0 + t_free:.6g} s)"
+            f"start speed {vs[0]} m/s is above what the speed limits allow at the start ({cap:.6g} m/s: "
+            "the limit there, or the speed from which the robot can still brake for the next one)"
         )
+    spec = spec._replace(vs=(vs[0], min(vs[1], cap)))
+    ok, w, dur, _ = prof.goal(0.0, np.array([spec.vs[0]]), np.array([spec.vs[1]]), spec.vg[0], spec.vg[1], spec.length)
+    if not ok[0]:
+        raise Infeasible(_goal_reason(spec) + " under the speed limits")
+    t_free = float(dur[0].sum())
+    _check_horizon(spec, t_free, t_park)
+    if bx.shape[0] == 0:
+        path = Motion.at_rest(0.0, float(w[0])).extend(0.0, 0.0, float(w[0]), prof.acc_goal.tolist(), dur[0].tolist())
+        return Trajectory(finish(segments(path, spec.t_start), spec.vg))
+    planner = LimitedPlanner(
+        dyn, limits, spec.length, spec.vs, spec.vg, spec.t_start, spec.horizon, bx, t_park, prof
+    )
+    traj = planner.solve()
+    if traj is None:
+        raise Infeasible(_blocked_reason(spec, t_free))
     return traj
 
 

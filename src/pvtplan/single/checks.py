@@ -32,6 +32,7 @@ class Range:
     accel: tuple[float, float] = (1e-3, 1e2)  # a_max and -a_min: m/s^2
     length: tuple[float, float] = (1e-6, 1e5)  # path length: m
     time: float = 1e6  # |t_start|, |finite box times| (after clipping to t_start), length / v_max: s
+    speed_zero: float = 1e-12  # m/s: a bound of v_start or v_goal below this is taken as 0
 
 
 RANGE = Range()
@@ -116,6 +117,14 @@ def check_speed_limits(
     return kept
 
 
+def _snap(iv: tuple[float, float]) -> tuple[float, float]:
+    """Speed bounds below RANGE.speed_zero as 0: no float64 sum of speeds near
+    1 m/s lands inside (1e-308, 1e-173), and such a bound means "at rest"."""
+    z = RANGE.speed_zero
+    lo, hi = iv
+    return (0.0 if abs(lo) < z else lo, 0.0 if abs(hi) < z else hi)
+
+
 def check_args(
     length: float,
     limits: Limits,
@@ -159,7 +168,7 @@ def check_args(
         raise InvalidInput(f"at_start must be 'present' or 'absent', got {at_start!r}")
     v_min, v_max = limits.v_min, limits.v_max
     tol = POS_TOL * max(1.0, v_max)
-    lo, hi = as_interval("v_start", v_start)
+    lo, hi = _snap(as_interval("v_start", v_start))
     if lo < v_min - tol or hi > v_max + tol:
         raise InvalidInput(f"v_start must lie in [v_min, v_max] = [{v_min}, {v_max}], got {v_start!r}")
     vs = (max(lo, v_min), min(hi, v_max))
@@ -178,7 +187,7 @@ def check_args(
     elif v_goal is None:
         vg = (v_min, v_max)
     else:
-        glo, ghi = as_interval("v_goal", v_goal)
+        glo, ghi = _snap(as_interval("v_goal", v_goal))
         if ghi < v_min - tol or glo > v_max + tol:
             raise InvalidInput(f"v_goal {v_goal!r} does not meet [v_min, v_max] = [{v_min}, {v_max}]")
         glo, ghi = max(glo, v_min), min(ghi, v_max)

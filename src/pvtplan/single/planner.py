@@ -21,8 +21,8 @@ from numpy.typing import NDArray
 
 from ..model import Limits, Trajectory
 from ..tolerances import POS_TOL, TIME_TOL
-from .profiles import BArr, Dyn, Extreme, FArr, extremes, goal_profile, phase_accelerations, sides
-from .rebuild import Node, Prov, finish, rebuild, segments
+from .profiles import BArr, Dyn, Extreme, Extremes, FArr, extremes, goal_profile, phase_accelerations, sides
+from .rebuild import Motion, Node, Prov, finish, rebuild, segments
 
 log = logging.getLogger("pvtplan.single")
 
@@ -92,6 +92,7 @@ class Planner:
         self.acc_fastest_t = tuple(float(a) for a in self.acc_fastest)
         self.acc_goal = np.array([dyn.A, 0.0, -dyn.B])
         self.acc_goal4 = np.array([dyn.A, 0.0, -dyn.B, 0.0])
+        self.entries: list[dict[bytes, int]] = []
         self._corners()
 
     def _corners(self) -> None:
@@ -114,15 +115,17 @@ class Planner:
         self.cp = pts[:, 1].copy()
         # earliest arrival from each corner, at v_max all the way: a bound to prune by
         self.lbv = np.maximum(self.ct + (self.L - self.cp) / self.dyn.vmax, self.t_park)
-        self.entries: list[dict[bytes, int]] = [{} for _ in range(self.ct.size)]
+        self.entries = [{} for _ in range(self.ct.size)]
 
     def solve(self) -> Trajectory | None:
         """The earliest collision-free motion, or None when none arrives (by the horizon)."""
-        self.nodes.append(Node(self.t0, 0.0, self.vs[0], self.vs[1], None, None))
+        self._start_node()
         self._expand(self.t0, 0.0, [(bytes(self.nbytes), 0)])
         for ci in range(self.ct.size):
-            if self.entries[ci] and self.lbv[ci] <= self.best_t:
-                self._expand(float(self.ct[ci]), float(self.cp[ci]), list(self.entries[ci].items()))
+            if self.lbv[ci] <= self.best_t:
+                items = self._items(ci)
+                if items:
+                    self._expand(float(self.ct[ci]), float(self.cp[ci]), items)
         if self.best is None:
             return None
         nid, w, durs = self.best
@@ -131,9 +134,17 @@ class Planner:
                 "plan_motion: %d boxes, %d corners, %d (corner, class) nodes, arrival %.6g s",
                 self.n_box, self.ct.size, len(self.nodes), self.best_t,
             )
+        return Trajectory(finish(segments(self._rebuild(nid, w, durs), self.t0), self.vg))
+
+    def _start_node(self) -> None:
+        self.nodes.append(Node(self.t0, 0.0, self.vs[0], self.vs[1], None, None))
+
+    def _items(self, ci: int) -> list[Entry]:
+        return list(self.entries[ci].items())
+
+    def _rebuild(self, nid: int, w: float, durs: tuple[float, ...]) -> Motion:
         nd = self.nodes[nid]
-        path = rebuild(self.nodes, self.t0, nid, w).extend(nd.t - self.t0, nd.p, w, tuple(self.acc_goal), durs)
-        return Trajectory(finish(segments(path, self.t0), self.vg))
+        return rebuild(self.nodes, self.t0, nid, w).extend(nd.t - self.t0, nd.p, w, tuple(self.acc_goal), durs)
 
     def _goal(self, t_c: float, p_c: float, items: list[Entry]) -> None:
         """Try the fastest admissible profile to the goal from every entry; keep
@@ -196,7 +207,7 @@ class Planner:
         target = np.tile(targets, n_entries)
         dT = self.ct[target] - t_c
         dP = np.maximum(self.cp[target] - p_c, 0.0)
-        ok, slowest, fastest = extremes(self.dyn, lo[entry], hi[entry], dT, dP)
+        ok, slowest, fastest = self._extremes(lo[entry], hi[entry], p_c, dT, dP)
         keep = np.nonzero(ok)[0]
         if keep.size == 0:
             return None
@@ -205,6 +216,9 @@ class Planner:
             return Extreme(e.start[keep], e.durations[keep], e.end[keep])
 
         return _Pieces(entry[keep], target[keep], kept(slowest), kept(fastest))
+
+    def _extremes(self, lo: FArr, hi: FArr, p_c: float, dT: FArr, dP: FArr) -> Extremes:
+        return extremes(self.dyn, lo, hi, dT, dP)
 
     def _classify(self, t_c: float, p_c: float, items: list[Entry], pieces: _Pieces) -> _Classes:
         """Check both profiles of every piece against the boxes they can meet,

@@ -208,12 +208,12 @@ def extremes(dyn: Dyn, k_lo: FArr, k_hi: FArr, dT: FArr, dP: FArr) -> Extremes:
 
 
 def positions(w: FArr, dur: FArr, acc: FArr, s: FArr) -> FArr:
-    """Positions at relative times s (k,) of k four-phase profiles (start at 0
-    with speed w (k,), phase durations dur (k x 4), accelerations acc (4,))."""
+    """Positions at relative times s (k,) of k profiles (start at 0 with speed w
+    (k,), phase durations dur (k x m), accelerations acc (m,))."""
     p = np.zeros_like(s)
     v = w.copy()
     c = np.zeros_like(w)
-    for k in range(4):
+    for k in range(acc.shape[0]):
         d = dur[:, k]
         ds = np.minimum(np.maximum(s - c, 0.0), d)
         p += (v + (0.5 * acc[k]) * ds) * ds

@@ -256,7 +256,9 @@ def finish(segs: list[Segment], goal: tuple[float, float]) -> tuple[Segment, ...
         last = last._replace(dt=dt)
     last = _land(last, lo, hi)
     segs[-1] = last
-    if not lo <= last.v_end <= hi and lo == hi:
+    if not lo <= last.v_end <= hi:
+        # a point goal (or an interval narrower than the spacing of floats at
+        # the segment's start speed): end on a short tail starting near it
         head, tail = _split_near(last, target)
         if head is not None:
             segs[-1:] = [head, tail]
@@ -301,4 +303,4 @@ def _split_near(s: Segment, target: float) -> tuple[Segment | None, Segment]:
         return None, s
     head = s._replace(dt=s.dt - tail_dt)
     tail = Segment(head.t_end, head.p_end, target - s.a * tail_dt, s.a, tail_dt)
-    return head, _land(tail, target, target)
+    return head, _land(tail, target, target) if not target <= tail.v_end <= target else tail
