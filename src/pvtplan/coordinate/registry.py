@@ -13,9 +13,12 @@ from dataclasses import dataclass
 from typing import Any, Iterable
 
 from ..errors import InvalidInput
+from .auto import auto
 from .cbs import pcbs
 from .contract import Domain
 from .independent import independent
+from .lns import lns
+from .pbs import pbs
 from .prioritized import prioritized
 from .search import Coordinator, SearchOptions, SearchResult
 
@@ -59,3 +62,6 @@ def register(name: str, run: Coordinator, *, reads: Iterable[str] = (), resolves
 register("independent", independent, resolves=False)
 register("prior", prioritized, reads=("order",))
 register("pcbs", pcbs, reads=("node_limit",))
+register("pbs", pbs, reads=("node_limit",))
+register("lns", lns, reads=("node_limit",))
+register("auto", auto, reads=("node_limit",))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
-from typing import Any, Generic, Literal, Protocol, TypeVar
+from typing import Any, Callable, Generic, Iterable, Literal, Mapping, Protocol, Sequence, TypeVar
 
 from ..errors import Infeasible
 from ..model import Status
@@ -32,14 +32,72 @@ class SearchOptions:
         with status ``limit`` (None: no limit).
     node_limit: most search nodes a tree search expands (None: no limit).
     order: priority order for prioritized planning (None: the domain's ids).
+    progress: called now and then with a :class:`Progress` (at most every
+        :data:`PROGRESS_EVERY_S`; None: nobody is watching).
+    seed: seed of the methods that draw at random (LNS's neighbourhoods).
     """
 
     deadline: float | None = None
     node_limit: int | None = None
     order: tuple[str, ...] | None = None
+    progress: Callable[[Progress], None] | None = None
+    seed: int = 0
 
     def past_deadline(self) -> bool:
         return self.deadline is not None and time.perf_counter() > self.deadline
+
+    def remaining(self) -> float:
+        """Seconds left before the deadline (inf without one; may be negative)."""
+        return float("inf") if self.deadline is None else self.deadline - time.perf_counter()
+
+
+#: Seconds between two progress reports of one search, at least.
+PROGRESS_EVERY_S = 0.25
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Where a running search stands, for a progress display.
+
+    method: the coordinator reporting (``pcbs``, ``pbs``, ``lns``, ...).
+    phase: what it is doing (``search``, ``first plan``, ``improving``, ...).
+    elapsed_s: seconds since the coordinator started.
+    nodes: search nodes expanded (LNS: neighbourhoods tried) so far.
+    bound: a lower bound of the makespan known to the search, s (None: none).
+    best: (makespan, sum of arrival times) of the best valid plan found so
+        far, s (None: none yet).
+    conflicts: conflicts left in the node being worked on (None: not known).
+    """
+
+    method: str
+    phase: str
+    elapsed_s: float
+    nodes: int = 0
+    bound: float | None = None
+    best: tuple[float, float] | None = None
+    conflicts: int | None = None
+
+
+class Ticker:
+    """Reports a search's :class:`Progress` to ``options.progress``, at most
+    every :data:`PROGRESS_EVERY_S` seconds (a call in between costs a clock read)."""
+
+    def __init__(self, options: SearchOptions, method: str) -> None:
+        self.callback = options.progress
+        self.method = method
+        self.began = time.perf_counter()
+        self._next = self.began + PROGRESS_EVERY_S
+
+    def __call__(self, phase: str, nodes: int = 0, bound: float | None = None,
+                 best: tuple[float, float] | None = None, conflicts: int | None = None, *,
+                 force: bool = False) -> None:
+        if self.callback is None:
+            return
+        now = time.perf_counter()
+        if not force and now < self._next:
+            return
+        self._next = now + PROGRESS_EVERY_S
+        self.callback(Progress(self.method, phase, now - self.began, nodes, bound, best, conflicts))
 
 
 @dataclass
@@ -82,6 +140,65 @@ class Coordinator(Protocol):
     """The one signature of every registered method."""
 
     def __call__(self, domain: Domain[Any, Any], options: SearchOptions, /) -> SearchResult[Any]: ...
+
+
+def conflicts_of(domain: Domain[Any, T], rid: str, solution: Mapping[str, T]) -> list[Conflict]:
+    """The conflicts between ``rid`` and every other robot of ``solution``,
+    earliest first (the domain's ``conflicts_of`` when it has one, else its
+    ``conflicts`` filtered: same answer, more work)."""
+    own = getattr(domain, "conflicts_of", None)
+    if own is not None:
+        found: list[Conflict] = own(rid, solution)
+        return found
+    return [c for c in domain.conflicts(solution) if rid in (c.a, c.b)]
+
+
+def neighbours(domain: Domain[Any, Any]) -> dict[str, frozenset[str]]:
+    """For each robot, the robots it can ever conflict with (from ``domain.pairs``)."""
+    out: dict[str, set[str]] = {rid: set() for rid in domain.ids}
+    for a, b in domain.pairs:
+        out[a].add(b)
+        out[b].add(a)
+    return {rid: frozenset(others) for rid, others in out.items()}
+
+
+def conflict_order(domain: Domain[Any, Any]) -> Callable[[Conflict], tuple[float, int, int]]:
+    """The sort key of :meth:`Domain.conflicts`: time, then the robots' places in ``ids``."""
+    place = {rid: k for k, rid in enumerate(domain.ids)}
+
+    def key(c: Conflict) -> tuple[float, int, int]:
+        return (c.t, place[c.a], place[c.b])
+
+    return key
+
+
+def merge_conflicts(old: Iterable[Conflict], changed: Sequence[str] | frozenset[str] | set[str],
+                    new: Iterable[Conflict], key: Callable[[Conflict], tuple[float, int, int]]) -> tuple[Conflict, ...]:
+    """``old`` without the conflicts of the robots in ``changed``, plus ``new``
+    (theirs, found afresh), in the domain's order: what ``conflicts`` would
+    answer for the solution after ``changed`` were re-planned, as long as
+    ``new`` holds every conflict of a changed robot, each once."""
+    gone = set(changed)
+    kept = [c for c in old if c.a not in gone and c.b not in gone]
+    kept.extend(new)
+    kept.sort(key=key)  # stable: one pair's zones keep the domain's order
+    return tuple(kept)
+
+
+def fresh_conflicts(domain: Domain[Any, T], changed: Iterable[str], solution: Mapping[str, T]) -> list[Conflict]:
+    """Every conflict of the robots in ``changed`` with the others of
+    ``solution``, each pair once (also pairs of two changed robots)."""
+    done: set[str] = set()
+    out: list[Conflict] = []
+    for rid in changed:
+        if rid in done or rid not in solution:
+            continue
+        for c in conflicts_of(domain, rid, solution):
+            other = c.b if c.a == rid else c.a
+            if other not in done:
+                out.append(c)
+        done.add(rid)
+    return out
 
 
 def plan_roots(domain: Domain[Any, T]) -> dict[str, T]:

@@ -1,0 +1,161 @@
+"""``auto``: a valid plan fast, then better ones until the time runs out.
+
+1. **First plan**: priority-based search (:mod:`.pbs`), which is fast on
+   large fleets. When PBS exhausts its orders without a plan, P-CBS
+   (:mod:`.cbs`) gets the remaining time instead; when both fail, so does
+   ``auto``, with their reasons.
+2. **Improvement**: large neighbourhood search (:mod:`.lns`) from that plan;
+   for fleets of at most :data:`SMALL_FLEET` robots LNS gets at most half the
+   remaining time and P-CBS the rest, since on a small fleet P-CBS can finish
+   and end the run with its makespan-optimal plan (within its search: see
+   :mod:`.cbs`). The better of the plans is kept.
+
+The run ends early when the plan's cost reaches the lower bound of every robot
+alone (optimal), when P-CBS finishes, or when LNS stalls; otherwise at the
+deadline, with the best valid plan found. Every plan ``auto`` returns is valid
+(the final check of :func:`pvtplan.coordinate.plan` re-checks it), and its
+stats say whether it was proven optimal: ``optimality`` is ``lower bound``
+(the cost of every robot alone: no plan is better), ``pcbs`` (P-CBS ended on
+it), or ``not proven`` (``stopped`` says why the improvement ended).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Any, Hashable, TypeVar
+
+from .cbs import pcbs
+from .contract import Conflict, Domain
+from .lns import LnsStats, better, improve
+from .pbs import pbs
+from .search import SearchOptions, SearchResult, SearchStats
+
+C = TypeVar("C", bound=Hashable)
+T = TypeVar("T")
+
+#: Fleets up to this many robots get P-CBS as their second improver.
+SMALL_FLEET = 24
+
+
+@dataclass
+class AutoStats(SearchStats):
+    """What ``auto`` did: which method found the first plan and which improved
+    it, the costs along the way, and each phase's own statistics."""
+
+    first_method: str = ""
+    time_first_s: float = 0.0
+    first_makespan: float | None = None
+    first_sum: float | None = None
+    lower_bound_makespan: float | None = None
+    lower_bound_sum: float | None = None
+    improved_by: list[str] = field(default_factory=list)
+    optimal: bool = False
+    optimality: str = "not proven"
+    stopped: str = ""
+    nodes_expanded: int = 0
+    phases: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+def _nodes(result: SearchResult[Any]) -> int:
+    return int(getattr(result.stats, "nodes_expanded", 0) or 0)
+
+
+def _alone(domain: Domain[C, T]) -> tuple[float, float]:
+    """(largest, sum of) every robot's cost alone: no plan is cheaper (the domain's monotonicity)."""
+    alone = [domain.cost({rid: domain.plan_single(rid, ())})[1] for rid in domain.ids]
+    return max(alone), sum(alone)
+
+
+def _at_bound(cost: tuple[float, float], stats: AutoStats) -> bool:
+    assert stats.lower_bound_makespan is not None and stats.lower_bound_sum is not None
+    return not better((stats.lower_bound_makespan, stats.lower_bound_sum), cost, 1e-9 * max(1.0, abs(cost[1])))
+
+
+Best = tuple[dict[str, T], list[Conflict], tuple[float, float]]
+
+
+def _exact(domain: Domain[C, T], options: SearchOptions, stats: AutoStats, best: dict[str, T],
+           residual: list[Conflict], cost: tuple[float, float]) -> Best[T]:
+    """P-CBS for half the remaining time: on a small fleet it often finishes,
+    and its plan is then makespan-optimal within its search."""
+    half = options if options.deadline is None else dataclasses.replace(
+        options, deadline=time.perf_counter() + options.remaining() / 2)
+    exact = pcbs(domain, half)
+    stats.phases["pcbs"] = exact.stats.as_dict()
+    stats.nodes_expanded += _nodes(exact)
+    if exact.status != "solved":
+        return best, residual, cost
+    exact_cost = domain.cost(exact.trajectories)
+    if better(exact_cost, cost):
+        best, residual, cost = exact.trajectories, exact.residual, exact_cost
+        stats.improved_by.append("pcbs")
+    if exact_cost[0] <= cost[0] + 1e-9:
+        # P-CBS's best-first search found no shorter makespan than this one
+        stats.optimal, stats.optimality, stats.stopped = True, "pcbs", "pcbs finished"
+    return best, residual, cost
+
+
+def _improve(domain: Domain[C, T], options: SearchOptions, stats: AutoStats, best: dict[str, T],
+             residual: list[Conflict], cost: tuple[float, float]) -> Best[T]:
+    """LNS from the best plan until the deadline or a stall."""
+    lns_stats = LnsStats(first_method=stats.improved_by[-1] if stats.improved_by else stats.first_method)
+    improved = improve(domain, options, best, stats=lns_stats, residual=residual)
+    stats.phases["lns"] = lns_stats.as_dict()
+    stats.nodes_expanded += lns_stats.iterations
+    stats.stopped = lns_stats.stopped
+    new_cost = domain.cost(improved.trajectories)
+    if better(new_cost, cost):
+        best, residual, cost = improved.trajectories, improved.residual, new_cost
+        stats.improved_by.append("lns")
+    if lns_stats.optimal:
+        stats.optimal, stats.optimality = True, "lower bound"
+    return best, residual, cost
+
+
+def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
+    """PBS (or P-CBS) for a first plan, then LNS (and P-CBS on small fleets)
+    until ``options.deadline``. Reads ``deadline``, ``node_limit`` (each tree
+    search's), ``progress`` and ``seed``."""
+    t0 = time.perf_counter()
+    stats = AutoStats()
+    first = pbs(domain, options)
+    stats.phases["pbs"] = first.stats.as_dict()
+    stats.nodes_expanded += _nodes(first)
+    if first.status != "solved" and first.failed == "search":
+        # PBS's orders all fail; P-CBS branches otherwise and may still succeed
+        second = pcbs(domain, options)
+        stats.phases["pcbs"] = second.stats.as_dict()
+        stats.nodes_expanded += _nodes(second)
+        if second.status != "solved":
+            reason = f"PBS: {first.reason}; then P-CBS: {second.reason}"
+            return SearchResult(second.status, reason=reason, stats=stats, failed=second.failed)
+        stats.first_method, stats.optimality, stats.optimal, stats.stopped = "pcbs", "pcbs", True, "pcbs finished"
+        stats.time_root_s = first.stats.time_root_s
+        stats.time_first_s = stats.time_search_s = time.perf_counter() - t0
+        cost = domain.cost(second.trajectories)
+        stats.first_makespan, stats.first_sum = cost
+        return SearchResult("solved", second.trajectories, stats=stats, residual=second.residual)
+    if first.status != "solved":
+        return dataclasses.replace(first, stats=stats)
+    stats.first_method = "pbs"
+    stats.time_root_s = first.stats.time_root_s
+    stats.time_first_s = time.perf_counter() - t0
+    best, residual = dict(first.trajectories), list(first.residual)
+    cost = domain.cost(best)
+    stats.first_makespan, stats.first_sum = cost
+
+    stats.lower_bound_makespan, stats.lower_bound_sum = _alone(domain)
+    if _at_bound(cost, stats):
+        stats.optimal, stats.optimality, stats.stopped = True, "lower bound", "lower bound"
+    else:
+        if len(domain.ids) <= SMALL_FLEET:
+            best, residual, cost = _exact(domain, options, stats, best, residual, cost)
+        if not stats.optimal:
+            best, residual, cost = _improve(domain, options, stats, best, residual, cost)
+    stats.time_search_s = time.perf_counter() - t0 - stats.time_root_s
+    return SearchResult("solved", best, stats=stats, residual=residual)
+
+
+__all__ = ["SMALL_FLEET", "AutoStats", "auto"]

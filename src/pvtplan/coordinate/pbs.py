@@ -1,0 +1,204 @@
+"""Priority-based search (PBS).
+
+After Ma, Harabor, Stuckey, Li & Koenig, "Searching with consistent
+prioritization for multi-agent path finding", AAAI 2019. Where P-CBS branches
+on constraints ("robot a must avoid this region of b"), PBS branches on
+priorities: at a node, for the earliest conflict between two robots that are
+not yet ordered, one child says "a before b", the other "b before a". A
+robot is planned against everything the robots above it (transitively)
+forbid; when a robot is re-planned, the robots below it that now conflict
+with a robot above them are re-planned too, in topological order. Priorities
+are added lazily, only for pairs that actually conflict, which is why PBS is
+the standard for hundreds of agents.
+
+The search is depth first, the cheaper child (domain cost, then fewer
+conflicts) first, and ends at the first node without a conflict between
+unordered robots. It is neither complete nor optimal: a node whose child
+cannot re-plan a robot is a dead end even when another priority order
+further up would have worked; ``infeasible`` after the search means "no
+order PBS tried works". Like P-CBS, a conflict that no ordering can cut
+(possible only with the ``paper`` cover, not a true cover) is left as
+residual.
+
+Per node the search keeps the transitive priorities (robot -> every robot
+above it, frozensets shared with the parent where unchanged), the solution
+and its conflicts; a child re-checks only the pairs of the robots it
+re-planned (:func:`~.search.merge_conflicts`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Generic, Hashable, Mapping, TypeVar
+
+from ..errors import Infeasible
+from .contract import Conflict, Domain
+from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, conflicts_of, merge_conflicts,
+                     neighbours, plan_roots)
+
+C = TypeVar("C", bound=Hashable)
+T = TypeVar("T")
+
+
+@dataclass
+class PbsStats(SearchStats):
+    """PBS statistics (priority_pairs and residual_conflicts only once solved)."""
+
+    nodes_expanded: int = 0
+    nodes_generated: int = 1
+    children_infeasible: int = 0
+    dead_ends: int = 0
+    replans: int = 0
+    max_depth: int = 0
+    priority_pairs: int | None = None
+    residual_conflicts: int | None = None
+
+
+@dataclass
+class _Node(Generic[T]):
+    higher: dict[str, frozenset[str]]  # robot -> every robot above it
+    solution: dict[str, T]
+    conflicts: tuple[Conflict, ...]
+    cost: tuple[float, float]
+    depth: int
+
+
+class _OutOfTime(Exception):
+    """The deadline passed while a child was being built."""
+
+
+def above(domain: Domain[C, T], rid: str, higher: frozenset[str] | set[str], solution: Mapping[str, T],
+          near: Mapping[str, frozenset[str]]) -> list[C]:
+    """What the robots of ``higher`` (those of them ``rid`` can meet) forbid to ``rid``."""
+    out: list[C] = []
+    for h in sorted(higher & near[rid]):  # sorted: the same constraints in the same order, run to run
+        out.extend(domain.constraint(rid, h, solution[h]))
+    return out
+
+
+def pbs(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
+    """Priority-based search over ``domain`` from every robot planned alone.
+
+    Reads ``options.deadline``, ``options.node_limit`` and
+    ``options.progress``. Fails in phase ``root`` when a robot cannot reach
+    its goal even alone, ``time`` or ``nodes`` at a limit, ``search`` when
+    every priority order PBS tried leaves some robot without a motion.
+    """
+    t0 = time.perf_counter()
+    try:
+        roots = plan_roots(domain)
+    except Infeasible as exc:
+        return SearchResult("infeasible", reason=exc.reason, stats=SearchStats(time.perf_counter() - t0),
+                            failed="root")
+    t1 = time.perf_counter()
+    stats = PbsStats(time_root_s=t1 - t0)
+    result = _Search(domain, options, stats).run(roots)
+    stats.time_search_s = time.perf_counter() - t1
+    return result
+
+
+class _Search(Generic[C, T]):
+    def __init__(self, domain: Domain[C, T], options: SearchOptions, stats: PbsStats) -> None:
+        self.domain, self.options, self.stats = domain, options, stats
+        self.near = neighbours(domain)
+        self.key = conflict_order(domain)
+        self.place = {rid: k for k, rid in enumerate(domain.ids)}
+        self.tick = Ticker(options, "pbs")
+
+    def run(self, roots: dict[str, T]) -> SearchResult[T]:
+        domain, stats, options = self.domain, self.stats, self.options
+        root = _Node({rid: frozenset() for rid in domain.ids}, dict(roots), tuple(domain.conflicts(roots)),
+                     domain.cost(roots), 0)
+        bound = root.cost[0]  # every robot alone: no plan is shorter
+        stack = [root]
+        while stack:
+            if options.past_deadline():
+                return self._limit("time", f"time limit reached after {stats.nodes_expanded} PBS nodes")
+            if options.node_limit is not None and stats.nodes_expanded >= options.node_limit:
+                return self._limit("nodes", f"node limit of {options.node_limit} reached")
+            node = stack.pop()
+            self.tick("search", stats.nodes_expanded, bound, None, len(node.conflicts))
+            picked, residual = self._pick(node)
+            if picked is None:
+                stats.residual_conflicts = len(residual)
+                stats.priority_pairs = sum(len(h) for h in node.higher.values())
+                return SearchResult("solved", node.solution, stats=stats, residual=list(residual))
+            conflict, ways = picked
+            stats.nodes_expanded += 1
+            children: list[_Node[T]] = []
+            for hi, lo in ways:
+                try:
+                    child = self._child(node, hi, lo)
+                except _OutOfTime:
+                    return self._limit("time", f"time limit reached after {stats.nodes_expanded} PBS nodes")
+                if child is None:
+                    stats.children_infeasible += 1
+                    continue
+                children.append(child)
+                stats.nodes_generated += 1
+                stats.max_depth = max(stats.max_depth, child.depth)
+            if not children:
+                stats.dead_ends += 1
+                continue
+            # depth first, the cheaper child on top of the stack
+            children.sort(key=lambda n: (n.cost, len(n.conflicts)), reverse=True)
+            stack.extend(children)
+        return SearchResult(
+            "infeasible",
+            reason=f"no priority order PBS tried lets every robot reach its goal ({stats.nodes_expanded} nodes "
+            "expanded); PBS is not complete, so another method (pcbs) may still succeed",
+            stats=stats, failed="search",
+        )
+
+    def _limit(self, phase: str, reason: str) -> SearchResult[T]:
+        return SearchResult("limit", reason=reason, stats=self.stats, failed="time" if phase == "time" else "nodes")
+
+    def _pick(self, node: _Node[T]) -> tuple[tuple[Conflict, list[tuple[str, str]]] | None, list[Conflict]]:
+        """The earliest conflict between unordered robots that some ordering can
+        cut, with the orderings (higher, lower) that can; and the conflicts
+        passed over (ordered pairs, or uncuttable)."""
+        domain = self.domain
+        residual: list[Conflict] = []
+        for c in node.conflicts:
+            if c.a in node.higher[c.b] or c.b in node.higher[c.a]:
+                residual.append(c)  # ordered, and the lower one avoids the higher: the cover missed it
+                continue
+            ways = []
+            for hi, lo in ((c.a, c.b), (c.b, c.a)):
+                new = domain.constraint(lo, hi, node.solution[hi])
+                if new and domain.cuts(lo, new, node.solution[lo]):
+                    ways.append((hi, lo))
+            if ways:
+                return (c, ways), residual
+            residual.append(c)
+        return None, residual
+
+    def _child(self, node: _Node[T], hi: str, lo: str) -> _Node[T] | None:
+        """``node`` with ``hi`` above ``lo``: ``lo`` re-planned, and every robot
+        below it that then conflicts with one above it; None when one cannot be."""
+        domain, stats = self.domain, self.stats
+        higher = dict(node.higher)
+        gained = higher[hi] | {hi}
+        below = [x for x in domain.ids if x == lo or lo in higher[x]]
+        for x in below:
+            higher[x] = higher[x] | gained
+        solution = dict(node.solution)
+        conflicts = node.conflicts
+        for x in sorted(below, key=lambda r: (len(higher[r]), self.place[r])):  # topological: above first
+            if x != lo and not any((c.a == x and c.b in higher[x]) or (c.b == x and c.a in higher[x])
+                                   for c in conflicts):
+                continue
+            if self.options.past_deadline():
+                raise _OutOfTime
+            try:
+                traj = domain.plan_single(x, above(domain, x, higher[x], solution, self.near))
+            except Infeasible:
+                return None
+            stats.replans += 1
+            solution[x] = traj
+            conflicts = merge_conflicts(conflicts, (x,), conflicts_of(domain, x, solution), self.key)
+        return _Node(higher, solution, conflicts, domain.cost(solution), node.depth + 1)
+
+
+__all__ = ["PbsStats", "above", "pbs"]
