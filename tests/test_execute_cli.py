@@ -168,3 +168,20 @@ def test_samples_follow_presence_on_the_floor() -> None:
     north = smp.s[:, 1] > 10.5
     assert np.allclose(smp.heading[north, 1], math.pi / 2)
     assert np.allclose(smp.x[north, 1], 10.0)
+
+
+def test_execution_figures_draw_into_given_axes_or_new_figures(files: tuple[Path, Path]) -> None:
+    from pvtplan.execute import execute_plan, parse_fault
+    from pvtplan.plot.common import new_figure
+    from pvtplan.plot.execution import plot_execution, plot_makespans, plot_waiting
+
+    sc, pl = load_scenario(files[0]), load_plan(files[1])
+    reps = [execute_plan(sc, pl, runs=20, faults=[parse_fault("stop:*:*:5")], supervisor=s, seed=0) for s in (False, True)]
+    fig = new_figure(6, 6)
+    ax1, ax2 = fig.subplots(2, 1)
+    assert plot_makespans(reps, ax1) is fig and plot_waiting(reps[1], ax2) is fig
+    assert len(ax1.get_lines()) >= 3  # two curves and the plan's line
+    both = plot_execution(reps)
+    assert len(both.axes) >= 2 and both is not fig
+    alone = plot_execution(reps[:1])  # no supervisor: the makespans only
+    assert len(alone.axes) == 1

@@ -159,7 +159,8 @@ def _write_trace(rep: ExecutionReport, path: Path) -> None:
 
     from ..io import atomic_write_text
 
-    assert rep.trace is not None
+    if rep.trace is None:
+        return
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["run", "t", "robot", "s", "x", "y", "heading", "v"])

@@ -20,7 +20,11 @@ The robot model (per run and robot):
   ``p(t) + sigma W(tau(t))``); once held or slowed it catches up, at most at
   ``v_max``, with a gap law ``v = v_plan + min(sqrt(2 b g), g / tau)`` (``b``
   half its weaker acceleration bound, ``tau`` 0.5 s), and rejoins the plan
-  when within 1 mm and 1 cm/s of it.
+  when within 1 mm and 1 cm/s of it;
+- the floor is its path: its true position is never behind its start, and
+  it has arrived when its nominal or its true position reaches its goal (a
+  ``leave`` robot leaves the floor there; a robot that parks creeps on until
+  it truly is at its goal, and stands there).
 
 The supervisor (``supervisor=True``) reads the true positions. For each
 robot it takes the lowest *limit* over the dependencies whose leader has not
@@ -28,7 +32,13 @@ yet left: the stop line (crossing zones) or the headway limit (band zones);
 the robot may not be where it could not stop before that limit braking at
 ``a_min``: ``X + v^2 / (2 |a_min|) <= limit``. Each step keeps that exactly
 for the nominal motion (braking within the step when needed); only noise can
-push a robot past its limit, and the margin is there for that.
+push a robot past its limit, and the margin is there for that. A leader has
+left once it is its own margin beyond the zone's exit (or off the floor, or
+parked beyond the exit). Known obstacles hold a robot before them while they
+are closed, if its plan passes after them or it is too late to pass before.
+When robots hold one another at rest in a cycle, their margins are dropped
+(:meth:`_Edges.resolve`; docs/model.md section 8.3: without margins no such
+cycle can last).
 
 Faults (:mod:`.faults`) stop or slow robots; a stopped robot brakes at
 ``a_min``.
@@ -541,8 +551,7 @@ class _Loop:
         self.margin = margin
         self.margins = dict(graph.margins) if graph is not None else robot_margins(scenario, margin)
         self.edges: _Edges | None = None
-        if supervisor:
-            assert graph is not None
+        if supervisor and graph is not None:
             self.edges = _Edges(graph.zones, self.ids, runs, graph.margins, self.fleet.L)
             self.edges.load(graph, slice(None))
             if replanner is None:

@@ -26,6 +26,8 @@ zone entry (the supervisor adds the braking distance at run time). The
 default margin of a robot is 0.25 m plus four standard deviations of the
 drift its noise can add while it brakes from ``v_max`` to rest
 (:func:`default_margin`), so that noise rarely carries it past the line.
+A dependency is released once its leader is beyond the zone's exit by the
+leader's margin (at run time, :mod:`.closedloop`).
 """
 
 from __future__ import annotations
@@ -373,7 +375,8 @@ def _headway_kept(order: _Order, zone: ConflictZone, tracks: Mapping[str, Track]
     """Whether the plan keeps the follower behind the leader's headway limit
     whenever the follower is inside its zone and the leader has not left."""
     band = _band_of(zone, order.follower)
-    assert band is not None
+    if band is None:
+        return True
     offset, half = band
     f, lead = tracks[order.follower], tracks[order.leader]
     a_f = zone.zone_of(order.follower)[0]

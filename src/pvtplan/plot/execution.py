@@ -3,7 +3,6 @@ distribution against the plan's, and when the supervisor held which robot."""
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
@@ -114,7 +113,3 @@ def _axes(ax: Axes | None, width: float, height: float) -> tuple[Figure, Axes]:
         return figure, ax  # type: ignore[return-value]
     fig = new_figure(width, max(height, 1.5))
     return fig, fig.add_subplot(1, 1, 1)
-
-
-def _finite(xs: Sequence[float]) -> list[float]:
-    return [x for x in xs if math.isfinite(x)]
