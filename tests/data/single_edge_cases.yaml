@@ -323,3 +323,34 @@ cases:
     t_start: 5.0
     boxes: [[0.0, 4.0, -1.0, 1.0]]
     expected: 11.0
+
+  # ---- speed limits (docs/model.md section 5)
+
+  - name: slow_zone_on_free_motion
+    # 1 m/s on [3, 6]: from rest x = v^2 = 2p meets the braking ramp into the
+    # zone, 1 + 2 (3 - p), at p = 1.75 (v = sqrt(3.5) < 2): up sqrt(3.5) s, down
+    # to 1 m/s (sqrt(3.5) - 1 s), 3 m at 1 m/s, up to 2 m/s (1 s, 1.5 m), 2.5 m
+    # at 2 m/s: 2 sqrt(3.5) - 1 + 3 + 1 + 1.25.
+    length: 10.0
+    speed_limits: [[3.0, 6.0, 1.0]]
+    boxes: []
+    expected: 7.991657386773942
+
+  - name: slow_zone_at_goal_stay
+    # 1 m/s on [8, 10] and a stop: up (2 s, 2 m), cruise to 6.5 (2.25 s), down
+    # to 1 m/s (1 s, 1.5 m), 1.5 m at 1 m/s, then 1 s braking over the last 0.5 m.
+    length: 10.0
+    at_goal: stay
+    speed_limits: [[8.0, 10.0, 1.0]]
+    boxes: []
+    expected: 7.75
+
+  - name: slow_zone_with_box_inside
+    # as slow_zone_on_free_motion, but (3.5, 5) x (3.5, 4.5) lies in the zone:
+    # at 1 m/s the robot is at p = 3.76 at t = 3.5, and before (p(3.5) >= 4.5)
+    # is out of reach, so after: p(5) <= 3.5 at 1 m/s, 2.5 m to the zone's end,
+    # 1 s up to 2 m/s, 2.5 m at 2 m/s.
+    length: 10.0
+    speed_limits: [[3.0, 6.0, 1.0]]
+    boxes: [[3.5, 5.0, 3.5, 4.5]]
+    expected: 9.75

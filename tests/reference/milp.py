@@ -498,7 +498,9 @@ def milp_min_arrival(
         # Try arrival times T in (t_{n-1}, t_n) on n steps of (T - t_start)/n.
         lo_t, hi_t = t_start + (n - 1) * dt, t_start + n * dt
         lo_t = max(lo_t, t_free)
-        for _ in range(10):
+        # with speed zones each solve takes ~0.3 s (proving a stretched grid
+        # infeasible is the slow part); 4 halvings already resolve dt / 16
+        for _ in range(4 if zones else 10):
             mid = 0.5 * (lo_t + hi_t)
             h = (mid - t_start) / n
             st, nn, xx, bb, w = _solve_grid(
