@@ -249,14 +249,16 @@ class _Repair(Generic[C, T]):
         if self.rng.random() < 0.5:
             order.remove(group[0])
             order.insert(0, group[0])  # the neighbourhood's seed first: it gets its best motion
-        for rid in group:
-            del self.solution[rid]
+        # the group's old motions stay in the mapping (its order, hence the cost's
+        # round-off, is kept) but are not looked at until re-planned
+        pending = set(group)
         ok = True
         for rid in order:
             if self.options.past_deadline():
                 ok = False
                 break
-            others = set(self.solution)
+            pending.discard(rid)
+            others = set(self.solution) - pending - {rid}
             try:
                 self.solution[rid] = domain.plan_single(rid, above(domain, rid, others, self.solution, self.near))
             except Infeasible:
