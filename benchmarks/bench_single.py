@@ -9,6 +9,10 @@ Prints, in one run:
 - median and worst time per call on seeded random instances with 5, 10, 20 and
   50 boxes, shaped like the grid experiments (70 m path, v in [0, 3] m/s,
   a in [-3, 2] m/s^2, boxes of a few metres and seconds over the first ~40 s);
+- with speed limits (``--limits``, also part of the default run): CPU time per
+  call with 0, 5 and 20 limit pieces on the same 10- and 50-box instances, the
+  pieces either random stretches (1.5-35 m long, 0.8-2 m/s) or turn-like ones
+  (2 m at 1 m/s, as Robot.turn_speed makes at every corner of a route);
 - if tests/reference/milp.py is present, the speed ratio against that MILP
   reference and the largest gap (MILP arrival - planner arrival) seen on a few
   small instances.
@@ -118,6 +122,61 @@ def bench_boxes(counts: tuple[int, ...] = (5, 10, 20, 50), n_inst: int = 40) -> 
         )
 
 
+def limit_pieces(rng: np.random.Generator, k: int, kind: str) -> tuple[tuple[float, float, float], ...]:
+    """k disjoint speed-limit pieces on [2, 68]: random stretches, or 2 m turn zones at 1 m/s."""
+    if k == 0:
+        return ()
+    if kind == "random":
+        cuts = np.sort(rng.uniform(2.0, 68.0, 2 * k))
+        return tuple((float(cuts[2 * i]), float(cuts[2 * i + 1]), float(rng.uniform(0.8, 2.0))) for i in range(k))
+    # k zones of 2 m with random gaps between them (Dirichlet shares of the free length)
+    gaps = rng.dirichlet(np.ones(k + 1)) * (66.0 - 2.0 * k)
+    starts = 2.0 + np.cumsum(gaps[:-1]) + 2.0 * np.arange(k)
+    return tuple((float(a), float(a) + 2.0, 1.0) for a in starts)
+
+
+def per_call_cpu(fn: Callable[[], Any], min_time: float = 0.05) -> float:
+    """CPU seconds per call (the container is shared: wall time swings by ~2x)."""
+    n = 1
+    while True:
+        t0 = time.process_time()
+        for _ in range(n):
+            fn()
+        el = time.process_time() - t0
+        if el >= min_time:
+            return el / n
+        n *= 2
+
+
+def bench_limits(counts: tuple[int, ...] = (10, 50), pieces: tuple[int, ...] = (0, 5, 20), n_inst: int = 20) -> None:
+    print(f"with speed limits ({n_inst} instances per size, seeded; CPU time per call):")
+    for kind in ("random", "turns"):
+        for n in counts:
+            rng = np.random.default_rng(2000 + n)
+            cases = [grid_like_instance(rng, n) for _ in range(n_inst)]
+            rp = np.random.default_rng(3000 + n)
+            row = []
+            for k in pieces:
+                zones = [limit_pieces(rp, k, kind) for _ in range(n_inst)]
+                times, feasible = [], 0
+                for boxes, z in zip(cases, zones):
+
+                    def run(boxes: tuple[Box, ...] = boxes, z: tuple[tuple[float, float, float], ...] = z) -> bool:
+                        try:
+                            plan_motion(LENGTH, LIMITS, boxes, speed_limits=z)
+                            return True
+                        except Infeasible:
+                            return False
+
+                    feasible += run()
+                    times.append(per_call_cpu(run, min_time=0.02))
+                row.append(
+                    f"{k:2d} pieces: median {statistics.median(times) * 1e3:6.2f} ms, worst {max(times) * 1e3:7.2f} ms"
+                    f" ({feasible}/{n_inst} feasible)"
+                )
+            print(f"  {kind:6s} {n:3d} boxes | " + " | ".join(row))
+
+
 def bench_milp(n_inst: int = 6, dt: float = 0.1) -> None:
     sys.path.insert(0, str(ROOT / "tests"))
     try:
@@ -160,8 +219,12 @@ def bench_milp(n_inst: int = 6, dt: float = 0.1) -> None:
 
 def main() -> None:
     print(f"bench_single  numpy {np.__version__}  python {sys.version.split()[0]}")
+    if "--limits" in sys.argv[1:]:
+        bench_limits()
+        return
     bench_free()
     bench_boxes()
+    bench_limits()
     bench_milp()
 
 

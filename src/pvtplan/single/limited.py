@@ -151,7 +151,8 @@ class Ceiling:
         self.inner: FArr = p[1:-1].copy()
         self.gx: FArr = x
         self.gv: FArr = np.sqrt(x)
-        slope = np.diff(x) / np.diff(p) / 2.0
+        self.slope: FArr = np.diff(x) / np.diff(p)
+        slope = self.slope / 2.0
         choices = np.array([A, 0.0, -B])
         self.acc: FArr = choices[np.argmin(np.abs(slope[:, None] - choices[None, :]), axis=1)]
         seg_t = 2.0 * np.diff(p) / (self.gv[:-1] + self.gv[1:])
@@ -180,9 +181,8 @@ class Ceiling:
 
     def x_at(self, p: FArr) -> FArr:
         j = self._seg(p)
-        g0, g1 = self.gp[j], self.gp[j + 1]
-        x0, x1 = self.gx[j], self.gx[j + 1]
-        return x0 + (x1 - x0) * ((p - g0) / (g1 - g0))
+        out: FArr = self.gx[j] + self.slope[j] * (p - self.gp[j])
+        return out
 
     def t_at(self, p: FArr) -> FArr:
         """Time along G from 0 to p."""
@@ -191,10 +191,9 @@ class Ceiling:
     def xt(self, p: FArr) -> tuple[FArr, FArr]:
         """G(p) and the time along G from 0 to p, with one search."""
         j = self._seg(p)
-        g0 = self.gp[j]
-        x0 = self.gx[j]
-        x = x0 + (self.gx[j + 1] - x0) * ((p - g0) / (self.gp[j + 1] - g0))
-        t: FArr = self.cum[j] + 2.0 * (p - g0) / (self.gv[j] + np.sqrt(x))
+        dp = p - self.gp[j]
+        x = self.gx[j] + self.slope[j] * dp
+        t: FArr = self.cum[j] + 2.0 * dp / (self.gv[j] + np.sqrt(x))
         return x, t
 
     def durations(self, pa: FArr, pb: FArr) -> FArr:
@@ -445,7 +444,13 @@ class Limited:
         # highest start speed that does not overshoot p1 by t1 (braking, then rest)
         half_b = 0.5 * B * T * T
         w_hi = np.minimum(np.where(D <= half_b, np.sqrt(2.0 * B * D), (D + half_b) / T), vcap)
-        w_lo = self._lowest_start(pc, D, p1, T, vcap)
+        # the lowest admissible start speed matters only where the fastest motion
+        # from k_lo itself arrives late; elsewhere it is at most k_lo
+        late = self.free_time(pc, np.minimum(k_lo, vcap), p1) > T
+        w_lo = np.zeros(n)
+        if late.any():
+            li = np.nonzero(late)[0]
+            w_lo[li] = self._lowest_start(pc[li], D[li], p1[li], T[li], vcap)
         wL = np.minimum(w_hi, np.minimum(k_hi, vcap))
         wU = np.maximum(w_lo, k_lo)
         ok &= np.isfinite(w_lo) & (wU <= wL + POS_TOL)

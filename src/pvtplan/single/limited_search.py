@@ -86,6 +86,12 @@ class LimitedPlanner(Planner):
     def _extremes(self, lo: FArr, hi: FArr, p_c: float, dT: FArr, dP: FArr) -> Extremes:
         return self.prof.extremes(lo, hi, p_c, dT, dP)
 
+    def _profile(self, w: FArr, dur: FArr, acc: FArr) -> tuple[FArr, FArr, FArr]:
+        """Without the phases no row uses (most pieces of G, for most propagations):
+        sides() integrates phase by phase, and a phase of zero duration adds nothing."""
+        used = dur.any(axis=0)
+        return w, dur[:, used], acc[used]
+
     def _goal(self, t_c: float, p_c: float, items: list[Entry]) -> None:
         ids = [nid for _, nid in items]
         lo = np.array([self.lnodes[i].lo for i in ids])
@@ -97,7 +103,8 @@ class LimitedPlanner(Planner):
             return
         cand = cand[np.argsort(t_arr[cand], kind="stable")]
         ((hit, _),) = sides(
-            t_c, p_c, t_arr[cand], np.full(cand.size, self.L), [(w[cand], dur[cand], self.prof.acc_goal)], self.bx
+            t_c, p_c, t_arr[cand], np.full(cand.size, self.L), [self._profile(w[cand], dur[cand], self.prof.acc_goal)],
+            self.bx,
         )
         free = np.nonzero(~hit.any(axis=1))[0]
         if free.size:

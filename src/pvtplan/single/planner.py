@@ -220,6 +220,10 @@ class Planner:
     def _extremes(self, lo: FArr, hi: FArr, p_c: float, dT: FArr, dP: FArr) -> Extremes:
         return extremes(self.dyn, lo, hi, dT, dP)
 
+    def _profile(self, w: FArr, dur: FArr, acc: FArr) -> tuple[FArr, FArr, FArr]:
+        """A profile as sides() takes it (the four fixed phases here)."""
+        return w, dur, acc
+
     def _classify(self, t_c: float, p_c: float, items: list[Entry], pieces: _Pieces) -> _Classes:
         """Check both profiles of every piece against the boxes they can meet,
         and extend the entry's class label by the boxes each passes after."""
@@ -237,7 +241,8 @@ class Planner:
         s, f = pieces.slowest, pieces.fastest
         (hit_s, after_s), (hit_f, after_f) = sides(
             t_c, p_c, ends, p_ends,
-            [(s.start, s.durations, self.acc_slowest), (f.start, f.durations, self.acc_fastest)], bx[near],
+            [self._profile(s.start, s.durations, self.acc_slowest), self._profile(f.start, f.durations, self.acc_fastest)],
+            bx[near],
         )
         slowest_free: BArr = np.asarray(~hit_s.any(axis=1), dtype=np.bool_)
         fastest_free: BArr = np.asarray(~hit_f.any(axis=1), dtype=np.bool_)
