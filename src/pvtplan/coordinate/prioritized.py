@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Hashable, Sequence, TypeVar
+from typing import Hashable, Mapping, Sequence, TypeVar
 
 from ..errors import Infeasible, InvalidInput
 from ..model import Scenario
@@ -47,14 +47,39 @@ def check_order(order: Sequence[str], ids: Sequence[str]) -> tuple[str, ...]:
 
 @dataclass
 class PrioritizedStats(SearchStats):
-    """Prioritized planning statistics (failed_robot only when one fails)."""
+    """Prioritized planning statistics (failed_robot and the robots blocking it only when one fails)."""
 
     robots_planned: int = 0
     failed_robot: str | None = None
+    blocking: list[str] | None = None
 
 
 def _constraints(n: int) -> str:
     return "the 1 constraint" if n == 1 else f"the {n} constraints"
+
+
+def blocking(domain: Domain[C, T], rid: str, before: Sequence[str], solution: Mapping[str, T],
+             options: SearchOptions) -> tuple[list[str], bool]:
+    """Which of the robots ``before`` (planned, in ``solution``) leave ``rid``
+    without a motion: a deletion filter (each robot whose regions are dropped
+    in turn, and kept out when ``rid`` still has no motion), so every robot
+    named is needed for the failure. Returns the robots, in ``before``'s order,
+    and whether the filter finished before the deadline (False: a superset)."""
+    keep = [h for h in before if domain.constraint(rid, h, solution[h])]
+    for h in list(keep):
+        if options.past_deadline():
+            return keep, False
+        trial = [x for x in keep if x != h]
+        try:
+            domain.plan_single(rid, [c for x in trial for c in domain.constraint(rid, x, solution[x])])
+        except Infeasible:
+            keep = trial  # still stuck without h: h is not needed
+    return keep, True
+
+
+def _names(ids: Sequence[str]) -> str:
+    quoted = [repr(i) for i in ids]
+    return quoted[0] if len(quoted) == 1 else ", ".join(quoted[:-1]) + " and " + quoted[-1]
 
 
 def prioritized(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
@@ -91,11 +116,19 @@ def _plan_in_order(domain: Domain[C, T], order: tuple[str, ...], options: Search
                     "infeasible", reason=f"robot {rid!r} cannot reach its goal even alone: {exc.reason}",
                     stats=stats, failed="root",
                 )
+            blockers, minimal = blocking(domain, rid, order[:k], solution, options)
+            stats.blocking = blockers
+            if blockers:
+                by = "robot" if len(blockers) == 1 else "robots"
+                which = (f"the regions of {by} {_names(blockers)}" + (
+                    " (without any one of them it has one)" if minimal and len(blockers) > 1 else
+                    "" if minimal else " (the time limit cut the search for fewer)"))
+            else:
+                which = f"{_constraints(len(constraints))} of the robots before it"
             return SearchResult(
                 "infeasible",
                 reason=f"robot {rid!r} (priority {k + 1} of {len(order)}) has no motion that avoids "
-                f"{_constraints(len(constraints))} of the robots before it: {exc.reason} "
-                "(this order fails; another order or pcbs may still succeed)",
+                f"{which}: {exc.reason} (this order fails; another order, pbs or pcbs may still succeed)",
                 stats=stats, failed="search",
             )
         stats.robots_planned = k + 1
