@@ -24,10 +24,34 @@ fastest admissible profile, and the motion is rebuilt from back-pointers
 Everything is closed form (the profiles are pieces of parabolas) and the
 propagation from one corner to all later ones is vectorised with numpy.
 
-Layout: :mod:`.profiles` holds the closed-form profiles (the VIP extremes,
-the goal profile, box sides), :mod:`.planner` the corner-by-corner
-propagation, :mod:`.rebuild` the back-pointers and the rebuilt motion; this
-module checks the arguments and handles the cases without boxes.
+Presence (docs/model.md section 2). A robot that leaves (``at_goal='leave'``)
+is gone once it arrives, so boxes are clipped to p <= L and "before" a box
+that reaches past the goal means "arrived by its t_lo". A robot that stays
+brakes to rest and stands at L forever: boxes are not clipped, a box whose
+open p-range contains L can only be passed after, upper-left corners above L
+are unreachable, and an arrival counts only once every such box has ended. A
+robot that is present stands at p = 0 before its start, so a box containing
+p = 0 before t_start leaves no motion at all.
+
+Speed limits (docs/model.md section 5) are handled exactly in the phase
+plane: :mod:`.limited` gives the theory and the profiles, :mod:`.limited_search`
+the search changes (disjoint intervals per class, a rebuild by start-speed
+bisection and lambda-combination).
+
+Numerics: pieces are rebuilt from states anchored at their corners, phase by
+phase, with times relative to the start (:mod:`.rebuild`), and the arrival
+speed is snapped into v_goal exactly. The inputs must lie in
+:data:`RANGE` (docs/formats.md), where the absolute tolerances of
+:mod:`pvtplan.tolerances` are meaningful; every trajectory returned ends at
+p = L within 1e-9 relative, with an arrival speed in v_goal, within the
+limits and contiguous.
+
+Layout: :mod:`.checks` validates the arguments, :mod:`.profiles` holds the
+closed-form profiles (the VIP extremes, the goal profile, box sides),
+:mod:`.planner` the corner-by-corner propagation, :mod:`.rebuild` the
+back-pointers and the rebuilt motion, :mod:`.limited` and
+:mod:`.limited_search` the same under speed limits; this module handles
+presence and the cases without boxes.
 """
 
 from __future__ import annotations
