@@ -4,10 +4,11 @@
 noise model on the real-floor model of docs/model.md (presence before the
 start and after the arrival, a noise clock per robot): a trajectory is a
 :class:`pvtplan.Trajectory`, a constraint a path-time :class:`pvtplan.Box`;
-conflicts are pairs whose per-instant conflict probability P_i(t) P_j(t)
-exceeds p_eps at some zone (the conflict's ``where`` is its
-:class:`pvtplan.ConflictZone`), and a constraint is the cover of the region
-one robot's trajectory forbids to the other. Each robot's presence goes to
+conflicts are pairs whose per-instant conflict probability exceeds p_eps at
+some zone (P_i(t) P_j(t) at a crossing, min(P_i P_j, gap probability) at a
+following zone with a headway band: :mod:`pvtplan.risk.bands`; the
+conflict's ``where`` is its :class:`pvtplan.ConflictZone`), and a constraint
+is the cover of the region one robot's trajectory forbids to the other. Each robot's presence goes to
 the single-robot planner too, and :meth:`RiskDomain.cuts` reads boxes with
 the same presence rules as the planner.
 """
@@ -23,6 +24,7 @@ from typing import Any, Callable, Iterable, Mapping, Protocol, Sequence
 from ..errors import Infeasible
 from ..model import AtGoal, AtStart, Box, ConflictZone, Limits, Robot, Scenario, Trajectory
 from ..risk import (
+    Occupancy,
     OccupancyCache,
     RobotModel,
     exceed_window,
@@ -31,8 +33,9 @@ from ..risk import (
     pair_conflict,
     pair_peak,
 )
+from ..risk.bands import band_cover, band_peak
 from ..single import plan_motion
-from ..tolerances import CUT_TOL, POS_TOL, REL_TOL
+from ..tolerances import CUT_TOL, DET_TOL, POS_TOL, REL_TOL
 from .contract import Conflict, Counters, Domain
 
 log = logging.getLogger(__name__)
@@ -198,11 +201,23 @@ class RiskDomain:
         if hit is not None:
             return hit[2]
         ra, rb = self._robots[zone.a], self._robots[zone.b]
-        t_peak, peak = pair_peak(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b, model_i=self._models[ra.id],
-                                 model_j=self._models[rb.id], cache=self._occupancies)
+        band = zone.band_for(zone.b)
+        if band is not None:
+            at = band_peak(self._occupancy(zone, zone.a, ta), self._occupancy(zone, zone.b, tb), band)
+            assert at is not None
+            t_peak, peak = at
+        else:
+            t_peak, peak = pair_peak(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b,
+                                     model_i=self._models[ra.id], model_j=self._models[rb.id], cache=self._occupancies)
         result = (float(t_peak), float(peak))
         self._peak_cache[key] = (ta, tb, result)
         return result
+
+    def _occupancy(self, zone: ConflictZone, rid: str, traj: Trajectory, det_tol: float = DET_TOL) -> Occupancy:
+        """``rid``'s occupancy of its interval of ``zone`` along ``traj`` (pair
+        checks: with the pair-check tolerance), from the domain's cache."""
+        return self._occupancies.get(traj, self._robots[rid].sigma, zone.zone_of(rid), model=self._models[rid],
+                                     det_tol=det_tol, who=f"robot {rid!r}: ")
 
     def _window(self, zone: ConflictZone, rid: str, traj: Trajectory) -> tuple[float, float]:
         """When ``rid`` moving along ``traj`` can be in its zone with probability
@@ -226,9 +241,15 @@ class RiskDomain:
             self._conflict_cache[key] = (ta, tb, None)
             return None
         ra, rb = self._robots[zone.a], self._robots[zone.b]
-        found = pair_conflict(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b,
-                              self.p_eps * (1.0 + REL_TOL), model_i=self._models[ra.id],
-                              model_j=self._models[rb.id], cache=self._occupancies)
+        level = self.p_eps * (1.0 + REL_TOL)
+        found: tuple[float, float] | None
+        band = zone.band_for(zone.b)
+        if band is not None:
+            # a following zone: min(P_a P_b, gap probability), never above the product
+            found = band_peak(self._occupancy(zone, zone.a, ta), self._occupancy(zone, zone.b, tb), band, level=level)
+        else:
+            found = pair_conflict(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b, level,
+                                  model_i=self._models[ra.id], model_j=self._models[rb.id], cache=self._occupancies)
         result = None if found is None else (float(found[0]), float(found[1]))
         self._conflict_cache[key] = (ta, tb, result)
         return result
@@ -268,24 +289,29 @@ class RiskDomain:
         me, them = self._robots[rid], self._robots[other]
         boxes: list[Box] = []
         for zone in self._zones.get((rid, other), ()):
-            boxes.extend(
-                induced_region_cover(
-                    other_traj,
-                    them.sigma,
-                    zone.zone_of(other),
-                    zone.zone_of(rid),
-                    me.sigma,
-                    me.t_start,
-                    self.p_eps,
-                    cover=self.cover,
-                    source=other,
-                    model_i=self._models[other],
-                    model_j=self._models[rid],
-                    length_j=me.path_length,
-                    arrive_j=self._arrive[rid],
-                    cache=self._occupancies,
-                )
+            product = induced_region_cover(
+                other_traj,
+                them.sigma,
+                zone.zone_of(other),
+                zone.zone_of(rid),
+                me.sigma,
+                me.t_start,
+                self.p_eps,
+                cover=self.cover,
+                source=other,
+                model_i=self._models[other],
+                model_j=self._models[rid],
+                length_j=me.path_length,
+                arrive_j=self._arrive[rid],
+                cache=self._occupancies,
             )
+            band = zone.band_for(rid)
+            if band is not None:
+                # a following zone forbids only where the gap can close too: the
+                # product's boxes cut down to the band's staircase
+                product = band_cover(self._occupancy(zone, other, other_traj, det_tol=0.0), band, product, me.sigma,
+                                     self._models[rid], me.t_start, me.path_length, self.p_eps)
+            boxes.extend(product)
         result = tuple(b for b in boxes if not b.empty)
         self._region_cache[key] = (other_traj, result)
         self.counters.constraint_time_s += time.perf_counter() - t0
