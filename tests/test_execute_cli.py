@@ -185,3 +185,18 @@ def test_execution_figures_draw_into_given_axes_or_new_figures(files: tuple[Path
     assert len(both.axes) >= 2 and both is not fig
     alone = plot_execution(reps[:1])  # no supervisor: the makespans only
     assert len(alone.axes) == 1
+
+
+def test_the_demo_step_writes_its_figure_and_numbers(tmp_path: Path) -> None:
+    from pvtplan.demo import FIGURES, execute_main, find_examples
+
+    sc = load_scenario(find_examples() / "fig1.yaml")
+    pl = plan(sc, "pcbs")
+    assert pl.solved
+    save_plan(pl, tmp_path / "fig1-pcbs.plan.json")
+    execute_main(sc, tmp_path, lambda _m: None, runs=60)
+    assert (tmp_path / "fig1-execute.png").read_bytes()[:8] == PNG
+    timetable, supervised = json.loads((tmp_path / "fig1-execute.json").read_text())
+    assert not timetable["supervisor"] and supervised["supervisor"]
+    assert supervised["collision_runs"] == 0 and supervised["deadlocks"] == 0
+    assert "fig1-execute.png" in {name for name, _ in FIGURES}  # so the report shows it

@@ -242,7 +242,7 @@ def _cut_path(robot: Robot, s: float) -> tuple[tuple[float, float], ...]:
     """The robot's path from arc length ``s`` on: the point there, then the vertices beyond."""
     cum = arc_lengths(robot.path)
     pts = _dedup(robot.path)
-    rest = [pts[k] for k in range(len(pts)) if cum[k] > s + 1e-9]
+    rest = [pts[k] for k in range(len(pts)) if cum[k] > s + 1e-6]  # no micrometre first leg
     return (point_at(robot.path, s), *rest)
 
 

@@ -46,7 +46,7 @@ def plot_makespans(reports: Sequence[ExecutionReport], ax: Axes | None = None) -
             frac = np.arange(1, ms.size + 1) / rep.runs
             ax.step(np.r_[plan, ms], np.r_[0.0, frac], where="post", color=colour, lw=1.6,
                     label=f"{_label(rep)}: median {np.median(ms):.1f} s, "
-                          f"collisions in {rep.n_collisions}/{rep.runs} runs")
+                          f"collisions in {rep.n_collisions} of {rep.runs} runs")
             for q, style in ((0.5, "o"), (0.95, "^")):
                 x = rep.makespan_quantile(q)
                 if x is not None:
@@ -59,8 +59,7 @@ def plot_makespans(reports: Sequence[ExecutionReport], ax: Axes | None = None) -
     ax.grid(True, color="0.9", lw=0.6)
     ax.legend(fontsize=7, loc="lower right")
     faults = ", ".join(reports[0].faults) or "no faults"
-    ax.set_title(f"makespan over {reports[0].runs} runs ({faults}); o median, ^ 95th percentile", fontsize=8,
-                 loc="left")
+    ax.set_title(f"makespan of each run ({faults}); o median, ^ 95th percentile", fontsize=8, loc="left")
     return fig
 
 
