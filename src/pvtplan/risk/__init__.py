@@ -22,7 +22,10 @@ the maths:
 - obstacles: known obstacles widened by the noise (eq. 4-8);
 - induced: the region one robot's plan forbids to another (eq. 12-15);
 - covers: the ``paper``, ``safe`` and ``tight`` covers of both kinds of
-  region, as strategy classes.
+  region, as strategy classes;
+- wholerun: certified upper bounds of the chance that a pair (and the
+  fleet) conflicts at some time during the run (docs/model.md 7), and the
+  box in a follower's plane that keeps that bound below a share.
 
 Noise and presence. The executed position of a robot is its planned position
 plus ``sigma * W(tau(t))``, W a standard Brownian motion and tau its noise
@@ -99,31 +102,44 @@ from .occupancy import Occupancy, OccupancyCache
 from .pairs import Peak, active_windows, exceed_window, pair_conflict, pair_peak, zone_probability
 from .presence import PAPER, RobotModel
 from .superlevel import superlevel_hull
+from .wholerun import (BoxCertificate, FleetRisk, PairRisk, ZoneRisk, entry_bound, exit_bound, fleet_whole_run,
+                       follower_box, order_bound, pair_whole_run, zone_whole_run)
 
 __all__ = [
+    "BoxCertificate",
     "COVER_STRATEGIES",
     "CoverStrategy",
     "DET_TOL",
+    "FleetRisk",
     "Occupancy",
     "OccupancyCache",
     "PAPER",
     "PAPER_SAMPLES",
+    "PairRisk",
     "PaperCover",
     "Peak",
     "RobotModel",
     "SafeCover",
     "TightCover",
+    "ZoneRisk",
     "active_windows",
     "drift_std",
+    "entry_bound",
     "exact_forbidden",
     "exceed_window",
+    "exit_bound",
+    "fleet_whole_run",
+    "follower_box",
     "induced_region_cover",
     "obstacle_cover",
     "obstacle_forbidden",
+    "order_bound",
     "pair_conflict",
     "pair_peak",
+    "pair_whole_run",
     "prob_inside",
     "region_half_width",
     "superlevel_hull",
     "zone_probability",
+    "zone_whole_run",
 ]
