@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import Limits
-from ..tolerances import POS_TOL, TIME_TOL
+from ..tolerances import TIME_TOL
 from .limited import Limited
 from .planner import Entry, Planner
 from .profiles import Dyn, Extremes, FArr, sides
@@ -117,7 +117,9 @@ class LimitedPlanner(Planner):
         """Add [lo, hi] to class ``key`` at corner j, merging it with the intervals it overlaps."""
         ids = self.lentries[j].setdefault(key, [])
         part = Part(lo, hi, plo, phi)
-        touching = [i for i in ids if self.lnodes[i].lo <= hi + POS_TOL and lo <= self.lnodes[i].hi + POS_TOL]
+        # only real overlaps (or exact touching): a node's parts must cover it
+        # without gaps, or the rebuild could meet a speed that no part reaches
+        touching = [i for i in ids if self.lnodes[i].lo <= hi and lo <= self.lnodes[i].hi]
         if not touching:
             ids.append(len(self.lnodes))
             self.lnodes.append(LNode(float(self.ct[j]), float(self.cp[j]), lo, hi, [part]))
