@@ -25,7 +25,8 @@ SCENARIO = scenario_from_dict(
     {
         "version": 1,
         "name": "cross",
-        "defaults": {"sigma": 0.3},
+        # the time clock keeps the noise bands as narrow as these pixel counts expect
+        "defaults": {"sigma": 0.3, "noise": "time"},
         "robots": [
             {"id": "r1", "path": [[0, 0], [70, 0]]},
             {"id": "r2", "path": [[35, -35], [35, 35]]},
@@ -180,35 +181,46 @@ def test_eight_robots_render_fast(tmp_path: Path) -> None:
     assert seconds < 20, f"{count} frames took {seconds:.1f} s"
 
 
-def test_after_arrival_robots_move_on_as_planned() -> None:
-    """Past its goal a robot keeps its arrival speed along the extended last
-    segment; with arrival speed 0 it stays at its goal."""
-    robot = SCENARIO.robot("r1")
+def test_robots_are_where_the_model_puts_them() -> None:
+    """docs/model.md section 2: a robot that stays stands at its goal after
+    arriving (faded), one that leaves is gone; a present robot stands at its
+    start before it starts, an absent one is not there."""
+    times = np.array([-1.0, 0.0, AT_CROSSING, MAKESPAN, MAKESPAN + 2.0, MAKESPAN + 5.0])
     traj = lane()  # arrives at MAKESPAN with 3 m/s
-    times = np.array([0.0, AT_CROSSING, MAKESPAN, MAKESPAN + 2.0, MAKESPAN + 5.0])
-    m = _mover(robot, traj, times)
+    stays = scenario_from_dict({"version": 1, "robots": [
+        {"id": "s", "path": [[0, 0], [70, 0]], "at_goal": "leave", "at_start": "present"}]}).robot("s")
+    m = _mover(stays, traj, times)
     assert np.allclose(m.model_p, traj.position(times))
-    assert np.allclose(m.centre[-2:], [[76.0, 0.0], [85.0, 0.0]]), "goal (70, 0), then 3 m/s on along +x"
-    assert list(m.parked) == [False, False, True, True, True], "faded from its arrival on"
-    assert np.allclose(m.corners[-1].mean(axis=0), m.centre[-1])
+    assert np.allclose(m.centre[-2:], [[70.0, 0.0], [70.0, 0.0]]), "clamped at the goal"
+    assert list(m.exists) == [True, True, True, True, False, False], "leaves at its arrival"
+    assert list(m.parked) == [True, False, False, False, True, True]
+
+    absent = scenario_from_dict({"version": 1, "robots": [
+        {"id": "a", "path": [[0, 0], [70, 0]], "at_goal": "leave", "at_start": "absent"}]}).robot("a")
+    assert list(_mover(absent, lane(t0=0.5), times).exists) == [False, False, True, True, False, False]
 
     stop = Trajectory((Segment(0.0, 0.0, 0.0, 2.0, 3.0), Segment(3.0, 9.0, 6.0, -3.0, 2.0)))  # ends at 15 m, 0 m/s
     short = scenario_from_dict({"version": 1, "name": "stop",
                                 "robots": [{"id": "s", "path": [[0, 0], [10, 0], [10, 5]]}]}).robot("s")
     m = _mover(short, stop, np.array([5.0, 9.0, 30.0]))
-    assert np.allclose(m.centre, [[10.0, 5.0]] * 3), "arrival speed 0: stays at the goal"
+    assert np.allclose(m.centre, [[10.0, 5.0]] * 3), "at_goal stay (the default): stands at its goal"
+    assert list(m.exists) == [True, True, True]
+    assert np.allclose(m.corners[-1].mean(axis=0), m.centre[-1])
 
 
-def test_robots_sharing_a_goal_do_not_stack(tmp_path: Path) -> None:
-    """Two robots with one goal, arriving 4 s apart at 3 m/s: the first has
-    moved on 12 m when the second arrives (it used to wait on the goal)."""
-    shared = scenario_from_dict({"version": 1, "name": "shared", "robots": [
-        {"id": "a", "path": [[0, 0], [70, 0]]}, {"id": "b", "path": [[70, -70], [70, 0]]}]})
-    plan = Plan("shared", "pcbs", "solved", {"a": lane(), "b": lane(t0=4.0)})
-    times = np.array([MAKESPAN + 4.0])
-    a, b = (_mover(shared.robot(r), plan.trajectories[r], times) for r in ("a", "b"))
-    assert np.allclose(a.centre, [[82.0, 0.0]]) and np.allclose(b.centre, [[70.0, 0.0]])
-    assert write_gif(shared, plan, tmp_path / "shared.gif", fps=2) == math.ceil((MAKESPAN + 4.0) * 2) + 1
+def test_noise_band_follows_the_noise_clock() -> None:
+    """The +-2 sigma band grows with the distance travelled under the distance
+    clock (frozen while waiting and after arriving), with elapsed time under
+    the time clock (frozen after arriving)."""
+    wait = Trajectory((Segment(0.0, 0.0, 0.0, 2.0, 1.0), Segment(1.0, 1.0, 2.0, -2.0, 1.0),
+                       Segment(2.0, 2.0, 0.0, 0.0, 10.0), Segment(12.0, 2.0, 0.0, 2.0, 2.0)))
+    times = np.array([2.0, 11.0, 30.0])  # waiting at p = 2 from t = 2 to 12, arrives at t = 14 at p = 6
+    for clock, expect in (("distance", [2.0, 2.0, 6.0]), ("time", [2.0, 11.0, 14.0])):
+        r = scenario_from_dict({"version": 1, "robots": [
+            {"id": "w", "path": [[0, 0], [6, 0]], "sigma": 0.5, "noise": clock, "at_goal": "leave"}]}).robot("w")
+        m = _mover(r, wait, times)
+        half = (m.band[:, -1, 0] - m.band[:, 0, 0]) / 2.0  # the band spans p +- 2 sigma sqrt(tau)
+        assert np.allclose(half, 2.0 * 0.5 * np.sqrt(expect)), clock
 
 
 def test_labels_of_robots_at_one_point_do_not_overlap() -> None:
@@ -225,7 +237,7 @@ def test_labels_of_robots_at_one_point_do_not_overlap() -> None:
 def test_known_obstacles_are_drawn_while_active(tmp_path: Path) -> None:
     """The obstacle on r1's path at p in [20, 23] during t in [5, 12] is
     hatched only then (a dotted outline otherwise)."""
-    with_ob = scenario_from_dict({"version": 1, "name": "cross", "defaults": {"sigma": 0.3},
+    with_ob = scenario_from_dict({"version": 1, "name": "cross", "defaults": {"sigma": 0.3, "noise": "time"},
                                   "robots": [{"id": "r1", "path": [[0, 0], [70, 0]]},
                                              {"id": "r2", "path": [[35, -35], [35, 35]]}],
                                   "obstacles": [{"robot": "r1", "p": [20, 23], "t": [5, 12]}]})

@@ -41,8 +41,9 @@ class _Mover:
     corners: np.ndarray[Any, Any]  # (frames, 4, 2) footprint
     centre: np.ndarray[Any, Any]  # (frames, 2)
     band: np.ndarray[Any, Any]  # (frames, _BAND_POINTS, 2) the +-2 sigma stretch
-    parked: np.ndarray[Any, Any]  # (frames,) bool: arrived (or no trajectory), shown faded
+    parked: np.ndarray[Any, Any]  # (frames,) bool: standing at its start or its goal (or no trajectory), faded
     model_p: np.ndarray[Any, Any]  # (frames,) position as the planner models it
+    exists: np.ndarray[Any, Any]  # (frames,) bool: there at all (docs/model.md section 2); hidden otherwise
 
 
 def _frame_times(t0: float, t1: float, fps: float, duration: float | None, max_frames: int) -> np.ndarray[Any, Any]:
@@ -57,20 +58,29 @@ def _frame_times(t0: float, t1: float, fps: float, duration: float | None, max_f
 
 
 def _mover(robot: Robot, traj: Trajectory | None, times: np.ndarray[Any, Any]) -> _Mover:
-    """The robot where the plan models it at every frame time: before its start
-    it comes in at its start speed, after its arrival it keeps going at its
-    arrival speed along the straight extension of its last segment (it stays
-    at the goal only when that speed is 0). Without a trajectory it stays at
-    its start."""
+    """The robot where the model puts it at every frame time (docs/model.md):
+    before its start it stands at p = 0 if it is ``present`` and is not there
+    if ``absent``; after its arrival it stands at its goal if it ``stay``s and
+    is gone if it ``leave``s. Standing robots are drawn faded. Its +-2 sigma
+    band follows its noise clock (elapsed time, frozen at the arrival, or
+    distance travelled). Without a trajectory it stands at its start."""
     from ..geometry import points_at
 
     length = robot.path_length
     if traj is None:
         model_p = np.zeros_like(times)
         parked = np.ones(times.shape, dtype=bool)
+        exists = np.ones(times.shape, dtype=bool)
+        tau = np.zeros_like(times)
     else:
         model_p = traj.position(times)
-        parked = times >= traj.arrival_time
+        before, after = times < traj.t_start, times > traj.arrival_time
+        parked = before | after
+        exists = ~((before & (robot.at_start == "absent")) | (after & (robot.at_goal == "leave")))
+        if robot.noise == "time":
+            tau = np.clip(times, traj.t_start, traj.arrival_time) - traj.t_start
+        else:
+            tau = np.maximum(model_p, 0.0)
     centre = points_at(robot.path, model_p)
     eps = 1e-3 * max(length, 1.0)
     ahead = points_at(robot.path, model_p + eps) - points_at(robot.path, model_p - eps)
@@ -79,10 +89,10 @@ def _mover(robot: Robot, traj: Trajectory | None, times: np.ndarray[Any, Any]) -
     hl, hw = robot.length / 2, robot.width / 2
     corners = np.stack([centre + sl * hl * d + sw * hw * nrm
                         for sl, sw in ((1, 1), (-1, 1), (-1, -1), (1, -1))], axis=1)
-    spread = 2.0 * robot.sigma * np.sqrt(np.maximum(times - robot.t_start, 0.0))
+    spread = 2.0 * robot.sigma * np.sqrt(tau)
     u = np.linspace(-1.0, 1.0, _BAND_POINTS)
     band = points_at(robot.path, model_p[:, None] + spread[:, None] * u[None, :])
-    return _Mover(robot, corners, centre, band, parked, model_p)
+    return _Mover(robot, corners, centre, band, parked, model_p, exists)
 
 
 def _label_positions(anchors: np.ndarray[Any, Any], widths: Sequence[float], height: float) -> np.ndarray[Any, Any]:
@@ -226,10 +236,11 @@ def animate_plan(
     inside it, red while both robots are inside their intervals at that
     instant, planned positions), the known obstacles (the stretch of their
     robot's path, hatched black while active, dotted otherwise), robot ids, a
-    clock and a legend. Robots move as the planner models them: after its
-    arrival a robot is drawn faded and keeps going at its arrival speed past
-    its goal (leaving the scene), staying at the goal only when that speed
-    is 0.
+    clock and a legend. Robots are where the model puts them
+    (docs/model.md section 2): standing at their start before it (if
+    present) and at their goal after arriving (if they stay), drawn faded
+    then; not drawn at all while they do not exist (absent before the
+    start, gone after arriving when they leave).
 
     fps: frames per second of playback (and of plan time, see below).
     duration: playback length in seconds; left out, the plan plays in real
@@ -355,10 +366,11 @@ class _Scene:
             ma, mb = self.movers[self.index[a]], self.movers[self.index[b]]
             for z in pair:
                 (alo, ahi), (blo, bhi) = z.zone_a, z.zone_b
-                on = (ma.model_p >= alo) & (ma.model_p <= ahi) & (mb.model_p >= blo) & (mb.model_p <= bhi)
-                for mover, (lo, hi) in ((ma, z.zone_a), (mb, z.zone_b)):
+                in_a = ma.exists & (ma.model_p >= alo) & (ma.model_p <= ahi)
+                in_b = mb.exists & (mb.model_p >= blo) & (mb.model_p <= bhi)
+                on = in_a & in_b
+                for mover, (lo, hi), inside in ((ma, z.zone_a, in_a), (mb, z.zone_b, in_b)):
                     stretches.append(points_at(mover.robot.path, np.linspace(lo, hi, 8)))
-                    inside = (mover.model_p >= lo) & (mover.model_p <= hi)
                     states.append(np.where(on, 2, np.where(inside, 1, 0)))
         return stretches, np.array(states, dtype=int).reshape(len(states), len(self.times))
 
@@ -388,7 +400,7 @@ class _Scene:
             Line2D([], [], color=_ZONE_RGBA[1], lw=5, solid_capstyle="butt", label="zone: its robot inside"),
             Line2D([], [], color=_ZONE_RGBA[2], lw=5, solid_capstyle="butt", label="zone: both robots inside"),
             Line2D([], [], color="0.3", alpha=0.3, lw=5, solid_capstyle="butt", label="±2σ band (95% of noise)"),
-            Patch(facecolor="0.5", edgecolor="black", alpha=0.3, lw=0.6, label="arrived (faded, goes on)"),
+            Patch(facecolor="0.5", edgecolor="black", alpha=0.3, lw=0.6, label="standing at its start or goal"),
         ]
         if self.obstacles:
             handles.append(Patch(facecolor=(0.55, 0.55, 0.55, 0.5), edgecolor="black", hatch="////",
@@ -404,10 +416,12 @@ class _Scene:
         for active, lo, hi in self.obstacles:
             active.set_visible(bool(lo <= t <= hi))
         for i, (m, band, body, label) in enumerate(zip(self.movers, self.bands, self.bodies, self.labels)):
-            parked = bool(m.parked[k])
+            parked, there = bool(m.parked[k]), bool(m.exists[k])
             body.set_xy(m.corners[k])
+            body.set_visible(there)
+            label.set_visible(there)
             body.set_alpha(0.3 if parked else 0.95)
-            if parked or m.robot.sigma == 0:
+            if not there or m.robot.sigma == 0:
                 band.set_data([], [])
             else:
                 band.set_data(m.band[k, :, 0], m.band[k, :, 1])
