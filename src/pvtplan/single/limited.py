@@ -51,14 +51,22 @@ bound every motion of the propagation.
 
 What convexity no longer gives: a class's speeds at a corner coming from
 DIFFERENT predecessors need not form one interval (the speed limit is not
-convex in the time domain), so :mod:`.planner` keeps a union of disjoint
-intervals per (corner, class) and merges only overlapping ones. And the
+convex in the time domain), so :mod:`.limited_search` keeps a union of
+disjoint intervals per (corner, class) and merges only overlapping ones. And the
 rebuild no longer mixes motions in time (that can break a speed limit): for
 a speed w inside an interval from predecessor P it finds a start speed v0 in
 P's interval from which w is reachable in time T (monotone in v0: bisection)
 and builds the piece as the lambda-combination of the two extreme curves of
-(v0, w) whose duration is T (bisection on lambda; a wait where x_lo touches 0
-when lam = 0 is still too fast).
+(v0, w) whose duration is T (bisection on lambda). When x_lo rests at 0 over
+a stretch its time is infinite, so some lam > 0 always fits; when it only
+touches 0 at a point and lam = 0 is still too fast, the robot waits there.
+
+Where G = v_max^2 over a propagation's whole span the limits play no part,
+and the closed-form extremes of :mod:`.profiles` are used (the same curves,
+several times cheaper). The argument above was checked numerically before
+being relied on: the extreme end speeds against a brute-force search over
+start and end speeds with the independent phase-plane reference of
+tests/reference/topp.py, and the planner against the MILP with speed zones.
 """
 
 from __future__ import annotations
@@ -76,7 +84,6 @@ from .profiles import extremes as plain_extremes
 
 IArr = NDArray[np.intp]
 
-_BIG = 1e300
 
 
 def _clip(x: FArr, lo: FArr | float, hi: FArr | float) -> FArr:
