@@ -61,8 +61,9 @@ def execute_cmd(
     samples: Annotated[int, typer.Option(help=f"Closed-loop runs, {RUNS}."), RUNS] = 1000,
     delay: Annotated[
         list[str] | None,
-        typer.Option("--delay", help="An injected fault (repeatable): stop:ROBOT:AT:FOR, slow:ROBOT:AT:FOR:FRACTION "
-                     "or random:RATE:DURATION; * for a random robot or time, e.g. stop:*:*:10.",
+        typer.Option("--delay", help="An injected fault (repeatable): stop:<robot>:<at>:<for>, "
+                     "slow:<robot>:<at>:<for>:<fraction> or random:<rate>:<duration>; * for a random robot or time, "
+                     "e.g. stop:*:*:10 (docs/execution.md).",
                      show_default=False),
     ] = None,
     mode: Annotated[Mode, typer.Option(help="Run with the supervisor, the timetable alone, or both.")] = Mode.both,
@@ -215,7 +216,8 @@ def replan_cmd(
         raise fail(f"nothing to replan: {no_trajectories(pl)}", EXIT_FAILED)
     target_scenario = base.output("--scenario-out", scenario_out if scenario_out is not None
                                   else _beside(output, ".scenario.yaml"))
-    result = replan(sc, pl, load_states(states), at, time_limit=time_limit, name=f"{sc.name}@{at:g}")
+    result = replan(sc, pl, load_states(states), at, time_limit=time_limit, name=f"{sc.name}@{at:g}",
+                    source=str(states))
     save_scenario(result.scenario, target_scenario)
     base.wrote(target_scenario)
     save_plan(result.plan, output)

@@ -393,6 +393,7 @@ def replan(
     method: str = "prior",
     time_limit: float | None = 10.0,
     name: str | None = None,
+    source: str = "states",
 ) -> Replan:
     """A new plan from time ``t`` and the measured ``states`` (robot -> (s, v) or
     {s, v}: position along its path, m, and speed, m/s; a robot left out takes
@@ -401,6 +402,8 @@ def replan(
 
     plan: the previous plan, or every robot's :class:`Track`.
     method: ``prior`` (the one that can keep orders as constraints).
+    name: the derived scenario's (default ``"<name>@<t>"``).
+    source: how messages about bad states name them (a file name, say).
     Bad states raise InvalidInput naming the robot and the field; a fleet
     that cannot be replanned is a plan whose status says so.
     """
@@ -409,7 +412,7 @@ def replan(
         raise InvalidInput(f"replan method must be 'prior', got {method!r}")
     tracks = plan_tracks(scenario, plan) if isinstance(plan, Plan) else dict(plan)
     t = float(t)
-    checked = check_states(scenario, states, t, tracks)
+    checked = check_states(scenario, states, t, tracks, source=source)
     derived, offsets, gone = derive_scenario(scenario, checked, t, name)
     previous = dependency_graph(scenario, tracks, margin=0.0)
     candidates, redecided = _candidate_orders(scenario, previous.dependencies, checked, offsets, gone)
