@@ -331,3 +331,86 @@ def test_robot_turn_speeds_pass_verify() -> None:
     assert not check_robot(robot, traj, None, 1e-6)
     assert not violations(traj, robot.path_length, robot.limits, boxes, v_goal=(0.0, 0.0), at_goal="stay",
                           speed_limits=[(s.p_lo, s.p_hi, s.v_max) for s in pieces])
+
+
+# --------------------------------------------------------------------------
+# the VIP under limits itself
+
+
+def test_phase_plane_extremes_reduce_to_the_closed_forms() -> None:
+    # no limits: the one-parameter families must give the closed-form extremes
+    from pvtplan.single.limited import Limited
+    from pvtplan.single.profiles import Dyn, extremes
+
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        lim = Limits(0.0, float(rng.uniform(1, 3)), -float(rng.uniform(0.5, 3)), float(rng.uniform(0.5, 3)))
+        dyn = Dyn.of(lim)
+        prof = Limited(dyn, (), 50.0)
+        n = 100
+        p_c = float(rng.uniform(0, 20))
+        k_lo = rng.uniform(0, lim.v_max, n)
+        k_hi = np.minimum(k_lo + rng.uniform(0, 1, n) * (rng.random(n) < 0.5), lim.v_max)
+        dT = rng.uniform(0.05, 10, n)
+        dP = np.minimum(rng.uniform(0, 1, n) * lim.v_max * dT, 50.0 - p_c)
+        ref = extremes(dyn, k_lo, k_hi, dT, dP)
+        with np.errstate(all="ignore"):
+            got = prof._extremes(k_lo, k_hi, p_c, dT, dP)  # the families, not the fast path
+        np.testing.assert_array_equal(got.ok, ref.ok)
+        m = ref.ok
+        for a, b in ((got.slowest, ref.slowest), (got.fastest, ref.fastest)):
+            np.testing.assert_allclose(a.start[m], b.start[m], atol=1e-11)
+            np.testing.assert_allclose(a.end[m], b.end[m], atol=1e-11)
+            np.testing.assert_allclose(a.durations[m].sum(axis=1), dT[m], atol=1e-11)
+
+
+def _reachable(v0: float, w: float, D: float, T: float, lim: Limits, pieces: list[tuple[float, float, float]]) -> bool:
+    """w at distance D after exactly T from v0: T_min (numerically, topp) <= T <= T_max (closed form)."""
+    A, B = lim.a_max, -lim.a_min
+    if w * w > v0 * v0 + 2 * A * D or w * w < v0 * v0 - 2 * B * D:
+        return False
+    t_min = topp_free_arrival(D, lim, pieces, v_start=v0, v_goal=(w, w), n=3000)
+    if t_min is None or t_min > T + 1e-6:
+        return False
+    if v0 * v0 / (2 * B) <= D - w * w / (2 * A):
+        return True  # the lowest curve stops: any duration by waiting
+    meet = (w * w - v0 * v0 + 2 * A * D) / (2 * (A + B))
+    vm = math.sqrt(max(v0 * v0 - 2 * B * meet, 0.0))
+    return 2 * meet / (v0 + vm) + 2 * (D - meet) / (vm + w) >= T - 1e-6
+
+
+def test_extreme_end_speeds_match_brute_force() -> None:
+    from pvtplan.single.limited import Limited
+    from pvtplan.single.profiles import Dyn
+
+    rng = np.random.default_rng(1)
+    step = 0.05
+    checked = 0
+    for _ in range(8):
+        lim = Limits(0.0, 3.0, -float(rng.uniform(1, 3)), float(rng.uniform(1, 3)))
+        pieces, p = [], float(rng.uniform(0, 4))
+        for _ in range(int(rng.integers(1, 4))):
+            a = p + float(rng.uniform(0.5, 4))
+            b = a + float(rng.uniform(0.5, 4))
+            pieces.append((a, b, float(rng.uniform(0.5, 2.5))))
+            p = b
+        prof = Limited(Dyn.of(lim), [z for z in pieces if z[1] < 30.0], 30.0)
+        p_c, D = float(rng.uniform(0, 3)), float(rng.uniform(2, 12))
+        T = float(rng.uniform(D / 3, D / 0.7))
+        cap = math.sqrt(float(prof.G.x_at(np.array([p_c]))[0]))
+        k_lo = float(rng.uniform(0, cap))
+        k_hi = min(k_lo + float(rng.uniform(0, 1)), cap)
+        e = prof.extremes(np.array([k_lo]), np.array([k_hi]), p_c, np.array([T]), np.array([D]))
+        rel = [(a - p_c, b - p_c, v) for a, b, v in pieces]
+        # zones beyond p_c + D still cap the end speed: the robot must brake for them later
+        w_cap = min([9.0] + [v * v - 2 * lim.a_min * max(a - (p_c + D), 0) for a, b, v in pieces if b >= p_c + D])
+        v0s = np.linspace(k_lo, k_hi, 7) if k_hi > k_lo else np.array([k_lo])
+        reach = [w for w in np.arange(0.0, 3.0 + 1e-9, step)
+                 if w * w <= w_cap + 1e-9 and any(_reachable(float(v0), float(w), D, T, lim, rel) for v0 in v0s)]
+        assert bool(e.ok[0]) == bool(reach), (pieces, p_c, D, T, k_lo, k_hi, reach)
+        if reach:
+            checked += 1
+            # every grid speed found lies in [slowest end, fastest end], and both ends are near one found
+            assert e.slowest.end[0] - 1e-6 <= min(reach) <= e.slowest.end[0] + step
+            assert e.fastest.end[0] - step <= max(reach) <= e.fastest.end[0] + 1e-6
+    assert checked >= 4
