@@ -28,6 +28,12 @@ Status = Literal["solved", "infeasible", "limit"]
 
 COVERS: tuple[str, ...] = ("paper", "safe", "tight")
 ZONE_MODELS: tuple[str, ...] = ("geometric", "paper")
+SafetyMode = Literal["per-instant", "whole-run"]
+BudgetSplit = Literal["even", "adaptive"]
+SAFETY_MODES: tuple[str, ...] = ("per-instant", "whole-run")
+BUDGET_SPLITS: tuple[str, ...] = ("even", "adaptive")
+#: The fleet's whole-run budget when ``mode: whole-run`` leaves ``p_fleet`` out.
+P_FLEET = 0.01
 
 AtStart = Literal["present", "absent"]
 AtGoal = Literal["stay", "leave"]
@@ -561,11 +567,24 @@ class WorldObstacle:
 class Safety:
     """p_eps: bound on the per-instant conflict probability, in (0, 1).
     cover: how probabilistic regions become boxes (paper | safe | tight).
-    zones: how conflict zones come from geometry (geometric | paper)."""
+    zones: how conflict zones come from geometry (geometric | paper).
+    mode: what the plan bounds (docs/model.md 7): ``per-instant`` (the
+        paper's eq. 11, every pair at every instant below p_eps; default) or
+        ``whole-run`` (the chance that some pair conflicts at some time
+        during the run below p_fleet).
+    p_fleet: the whole-run budget, in (0, 1); only with ``whole-run``
+        (default there 0.01).
+    split: how the budget is shared among the pairs that interact: ``even``
+        shares, or ``adaptive`` (default: re-planned with slack moved to the
+        pairs that need it; whole-run only).
+    Known obstacles keep the per-instant bound p_eps in both modes."""
 
     p_eps: float = 0.01
     cover: Cover = "safe"
     zones: ZoneModel = "geometric"
+    mode: SafetyMode = "per-instant"
+    p_fleet: float | None = None
+    split: BudgetSplit = "adaptive"
 
     def __post_init__(self) -> None:
         if not (0.0 < float(self.p_eps) < 1.0):
@@ -574,6 +593,26 @@ class Safety:
             raise InvalidInput(f"safety.cover must be one of {COVERS}, got {self.cover!r}")
         if self.zones not in ZONE_MODELS:
             raise InvalidInput(f"safety.zones must be one of {ZONE_MODELS}, got {self.zones!r}")
+        if self.mode not in SAFETY_MODES:
+            raise InvalidInput(f"safety.mode must be one of {SAFETY_MODES}, got {shown(self.mode)}")
+        if self.split not in BUDGET_SPLITS:
+            raise InvalidInput(f"safety.split must be one of {BUDGET_SPLITS}, got {shown(self.split)}")
+        if self.p_fleet is not None:
+            if self.mode != "whole-run":
+                raise InvalidInput("safety.p_fleet applies to mode whole-run only (mode is per-instant); "
+                                   "set safety.mode: whole-run or drop p_fleet")
+            if isinstance(self.p_fleet, bool) or not (0.0 < float(self.p_fleet) < 1.0):
+                raise InvalidInput(f"safety.p_fleet must be in (0, 1), got {shown(self.p_fleet)}")
+            object.__setattr__(self, "p_fleet", float(self.p_fleet))
+
+    @property
+    def whole_run(self) -> bool:
+        return self.mode == "whole-run"
+
+    @property
+    def fleet_budget(self) -> float:
+        """The whole-run budget: p_fleet, or its default P_FLEET."""
+        return P_FLEET if self.p_fleet is None else self.p_fleet
 
 
 @dataclass(frozen=True)
