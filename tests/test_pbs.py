@@ -13,11 +13,12 @@ from scipy.special import ndtr
 from test_toy_domain import (GridWorld, _joint_makespan, _valid, corridor_pocket_middle, corridor_pocket_near_b,
                              goal_on_the_way, junction)
 
-from pvtplan import Box
+from pvtplan import Box, Robot, Safety, Scenario
 from pvtplan.coordinate import RiskDomain, plan
 from pvtplan.coordinate import pbs as pbs_module
 from pvtplan.coordinate.pbs import PbsStats, pbs
 from pvtplan.coordinate.search import SearchOptions, conflict_order, conflicts_of, merge_conflicts
+from pvtplan.errors import Infeasible
 from pvtplan.geometry import scenario_zones
 from pvtplan.scenarios import grid
 from pvtplan.verify import verify_plan
@@ -47,10 +48,34 @@ def test_the_search_on_the_pocket_near_b() -> None:
     assert (got.stats.priority_pairs, got.stats.residual_conflicts, got.stats.replans) == (1, 0, 1)
 
 
-def test_no_order_works_is_infeasible_in_search() -> None:
-    # a solution exists, but neither agent can avoid the other's whole run
+def test_a_pair_without_an_order_ends_the_search_naming_it() -> None:
+    # a solution exists, but neither agent can avoid the other's whole run:
+    # the pair alone has no order, so no deeper node can do better
     got = pbs(corridor_pocket_middle(), SearchOptions())
-    assert got.status == "infeasible" and got.failed == "search" and "no priority order" in got.reason
+    assert got.status == "infeasible" and got.failed == "search"
+    assert got.reason.startswith("robots 'a' and 'b' cannot be served together by any priority between them")
+    assert isinstance(got.stats, PbsStats) and got.stats.hopeless_pair == ["a", "b"]
+
+
+def test_two_robots_parking_just_past_a_shared_stretch_are_named() -> None:
+    # MovingAI-like agents (present at the start, parked for ever, distance
+    # clock): both drive down x = 50; b turns off at y = 37.5 and parks 2.5 m
+    # to the west, a parks 2.5 m further south. Whoever parks first, the
+    # other still has to drive past it close enough for p_eps; the layout
+    # rules (both start / both park in one zone) do not see it
+    a = Robot("a", ((52.5, 55.0), (55.0, 52.5), (55.0, 47.5), (50.0, 42.5), (50.0, 35.0)), sigma=0.1)
+    b = Robot("b", ((65.0, 45.0), (52.5, 45.0), (50.0, 42.5), (50.0, 37.5), (47.5, 37.5)), sigma=0.1)
+    sc = Scenario(robots=(a, b), safety=Safety(p_eps=0.01), name="park-past")
+    got = plan(sc, "pbs")
+    assert got.status == "infeasible" and got.stats["hopeless_pair"] == ["a", "b"]
+    assert "'a' and 'b' cannot be served together" in got.reason and "near (" in got.reason
+    # the same, checked directly: each order leaves the second without a motion
+    domain = RiskDomain(sc, scenario_zones(sc))
+    for hi, lo in (("a", "b"), ("b", "a")):
+        with pytest.raises(Infeasible):
+            domain.plan_single(lo, domain.constraint(lo, hi, domain.plan_single(hi, ())))
+    assert plan(sc, "auto").reason == got.reason  # auto does not hand it to P-CBS
+    assert plan(sc, "pcbs").status == "infeasible"
 
 
 def test_a_walled_in_agent_fails_at_the_root() -> None:

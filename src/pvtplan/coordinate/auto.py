@@ -2,8 +2,9 @@
 
 1. **First plan**: priority-based search (:mod:`.pbs`), which is fast on
    large fleets. When PBS exhausts its orders without a plan, P-CBS
-   (:mod:`.cbs`) gets the remaining time instead; when both fail, so does
-   ``auto``, with their reasons.
+   (:mod:`.cbs`) gets the remaining time instead (not when PBS stopped at a
+   pair that has no order even alone: P-CBS would meet it too); when both
+   fail, so does ``auto``, with their reasons.
 2. **Improvement**: large neighbourhood search (:mod:`.lns`) from that plan;
    for fleets of at most :data:`SMALL_FLEET` robots LNS gets at most half the
    remaining time and P-CBS the rest, since on a small fleet P-CBS can finish
@@ -123,8 +124,9 @@ def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
     first = pbs(domain, options)
     stats.phases["pbs"] = first.stats.as_dict()
     stats.nodes_expanded += _nodes(first)
-    if first.status != "solved" and first.failed == "search":
+    if first.status != "solved" and first.failed == "search" and getattr(first.stats, "hopeless_pair", None) is None:
         # PBS's orders all fail; P-CBS branches otherwise and may still succeed
+        # (not for a pair that has no order even alone: P-CBS's constraints are PBS's)
         second = pcbs(domain, options)
         stats.phases["pcbs"] = second.stats.as_dict()
         stats.nodes_expanded += _nodes(second)

@@ -34,8 +34,8 @@ from typing import Generic, Hashable, Mapping, TypeVar
 
 from ..errors import Infeasible
 from .contract import Conflict, Domain
-from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, conflicts_of, merge_conflicts,
-                     neighbours, plan_roots)
+from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, conflicts_of, describe,
+                     merge_conflicts, neighbours, plan_roots)
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
@@ -43,7 +43,8 @@ T = TypeVar("T")
 
 @dataclass
 class PbsStats(SearchStats):
-    """PBS statistics (priority_pairs and residual_conflicts only once solved)."""
+    """PBS statistics (priority_pairs and residual_conflicts only once solved;
+    hopeless_pair when the search ended on a pair that has no order even alone)."""
 
     nodes_expanded: int = 0
     nodes_generated: int = 1
@@ -53,6 +54,7 @@ class PbsStats(SearchStats):
     max_depth: int = 0
     priority_pairs: int | None = None
     residual_conflicts: int | None = None
+    hopeless_pair: list[str] | None = None
 
 
 @dataclass
@@ -105,6 +107,7 @@ class _Search(Generic[C, T]):
         self.key = conflict_order(domain)
         self.place = {rid: k for k, rid in enumerate(domain.ids)}
         self.tick = Ticker(options, "pbs")
+        self.tested: dict[tuple[str, str], bool] = {}
 
     def run(self, roots: dict[str, T]) -> SearchResult[T]:
         domain, stats, options = self.domain, self.stats, self.options
@@ -140,6 +143,17 @@ class _Search(Generic[C, T]):
                 stats.max_depth = max(stats.max_depth, child.depth)
             if not children:
                 stats.dead_ends += 1
+                if self._hopeless(conflict):
+                    a, b = conflict.a, conflict.b
+                    stats.hopeless_pair = [a, b]
+                    return SearchResult(
+                        "infeasible",
+                        reason=f"robots {a!r} and {b!r} cannot be served together by any priority between them: "
+                        f"planned alone, the two of them, each order leaves the second without a motion past the "
+                        f"first at {describe(conflict)}; PBS, prior and pcbs all plan robots around the other's "
+                        "whole motion, so this is strong evidence, not a proof",
+                        stats=stats, failed="search",
+                    )
                 continue
             # depth first, the cheaper child on top of the stack
             children.sort(key=lambda n: (n.cost, len(n.conflicts)), reverse=True)
@@ -150,6 +164,23 @@ class _Search(Generic[C, T]):
             "expanded); PBS is not complete, so another method (pcbs) may still succeed",
             stats=stats, failed="search",
         )
+
+    def _hopeless(self, c: Conflict) -> bool:
+        """Whether the pair of ``c``, alone, has no order: each robot planned
+        alone, the other cannot avoid it (tested once per pair)."""
+        pair = (c.a, c.b)
+        if pair not in self.tested:
+            domain = self.domain
+            stuck = True
+            for hi, lo in (pair, pair[::-1]):
+                try:
+                    domain.plan_single(lo, domain.constraint(lo, hi, domain.plan_single(hi, ())))
+                except Infeasible:
+                    continue
+                stuck = False
+                break
+            self.tested[pair] = stuck
+        return self.tested[pair]
 
     def _limit(self, phase: str, reason: str) -> SearchResult[T]:
         return SearchResult("limit", reason=reason, stats=self.stats, failed="time" if phase == "time" else "nodes")

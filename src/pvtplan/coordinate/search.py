@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Generic, Iterable, Literal, Mapping, Protocol, Sequence, TypeVar
 
 from ..errors import Infeasible
-from ..model import Status
+from ..model import ConflictZone, Status
 from .contract import Conflict, Domain
 
 T = TypeVar("T")
@@ -140,6 +140,17 @@ class Coordinator(Protocol):
     """The one signature of every registered method."""
 
     def __call__(self, domain: Domain[Any, Any], options: SearchOptions, /) -> SearchResult[Any]: ...
+
+
+def describe(c: Conflict) -> str:
+    """Where a conflict is, in words: a :class:`pvtplan.ConflictZone`'s
+    intervals and place, else the domain's ``where`` as text."""
+    z = c.where
+    if isinstance(z, ConflictZone):
+        za, zb = z.zone_of(c.a), z.zone_of(c.b)
+        return (f"their zone [{za[0]:.6g}, {za[1]:.6g}] m on {c.a!r}'s path and [{zb[0]:.6g}, {zb[1]:.6g}] m "
+                f"on {c.b!r}'s (near ({z.where[0] + 0.0:.6g}, {z.where[1] + 0.0:.6g}))")
+    return "their conflict" if z is None else f"{z}"
 
 
 def conflicts_of(domain: Domain[Any, T], rid: str, solution: Mapping[str, T]) -> list[Conflict]:
