@@ -45,9 +45,9 @@ from ..errors import InvalidInput
 from ._arrays import Array, quiet
 
 #: The noise clock over a batch of intervals, for _log_curvature_lower: tau at
-#: both ends, then the ranges of tau' and of tau'' (each a lo, hi pair; None
-#: for a tau'' that is 0 throughout, as on the elapsed-time clock).
-Clock = tuple[Array, Array, Array, Array, Array | None, Array | None]
+#: both ends, then the ranges of tau' (arrays, or one number for all) and of
+#: tau'' (None for a tau'' that is 0 throughout, as on the elapsed-time clock).
+Clock = tuple[Array, Array, Array | float, Array | float, Array | None, Array | None]
 
 __all__ = ["drift_std", "prob_inside", "region_half_width"]
 
@@ -334,21 +334,31 @@ def _log_curvature_lower(a: Array, b: Array, xl: Array, xh: Array, clock: Clock)
         ),
     )
     inv_lo, inv_hi = 1.0 / s_hi, 1.0 / s_lo
-    itau_lo, itau_hi = 1.0 / tau_hi, 1.0 / tau_lo
-    # r = tau'/tau >= 0, and v r / s >= 0
-    r_lo, r_hi = np.maximum(g_lo, 0.0) * itau_lo, np.maximum(g_hi, 0.0) * itau_hi
-    vr_lo, vr_hi = v_lo * inv_lo * r_lo, v_hi * inv_hi * r_hi
-    # A/s and tau''/(2 tau): a factor of any sign times a positive one
+    # A/s: a factor of any sign times a positive one
     as_lo = np.minimum(acc_lo * inv_lo, acc_lo * inv_hi)
     as_hi = np.maximum(acc_hi * inv_lo, acc_hi * inv_hi)
+    out: Array
+    if (k_lo is None or k_hi is None) and isinstance(g_lo, float) and g_lo == g_hi == 1.0:
+        # the running elapsed-time clock (tau' = 1, tau'' = 0), in as few passes as it takes
+        c1_lo = as_lo - 2.0 * v_hi * inv_hi / tau_lo
+        c1_hi = as_hi - 2.0 * v_lo * inv_lo / tau_hi
+        t2_lo = np.minimum(np.minimum(ez_lo * c1_lo, ez_lo * c1_hi), np.minimum(ez_hi * c1_lo, ez_hi * c1_hi))
+        out = -(v_hi * inv_hi) ** 2 + t2_lo - ez2_hi / (tau_lo * tau_lo) + 0.5 / (tau_hi * tau_hi)
+        out[~((tau_lo > 0.0) & (s_lo > 0.0))] = -np.inf
+        return out
+    itau_lo, itau_hi = 1.0 / tau_hi, 1.0 / tau_lo
+    # r = tau'/tau >= 0, and v r / s >= 0
+    r_lo, r_hi = np.maximum(g_lo, 0.0) * itau_lo, np.maximum(g_hi, 0.0) * itau_hi  # (g may be a number)
+    vr_lo, vr_hi = v_lo * inv_lo * r_lo, v_hi * inv_hi * r_hi
     c1_lo = as_lo - 2.0 * vr_hi
     c1_hi = as_hi - 2.0 * vr_lo
     t2_lo = np.minimum(np.minimum(ez_lo * c1_lo, ez_lo * c1_hi), np.minimum(ez_hi * c1_lo, ez_hi * c1_hi))
     r2_lo, r2_hi = r_lo * r_lo, r_hi * r_hi
     if k_lo is None or k_hi is None:
         # tau'' = 0: C2 = (tau'/tau)^2 >= 0, so -E[z^2] C2 >= -E[z^2]_hi C2_hi
-        out: Array = -(v_hi * inv_hi) ** 2 + t2_lo - ez2_hi * r2_hi + 0.5 * r2_lo
+        out = -(v_hi * inv_hi) ** 2 + t2_lo - ez2_hi * r2_hi + 0.5 * r2_lo
     else:
+        # tau''/(2 tau): a factor of any sign times a positive one
         h_lo = 0.5 * np.minimum(k_lo * itau_lo, k_lo * itau_hi)
         h_hi = 0.5 * np.maximum(k_hi * itau_lo, k_hi * itau_hi)
         ez2_lo = np.where(ez_lo > 0.0, ez_lo * ez_lo, np.where(ez_hi < 0.0, ez_hi * ez_hi, 0.0))

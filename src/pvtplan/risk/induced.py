@@ -332,6 +332,7 @@ def _max_half_width(
     c_i, half_i = 0.5 * (a + b), 0.5 * (b - a)
     # the second-order bound needs i noisy and allowing it (j stands still, its std growing)
     second_order_i = not ti.deterministic and ti.second_order
+    running_i = ti.model.noise == "time" and all(ti.t0 <= p_lo and p_hi <= ti.t1 for p_lo, p_hi in parts)
 
     def feat(t: Array) -> Array:
         # rows: q_i, s_i, v_i, A_i, s_j
@@ -354,13 +355,18 @@ def _max_half_width(
         cs = np.concatenate((np.full(m, c_i), np.full(m, half)))
         hs = np.concatenate((np.full(m, half_i), np.full(m, half)))
         # i on its own clock; j's std grows with the time since its start
-        tau_lo, tau_hi, g_lo, g_hi, k_lo, k_hi = ti.clock_over(lo, hi, xl[:, :m], xh[:, :m])
-        one = np.ones(m)
-        g_both = np.concatenate((g_lo, one))
-        clock: Clock = (np.concatenate((tau_lo, lo - t0_j)), np.concatenate((tau_hi, hi - t0_j)), g_both,
-                        g_both if g_hi is g_lo else np.concatenate((g_hi, one)),
-                        None if k_lo is None else np.concatenate((k_lo, zero)),
-                        None if k_hi is None else np.concatenate((k_hi, zero)))
+        clock: Clock
+        if running_i:
+            # every part lies where i's elapsed-time clock runs: tau = t - t0 for both
+            t0s = np.concatenate((np.full(m, ti.t0), np.full(m, t0_j)))
+            clock = (rep(lo, 2) - t0s, rep(hi, 2) - t0s, 1.0, 1.0, None, None)
+        else:
+            tau_lo, tau_hi, g_lo, g_hi, k_lo, k_hi = ti.clock_over(lo, hi, xl[:, :m], xh[:, :m])
+            one = np.ones(m)
+            clock = (np.concatenate((tau_lo, lo - t0_j)), np.concatenate((tau_hi, hi - t0_j)),
+                     np.concatenate((np.broadcast_to(g_lo, m), one)), np.concatenate((np.broadcast_to(g_hi, m), one)),
+                     None if k_lo is None else np.concatenate((k_lo, zero)),
+                     None if k_hi is None else np.concatenate((k_hi, zero)))
         curv = _log_curvature_lower(cs - hs, cs + hs, xl, xh, clock).reshape(2, m).sum(axis=0)
         ends = np.log(_prob_d(np.abs(np.concatenate((xl[0], xh[0])) - rep(cs, 2)), np.concatenate((xl[1], xh[1])), rep(hs, 2)))
         g = ends.reshape(2, 2, m).sum(axis=1)

@@ -110,6 +110,11 @@ class _Product:
         self._hal = np.array([0.5 * (t.b - t.a) for t in self.terms])
         self._consts: dict[int, tuple[Array, Array]] = {}
         self._clocks: dict[int, tuple[Array, Array, Array | None]] = {}
+        #: whether every factor is on the elapsed-time clock and the support lies
+        #: where all of them run (the paper's robots: absent, leave): then tau = t - t0
+        lo, hi = self.support() if self.terms else (math.inf, -math.inf)
+        self.running = bool(self.terms) and all(t.model.noise == "time" and t.t0 <= lo and hi <= t.t1
+                                                for t in self.terms)
 
     @property
     def noisy(self) -> bool:
@@ -221,7 +226,12 @@ class _Product:
         xl = x_lo[1:].reshape(_ROWS, nt * n)
         xh = x_hi[1:].reshape(_ROWS, nt * n)
         t1, t2 = x_lo[0], x_hi[0]
-        if nt == 1:
+        clock: Clock
+        if self.running:
+            # the search keeps to where every clock runs as the elapsed time
+            t0s = self._clock_consts(n)[0]
+            clock = (rep(t1, nt) - t0s, rep(t2, nt) - t0s, 1.0, 1.0, None, None)
+        elif nt == 1:
             clock = self.terms[0].clock_over(t1, t2, xl, xh)
         else:
             clock = self._clock(rep(t1, nt), rep(t2, nt), xl, xh)
