@@ -298,3 +298,28 @@ def test_without_the_second_order_bound_the_answers_agree() -> None:
         assert abs(on.p - off.p) <= tol * 1.0001
         compared += on.p > 1e-6
     assert compared >= 10
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # internals, called without risk's errstate
+def test_the_running_clock_shortcut_is_the_general_bound() -> None:
+    # the paper's robots keep the elapsed-time clock running wherever they are
+    # searched: the shortcut must give the general formula's bound
+    rng = np.random.default_rng(24)
+    compared = 0
+    for _ in range(40):
+        tr_i, _, zi, tr_j, _, zj = random_pair(rng)
+        ti, tj = Occupancy(tr_i, 0.3, zi), Occupancy(tr_j, 0.4, zj)
+        prod = _Product((ti, tj))
+        lo, hi = prod.support()
+        if not (prod.running and lo < hi):
+            continue
+        edges = np.sort(rng.uniform(lo, hi, 12))
+        x_lo, x_hi = prod.feat(edges[:-1]), prod.feat(edges[1:])
+        fast = prod.refine(x_lo, x_hi)
+        prod.running = False
+        slow = prod.refine(x_lo, x_hi)
+        both = np.isfinite(fast) & np.isfinite(slow)
+        np.testing.assert_allclose(fast[both], slow[both], rtol=1e-9)
+        assert np.array_equal(np.isfinite(fast), np.isfinite(slow))
+        compared += int(both.sum())
+    assert compared > 50
