@@ -191,12 +191,12 @@ BAD_CASES: list[tuple[str, Callable[[dict[str, Any]], None], tuple[str, ...]]] =
     ("sigma-tiny", _set("robots", 1, "sigma", value=1e-156), ("robot 'r2': sigma must be 0 or in [1e-09, 100] (the supported range)",)),
     ("sigma-tiny-default", _set("defaults", "sigma", value=1e-156), ("robot 'r1': sigma must be 0 or in", "(from defaults)")),
     ("v_max-tiny", _set("defaults", "v_max", value=1e-308),
-     ("robot 'r1': v_max must be in [0.001, 1000] m/s (the supported range), got 1e-308 (from defaults)",)),
-    ("a_max-huge", _set("robots", 0, "a_max", value=1e9), ("robot 'r1': a_max must be in [0.001, 10000] m/s^2",)),
+     ("robot 'r1': v_max must be in [0.001, 100] m/s (the supported range), got 1e-308 (from defaults)",)),
+    ("a_max-huge", _set("robots", 0, "a_max", value=1e9), ("robot 'r1': a_max must be in [0.001, 100] m/s^2",)),
     ("length-huge", _set("robots", 0, "length", value=1e5), ("robot 'r1': length must be in [0.001, 1000] m",)),
-    ("t_start-far", _set("robots", 0, "t_start", value=1e12), ("robot 'r1': t_start must be in [-1e+09, 1e+09] s",)),
-    ("horizon-tiny", _set("horizon", value=1e-9), ("horizon must be in [0.001, 1e+09] s",)),
-    ("obstacle-t-far", _set("obstacles", 0, "t", value=[0, 1e300]), ("obstacles[0]", "t must lie in [-1e+09, 1e+09] s")),
+    ("t_start-far", _set("robots", 0, "t_start", value=1e12), ("robot 'r1': t_start must be in [-1e+06, 1e+06] s",)),
+    ("horizon-tiny", _set("horizon", value=1e-9), ("horizon must be in [0.001, 1e+06] s",)),
+    ("obstacle-t-far", _set("obstacles", 0, "t", value=[0, 1e300]), ("obstacles[0]", "t must lie in [-1e+06, 1e+06] s")),
     ("long-value-cut", _set("robots", 0, "at_goal", value="x" * 100_000), ("robot 'r1'", "at_goal must be one of", "...")),
 ]
 
@@ -523,12 +523,12 @@ def test_yaml_exponents_without_a_dot_are_numbers(tmp_path: Path) -> None:
     path = tmp_path / "s.yaml"
     path.write_text(
         "version: 1\nsafety: {p_eps: 1e-3}\nrobots:\n  - id: a\n    path: [[0, 0], [1e1, 0]]\n"
-        "obstacles:\n  - {robot: a, p: [2, 3], t: [0, 1E9]}\n"
+        "obstacles:\n  - {robot: a, p: [2, 3], t: [0, 1E5]}\n"
     )
     sc = load_scenario(path)
     assert sc.safety.p_eps == 1e-3
     assert sc.robots[0].path_length == 10.0
-    assert sc.obstacles[0].t == (0.0, 1e9)
+    assert sc.obstacles[0].t == (0.0, 1e5)
 
 
 @pytest.mark.parametrize(

@@ -27,6 +27,7 @@ from ..model import KnownObstacle, Limits, Robot, Safety, Scenario, SpeedLimit, 
 from ..scenarios import SCENARIO_VERSION, scenario_to_dict, world_obstacle_boxes
 from .files import atomic_write_text, dump_yaml
 from .reading import MAX_SCENARIO_BYTES, ShapeError, check_shape, parse_file, read_input
+from ..single import RANGE as PLANNER_RANGE
 from .roadmap import add_edge_speeds, apply_roadmap
 from .schema import (
     MAX_ALL_PATH_POINTS,
@@ -48,20 +49,23 @@ _LIMIT_FIELDS = ("v_min", "v_max", "a_min", "a_max")
 #: Outside them the planner's tolerances (1e-9 m, 1e-12 s) or the float range
 #: stop meaning what they say, so such files are refused instead of planned
 #: wrongly. sigma may also be exactly 0 (no noise).
+# The planner's own range (pvtplan.single.RANGE) bounds what a file may ask
+# for: a file that loads must also plan, so the two cannot disagree.
+_V, _A, _T, _LEN = PLANNER_RANGE.speed, PLANNER_RANGE.accel, PLANNER_RANGE.time, PLANNER_RANGE.length
 RANGES: dict[str, tuple[float, float, str]] = {
     "length": (1e-3, 1e3, "m"),
     "width": (1e-3, 1e3, "m"),
-    "path length": (1e-3, math.inf, "m"),
-    "v_max": (1e-3, 1e3, "m/s"),
-    "a_min": (-1e4, -1e-3, "m/s^2"),
-    "a_max": (1e-3, 1e4, "m/s^2"),
+    "path length": (max(1e-3, _LEN[0]), _LEN[1], "m"),
+    "v_max": (_V[0], _V[1], "m/s"),
+    "a_min": (-_A[1], -_A[0], "m/s^2"),
+    "a_max": (_A[0], _A[1], "m/s^2"),
     "sigma": (1e-9, 100.0, ""),
-    "t_start": (-1e9, 1e9, "s"),
-    "turn_speed": (1e-3, 1e3, "m/s"),
-    "speed limit v_max": (1e-3, 1e3, "m/s"),
+    "t_start": (-_T, _T, "s"),
+    "turn_speed": (_V[0], _V[1], "m/s"),
+    "speed limit v_max": (_V[0], _V[1], "m/s"),
     "p_eps": (1e-12, 0.99, ""),
-    "horizon": (1e-3, 1e9, "s"),
-    "obstacle t": (-1e9, 1e9, "s"),
+    "horizon": (1e-3, _T, "s"),
+    "obstacle t": (-_T, _T, "s"),
     "obstacle p": (-1e9, 1e9, "m"),
 }
 
