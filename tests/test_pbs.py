@@ -170,16 +170,16 @@ def test_every_node_holds_the_conflicts_a_full_check_finds(monkeypatch: pytest.M
     sc = grid(5, sigma=0.3)
     domain = RiskDomain(sc, scenario_zones(sc))
     checked = []
-    original = pbs_module._Search._child
+    original = pbs_module._Search._finish
 
-    def child(self, node, hi, lo):  # type: ignore[no-untyped-def]
-        made = original(self, node, hi, lo)
+    def child(self, node, start):  # type: ignore[no-untyped-def]
+        made = original(self, node, start)
         if made is not None:
             assert made.conflicts == tuple(domain.conflicts(made.solution))
             checked.append(len(made.conflicts))
         return made
 
-    monkeypatch.setattr(pbs_module._Search, "_child", child)
+    monkeypatch.setattr(pbs_module._Search, "_finish", child)
     got = pbs(domain, SearchOptions())
     assert got.status == "solved" and len(checked) >= 5 and max(checked) > 0
 

@@ -55,6 +55,7 @@ class PbsStats(SearchStats):
     priority_pairs: int | None = None
     residual_conflicts: int | None = None
     hopeless_pair: list[str] | None = None
+    restarts: int = 0
 
 
 @dataclass
@@ -64,6 +65,23 @@ class _Node(Generic[T]):
     conflicts: tuple[Conflict, ...]
     cost: tuple[float, float]
     depth: int
+
+
+#: Dead ends after which the search starts again from the root (then 1.5
+#: times as many each time), and the most restarts before plain depth first.
+RESTART_AFTER = 8
+MAX_RESTARTS = 12
+
+
+@dataclass
+class _Start(Generic[T]):
+    """A child begun: ``hi`` above ``lo``, ``lo`` re-planned (the robots below it not yet)."""
+
+    hi: str
+    lo: str
+    higher: dict[str, frozenset[str]]
+    below: list[str]
+    traj: T
 
 
 class _OutOfTime(Exception):
@@ -108,6 +126,8 @@ class _Search(Generic[C, T]):
         self.place = {rid: k for k, rid in enumerate(domain.ids)}
         self.tick = Ticker(options, "pbs")
         self.tested: dict[tuple[str, str], bool] = {}
+        self.activity: dict[tuple[str, str], float] = {}
+        self.increment = 1.0
 
     def run(self, roots: dict[str, T]) -> SearchResult[T]:
         domain, stats, options = self.domain, self.stats, self.options
@@ -115,6 +135,7 @@ class _Search(Generic[C, T]):
                      domain.cost(roots), 0)
         bound = root.cost[0]  # every robot alone: no plan is shorter
         stack = [root]
+        since, patience = 0, RESTART_AFTER
         while stack:
             if options.past_deadline():
                 return self._limit("time", f"time limit reached after {stats.nodes_expanded} PBS nodes")
@@ -129,20 +150,13 @@ class _Search(Generic[C, T]):
                 return SearchResult("solved", node.solution, stats=stats, residual=list(residual))
             conflict, ways = picked
             stats.nodes_expanded += 1
-            children: list[_Node[T]] = []
-            for hi, lo in ways:
-                try:
-                    child = self._child(node, hi, lo)
-                except _OutOfTime:
-                    return self._limit("time", f"time limit reached after {stats.nodes_expanded} PBS nodes")
-                if child is None:
-                    stats.children_infeasible += 1
-                    continue
-                children.append(child)
-                stats.nodes_generated += 1
-                stats.max_depth = max(stats.max_depth, child.depth)
-            if not children:
+            try:
+                child, rest = self._children(node, ways)
+            except _OutOfTime:
+                return self._limit("time", f"time limit reached after {stats.nodes_expanded} PBS nodes")
+            if child is None:
                 stats.dead_ends += 1
+                self._bump(conflict)
                 if self._hopeless(conflict):
                     a, b = conflict.a, conflict.b
                     stats.hopeless_pair = [a, b]
@@ -154,16 +168,29 @@ class _Search(Generic[C, T]):
                         "whole motion, so this is strong evidence, not a proof",
                         stats=stats, failed="search",
                     )
+                since += 1
+                if since >= patience and stats.restarts < MAX_RESTARTS:
+                    # start again from the root, branching first on the pairs that failed
+                    stats.restarts += 1
+                    since, patience, stack = 0, int(patience * 1.5) + 1, [root]
                 continue
             # depth first, the cheaper child on top of the stack
-            children.sort(key=lambda n: (n.cost, len(n.conflicts)), reverse=True)
-            stack.extend(children)
+            for made in (*reversed(rest), child):
+                self._count(made)
+                stack.append(made)
         return SearchResult(
             "infeasible",
             reason=f"no priority order PBS tried lets every robot reach its goal ({stats.nodes_expanded} nodes "
             "expanded); PBS is not complete, so another method (pcbs) may still succeed",
             stats=stats, failed="search",
         )
+
+    def _bump(self, c: Conflict) -> None:
+        """A dead end on ``c``'s pair: branch on it earlier from now on (the
+        increment grows, so recent failures weigh more, as in SAT solvers' VSIDS)."""
+        pair = (c.a, c.b) if c.a < c.b else (c.b, c.a)
+        self.activity[pair] = self.activity.get(pair, 0.0) + self.increment
+        self.increment *= 1.05
 
     def _hopeless(self, c: Conflict) -> bool:
         """Whether the pair of ``c``, alone, has no order: each robot planned
@@ -186,14 +213,20 @@ class _Search(Generic[C, T]):
         return SearchResult("limit", reason=reason, stats=self.stats, failed="time" if phase == "time" else "nodes")
 
     def _pick(self, node: _Node[T]) -> tuple[tuple[Conflict, list[tuple[str, str]]] | None, list[Conflict]]:
-        """The earliest conflict between unordered robots that some ordering can
-        cut, with the orderings (higher, lower) that can; and the conflicts
-        passed over (ordered pairs, or uncuttable)."""
+        """The conflict to branch on: between unordered robots, cuttable by some
+        ordering, of the pair with the most dead ends behind it, the earliest
+        of those; with the orderings (higher, lower) that can cut it. And, when
+        there is none, the conflicts passed over (ordered pairs, or uncuttable)."""
         domain = self.domain
         residual: list[Conflict] = []
+        best: tuple[Conflict, list[tuple[str, str]]] | None = None
+        best_activity = -1.0
         for c in node.conflicts:
             if c.a in node.higher[c.b] or c.b in node.higher[c.a]:
                 residual.append(c)  # ordered, and the lower one avoids the higher: the cover missed it
+                continue
+            activity = self.activity.get((c.a, c.b) if c.a < c.b else (c.b, c.a), 0.0)
+            if best is not None and activity <= best_activity:
                 continue
             ways = []
             for hi, lo in ((c.a, c.b), (c.b, c.a)):
@@ -201,24 +234,61 @@ class _Search(Generic[C, T]):
                 if new and domain.cuts(lo, new, node.solution[lo]):
                     ways.append((hi, lo))
             if ways:
-                return (c, ways), residual
-            residual.append(c)
-        return None, residual
+                best, best_activity = (c, ways), activity
+            else:
+                residual.append(c)
+        return best, residual
 
-    def _child(self, node: _Node[T], hi: str, lo: str) -> _Node[T] | None:
-        """``node`` with ``hi`` above ``lo``: ``lo`` re-planned, and every robot
-        below it that then conflicts with one above it; None when one cannot be."""
-        domain, stats = self.domain, self.stats
+    def _count(self, child: _Node[T]) -> None:
+        self.stats.nodes_generated += 1
+        self.stats.max_depth = max(self.stats.max_depth, child.depth)
+
+    def _children(self, node: _Node[T], ways: list[tuple[str, str]]) -> tuple[_Node[T] | None, list[_Node[T]]]:
+        """The children of ``node`` for ``ways``, the cheaper first (Ma et al.:
+        both are made, so that the cheaper is expanded first; ordering on the
+        re-planned robot alone, before the robots below it, gave plans 10-20%
+        longer on the grid)."""
+        made: list[_Node[T]] = []
+        for hi, lo in ways:
+            start = self._start(node, hi, lo)
+            child = None if start is None else self._finish(node, start)
+            if child is None:
+                self.stats.children_infeasible += 1
+            else:
+                made.append(child)
+        if not made:
+            return None, []
+        made.sort(key=lambda n: (n.cost, len(n.conflicts)))
+        return made[0], made[1:]
+
+    def _start(self, node: _Node[T], hi: str, lo: str) -> _Start[T] | None:
+        """``hi`` above ``lo`` in ``node``, ``lo`` re-planned; None when it cannot be."""
+        domain = self.domain
         higher = dict(node.higher)
         gained = higher[hi] | {hi}
         below = [x for x in domain.ids if x == lo or lo in higher[x]]
         for x in below:
             higher[x] = higher[x] | gained
+        if self.options.past_deadline():
+            raise _OutOfTime
+        try:
+            traj = domain.plan_single(lo, above(domain, lo, higher[lo], node.solution, self.near))
+        except Infeasible:
+            return None
+        self.stats.replans += 1
+        return _Start(hi, lo, higher, below, traj)
+
+    def _finish(self, node: _Node[T], start: _Start[T]) -> _Node[T] | None:
+        """The child begun by ``start``: every robot below its re-planned one
+        that then conflicts with one above it re-planned too, in topological
+        order; None when one cannot be."""
+        domain, higher, lo = self.domain, start.higher, start.lo
         solution = dict(node.solution)
-        conflicts = node.conflicts
-        for x in sorted(below, key=lambda r: (len(higher[r]), self.place[r])):  # topological: above first
-            if x != lo and not any((c.a == x and c.b in higher[x]) or (c.b == x and c.a in higher[x])
-                                   for c in conflicts):
+        solution[lo] = start.traj
+        conflicts = merge_conflicts(node.conflicts, (lo,), conflicts_of(domain, lo, solution), self.key)
+        for x in sorted(start.below, key=lambda r: (len(higher[r]), self.place[r])):  # topological: above first
+            if x == lo or not any((c.a == x and c.b in higher[x]) or (c.b == x and c.a in higher[x])
+                                  for c in conflicts):
                 continue
             if self.options.past_deadline():
                 raise _OutOfTime
@@ -226,7 +296,7 @@ class _Search(Generic[C, T]):
                 traj = domain.plan_single(x, above(domain, x, higher[x], solution, self.near))
             except Infeasible:
                 return None
-            stats.replans += 1
+            self.stats.replans += 1
             solution[x] = traj
             conflicts = merge_conflicts(conflicts, (x,), conflicts_of(domain, x, solution), self.key)
         return _Node(higher, solution, conflicts, domain.cost(solution), node.depth + 1)
