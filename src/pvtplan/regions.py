@@ -175,7 +175,7 @@ def _exact(
 ) -> tuple[ExactRegion, ...]:
     """The exact regions in ``robot``'s plane: {(t, q): P_other(t) P_robot(q, t) > p_eps}
     per zone it shares with a planned robot, and each known obstacle's."""
-    from .risk import exact_forbidden, obstacle_forbidden
+    from .risk import RobotModel, exact_forbidden, obstacle_forbidden
 
     p_eps = scenario.safety.p_eps
     found: list[ExactRegion] = []
@@ -190,9 +190,11 @@ def _exact(
             them = scenario.robot(other)
             for z in pair:
                 mask = exact_forbidden(traj, them.sigma, z.zone_of(other), z.zone_of(robot.id), robot.sigma,
-                                       robot.t_start, p_eps, ts, qs)
+                                       robot.t_start, p_eps, ts, qs, model_i=RobotModel.of(them),
+                                       model_j=RobotModel.of(robot))
                 found.append(ExactRegion("robot", other, mask))
     for ob in scenario.obstacles_of(robot.id):
         found.append(ExactRegion("obstacle", robot.id,
-                                 obstacle_forbidden(ob.box(), robot.sigma, robot.t_start, p_eps, ts, qs)))
+                                 obstacle_forbidden(ob.box(), robot.sigma, robot.t_start, p_eps, ts, qs,
+                                                    model=RobotModel.of(robot))))
     return tuple(found)
