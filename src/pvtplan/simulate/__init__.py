@@ -75,6 +75,7 @@ from ..errors import InvalidInput, InvalidPlan
 from ..model import ConflictZone, Interval, Plan, Scenario, Trajectory
 from ..tolerances import DET_TOL
 from ..verify import Peak, analytic_pair_peak, zone_band, zones_list
+from ..verify.wholerun import zone_run
 from .results import CONFIDENCE, PairStats, SimulationReport, ZoneStats, wilson
 from .sampling import (
     BLOCK,
@@ -146,7 +147,16 @@ def simulate(
     jobs = zone_jobs(fleet, grid, zone_list, analytic)
     noise = noise_columns(fleet, grid, jobs)
     tally = sample_chunks(fleet, grid, jobs, noise, samples, chunk, entropy, progress)
-    return _report(jobs, tally, grid.times, samples, step, _window(fleet, grid, jobs), scenario.safety.p_eps)
+    bounds = [_run_bound(fleet, z) for _key, _k, z in zone_list]
+    safety = scenario.safety
+    return _report(jobs, tally, grid.times, samples, step, _window(fleet, grid, jobs), safety.p_eps, bounds,
+                   safety.fleet_budget if safety.whole_run else None)
+
+
+def _run_bound(fleet: Fleet, z: ConflictZone) -> float:
+    """The zone's whole-run bound (pvtplan.verify's, independent of the planner)."""
+    a, b = fleet.tracks[fleet.index[z.a]], fleet.tracks[fleet.index[z.b]]
+    return zone_run(a, z.zone_a, b, z.zone_b, zone_band(z), DET_TOL).value
 
 
 def _analytic_peak(fleet: Fleet, z: ConflictZone) -> Peak:
@@ -219,15 +229,19 @@ def _report(
     step: float,
     window: Interval,
     p_eps: float,
+    bounds: Sequence[float],
+    p_fleet: float | None,
 ) -> SimulationReport:
-    """Frequencies, Wilson intervals and the family-wise test, per zone, pair and fleet."""
+    """Frequencies, Wilson intervals and the family-wise test, per zone, pair
+    and fleet; the whole-run frequencies next to verify's whole-run bounds."""
     tests = tested_cells(jobs)
-    zone_rows = [_zone_stats(job, cnt, k_any, times, samples, tests) for job, cnt, k_any in zip(jobs, tally.counts, tally.zone_any)]
+    zone_rows = [_zone_stats(job, cnt, k_any, times, samples, tests, k_run, bound)
+                 for job, cnt, k_any, k_run, bound in zip(jobs, tally.counts, tally.zone_any, tally.zone_run, bounds)]
     log.debug("simulate: %d samples, %d instants, family z %.2f", samples, times.size, float(ndtri(1.0 - 0.025 / tests)))
     pairs: list[PairStats] = []
     for key, k_any in tally.pair_any.items():
         rows = [zr for zr, job in zip(zone_rows, jobs) if job.key == key]
-        pairs.append(_pair_stats(key, rows, k_any, samples, p_eps))
+        pairs.append(_pair_stats(key, rows, k_any, samples, p_eps, tally.pair_run.get(key, 0)))
     return SimulationReport(
         pairs=tuple(pairs),
         fleet_p_any=tally.fleet_any / samples,
@@ -239,11 +253,16 @@ def _report(
         tests=tests,
         p_eps=p_eps,
         times=times,
+        fleet_run_freq=tally.fleet_run / samples,
+        fleet_run_ci=wilson(tally.fleet_run, samples),
+        fleet_run_bound=min(1.0, sum(p.run_bound for p in pairs)),
+        p_fleet=p_fleet,
     )
 
 
 def _zone_stats(
-    job: ZoneJob, cnt: NDArray[np.int64], k_any: int, times: FloatArray, samples: int, tests: int
+    job: ZoneJob, cnt: NDArray[np.int64], k_any: int, times: FloatArray, samples: int, tests: int, k_run: int,
+    bound: float,
 ) -> ZoneStats:
     col = int(np.argmax(cnt))
     k = int(cnt[col])
@@ -267,10 +286,14 @@ def _zone_stats(
         p_any=k_any / samples,
         p_any_ci=wilson(k_any, samples),
         counts=cnt,
+        run_freq=k_run / samples,
+        run_ci=wilson(k_run, samples),
+        run_bound=bound,
     )
 
 
-def _pair_stats(key: tuple[str, str], rows: Sequence[ZoneStats], k_any: int, samples: int, p_eps: float) -> PairStats:
+def _pair_stats(key: tuple[str, str], rows: Sequence[ZoneStats], k_any: int, samples: int, p_eps: float,
+                k_run: int) -> PairStats:
     """A pair's row: the zone with the largest frequency, the largest analytic peak."""
     top = max(rows, key=lambda r: (r.peak_freq, r.analytic_peak))
     ana = max(rows, key=lambda r: r.analytic_peak)
@@ -289,4 +312,7 @@ def _pair_stats(key: tuple[str, str], rows: Sequence[ZoneStats], k_any: int, sam
         p_any_ci=wilson(k_any, samples),
         exceeds=top.ci_lo_family > p_eps,
         zones=tuple(rows),
+        run_freq=k_run / samples,
+        run_ci=wilson(k_run, samples),
+        run_bound=min(1.0, sum(r.run_bound for r in rows)),
     )

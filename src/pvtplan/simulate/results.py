@@ -47,6 +47,10 @@ class ZoneStats:
     p_any, p_any_ci: fraction of samples in conflict at some grid instant, and its interval.
     counts: per grid instant, the number of samples in conflict (not in to_dict
         unless asked).
+    run_freq, run_ci: fraction of samples in conflict at some time during the
+        run, instants and the time between them (the bridge correction), and
+        its 95 % interval: the simulated whole-run frequency.
+    run_bound: the zone's whole-run bound, by pvtplan.verify (docs/model.md 7).
     """
 
     a: str
@@ -65,6 +69,9 @@ class ZoneStats:
     p_any: float
     p_any_ci: Interval
     counts: NDArray[np.int64] = field(repr=False, compare=False)
+    run_freq: float = 0.0
+    run_ci: Interval = (0.0, 0.0)
+    run_bound: float = 0.0
 
     def to_dict(self, curves: bool = False) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -82,6 +89,9 @@ class ZoneStats:
             "ci_at_analytic_peak": list(self.ci_at_analytic_peak),
             "p_any": self.p_any,
             "p_any_ci": list(self.p_any_ci),
+            "run_freq": self.run_freq,
+            "run_ci": list(self.run_ci),
+            "run_bound": self.run_bound,
         }
         if curves:
             out["counts"] = self.counts.tolist()
@@ -99,6 +109,9 @@ class PairStats:
     p_any, p_any_ci: fraction of samples with a conflict at some zone and instant.
     exceeds: ci_lo_family > p_eps (this pair makes the report a violation).
     zones: per-zone statistics.
+    run_freq, run_ci: fraction of samples with a conflict at some zone at some
+        time during the run (bridge-corrected), and its 95 % interval.
+    run_bound: the pair's whole-run bound, by pvtplan.verify (the sum over its zones).
     """
 
     a: str
@@ -115,6 +128,9 @@ class PairStats:
     p_any_ci: Interval
     exceeds: bool
     zones: tuple[ZoneStats, ...]
+    run_freq: float = 0.0
+    run_ci: Interval = (0.0, 0.0)
+    run_bound: float = 0.0
 
     def to_dict(self, curves: bool = False) -> dict[str, Any]:
         return {
@@ -131,6 +147,9 @@ class PairStats:
             "p_any": self.p_any,
             "p_any_ci": list(self.p_any_ci),
             "exceeds": self.exceeds,
+            "run_freq": self.run_freq,
+            "run_ci": list(self.run_ci),
+            "run_bound": self.run_bound,
             "zones": [z.to_dict(curves) for z in self.zones],
         }
 
@@ -149,6 +168,12 @@ class SimulationReport:
     tests: m, the number of (zone, instant) cells tested (Bonferroni divisor).
     p_eps: the scenario's bound.
     times: the grid instants (not in to_dict unless asked).
+    fleet_run_freq, fleet_run_ci: fraction of samples in which some pair
+        conflicts at some time during the run (bridge-corrected: between the
+        instants too), and its 95 % interval: the simulated whole-run frequency.
+    fleet_run_bound: the fleet's whole-run bound (the sum over pairs, capped
+        at 1), by pvtplan.verify; p_fleet: the scenario's budget in whole-run
+        mode (None otherwise).
     """
 
     pairs: tuple[PairStats, ...]
@@ -163,6 +188,16 @@ class SimulationReport:
     confidence: float = CONFIDENCE
     analytic_source: str = "pvtplan.verify.analytic_pair_peak (event-based bounded search)"
     times: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
+    fleet_run_freq: float = 0.0
+    fleet_run_ci: Interval = (0.0, 0.0)
+    fleet_run_bound: float = 0.0
+    p_fleet: float | None = None
+
+    @property
+    def run_exceeds(self) -> bool:
+        """In whole-run mode: the simulated whole-run frequency is above
+        p_fleet with 95 % confidence (its interval's lower end above it)."""
+        return self.p_fleet is not None and self.fleet_run_ci[0] > self.p_fleet
 
     def __repr__(self) -> str:
         peak = f", peak_freq={max(p.peak_freq for p in self.pairs):.4g}" if self.pairs else ""
@@ -190,6 +225,10 @@ class SimulationReport:
             "violation": self.violation,
             "fleet_p_any": self.fleet_p_any,
             "fleet_p_any_ci": list(self.fleet_p_any_ci),
+            "fleet_run_freq": self.fleet_run_freq,
+            "fleet_run_ci": list(self.fleet_run_ci),
+            "fleet_run_bound": self.fleet_run_bound,
+            "p_fleet": self.p_fleet,
             "pairs": [p.to_dict(curves) for p in self.pairs],
         }
         if curves:

@@ -8,7 +8,7 @@ Names here are the steps that :func:`pvtplan.simulate.simulate` runs in order:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -100,17 +100,22 @@ class Noise:
 
     cols: dict[int, IndexArray]
     step_sd: dict[int, FloatArray]
+    sigma: dict[int, float] = field(default_factory=dict)
 
 
 @dataclass
 class Tally:
     """Conflict counts so far: per zone and grid instant, per zone / pair /
-    fleet the number of samples with a conflict at some instant."""
+    fleet the number of samples with a conflict at some instant, and (``run``)
+    at some time, between the instants too (the bridge correction)."""
 
     counts: list[NDArray[np.int64]]
     zone_any: list[int]
     pair_any: dict[tuple[str, str], int]
     fleet_any: int = 0
+    zone_run: list[int] = field(default_factory=list)
+    pair_run: dict[tuple[str, str], int] = field(default_factory=dict)
+    fleet_run: int = 0
 
 
 def _reach(q: FloatArray, s: FloatArray, lo: float, hi: float) -> BoolArray:
@@ -227,7 +232,7 @@ def noise_columns(fleet: Fleet, grid: Grid, jobs: Sequence[ZoneJob]) -> Noise:
         # tau is non-decreasing in time; clip round-off so no variance is negative
         inc = np.maximum(np.diff(np.concatenate([[0.0], tau])), 0.0)
         step_sd[i] = np.asarray(fleet.tracks[i].sigma * np.sqrt(inc), dtype=float)
-    return Noise(cols_of, step_sd)
+    return Noise(cols_of, step_sd, {i: fleet.tracks[i].sigma for i in range(len(fleet.tracks))})
 
 
 def tested_cells(jobs: Sequence[ZoneJob]) -> int:
@@ -237,7 +242,10 @@ def tested_cells(jobs: Sequence[ZoneJob]) -> int:
 
 def _blocks_per_chunk(chunk: int, noise: Noise, jobs: Sequence[ZoneJob]) -> int:
     """Whole blocks per chunk: ``chunk`` rounded up, lowered to keep the working set near _CHUNK_BYTES."""
-    per_sample = 8 * sum(c.size for c in noise.cols.values()) + sum(19 * int(j.cols.size) for j in jobs)
+    # increments and the bridge's two uniforms per noisy column; per zone its
+    # instants' tests and the arrays of the steps between them
+    per_sample = (24 * sum(c.size for c in noise.cols.values()) + sum(int(j.cols.size) for j in jobs)
+                  + 80 * max((int(j.cols.size) for j in jobs), default=0))
     return max(1, min(math.ceil(chunk / BLOCK), _CHUNK_BYTES // max(1, per_sample * BLOCK)))
 
 
@@ -253,7 +261,8 @@ def sample_chunks(
 ) -> Tally:
     """Draw the samples chunk by chunk and count their conflicts."""
     pair_keys = list(dict.fromkeys(j.key for j in jobs))
-    tally = Tally([np.zeros(grid.times.size, dtype=np.int64) for _ in jobs], [0] * len(jobs), {k: 0 for k in pair_keys})
+    tally = Tally([np.zeros(grid.times.size, dtype=np.int64) for _ in jobs], [0] * len(jobs), {k: 0 for k in pair_keys},
+                  zone_run=[0] * len(jobs), pair_run={k: 0 for k in pair_keys})
     blocks_per_chunk = _blocks_per_chunk(chunk, noise, jobs)
     n_blocks = math.ceil(samples / BLOCK)
     done = 0
@@ -261,7 +270,10 @@ def sample_chunks(
         blocks = range(first_block, min(n_blocks, first_block + blocks_per_chunk))
         sizes = [min(BLOCK, samples - b * BLOCK) for b in blocks]
         drift = _draw(noise, blocks, sizes, entropy)
-        _tally_chunk(tally, jobs, [_conflicts(grid, job, noise, drift) for job in jobs], sum(sizes))
+        bridge = _draw_uniforms(noise, blocks, sizes, entropy)
+        hits = [_conflicts(grid, job, noise, drift) for job in jobs]
+        runs = [_between(grid, job, noise, drift, bridge, hit, sum(sizes)) for job, hit in zip(jobs, hits)]
+        _tally_chunk(tally, jobs, hits, sum(sizes), runs)
         done += sum(sizes)
         if progress is not None:
             progress(done, samples)
@@ -318,8 +330,20 @@ def _conflicts(grid: Grid, job: ZoneJob, noise: Noise, drift: Mapping[int, Float
     return np.asarray(hit, dtype=bool)
 
 
-def _tally_chunk(tally: Tally, jobs: Sequence[ZoneJob], hits: Sequence[BoolArray], n: int) -> None:
-    """Add one chunk's conflicts to the tally."""
+def _tally_chunk(tally: Tally, jobs: Sequence[ZoneJob], hits: Sequence[BoolArray], n: int,
+                 runs: Sequence[BoolArray] | None = None) -> None:
+    """Add one chunk's conflicts to the tally (``runs``: per zone, the samples
+    with a conflict at some time, instants or between them)."""
+    if runs is not None:
+        chunk_run = {key: np.zeros(n, dtype=bool) for key in tally.pair_run}
+        for zi, (job, r) in enumerate(zip(jobs, runs)):
+            tally.zone_run[zi] += int(r.sum())
+            chunk_run[job.key] |= r
+        fleet_run = np.zeros(n, dtype=bool)
+        for key, r in chunk_run.items():
+            tally.pair_run[key] += int(r.sum())
+            fleet_run |= r
+        tally.fleet_run += int(fleet_run.sum())
     chunk_pair = {key: np.zeros(n, dtype=bool) for key in tally.pair_any}
     for zi, (job, c) in enumerate(zip(jobs, hits)):
         if job.cols.size == 0:
@@ -337,3 +361,170 @@ def _tally_chunk(tally: Tally, jobs: Sequence[ZoneJob], hits: Sequence[BoolArray
         tally.pair_any[key] += int(hit.sum())
         chunk_fleet |= hit
     tally.fleet_any += int(chunk_fleet.sum())
+
+
+# --------------------------------------------------------------------------- between the instants
+
+
+def _draw_uniforms(noise: Noise, blocks: range, sizes: Sequence[int],
+                   entropy: int | Sequence[int]) -> dict[int, tuple[FloatArray, FloatArray]]:
+    """Per noisy robot, two uniforms per sample and column (the step that ends
+    there): quantiles of the maximum and of the minimum of its Brownian bridge
+    over the step. Block b of robot i from its own stream
+    ``SeedSequence(entropy, spawn_key=(b, i, 1))``, apart from the increments'
+    (so the instants' draws, and every per-instant count, are as before)."""
+    n = sum(sizes)
+    out: dict[int, tuple[FloatArray, FloatArray]] = {}
+    for i, cols in noise.cols.items():
+        u = np.empty((2, n, cols.size))
+        row = 0
+        for b, nb in zip(blocks, sizes):
+            gen = np.random.Generator(np.random.PCG64(np.random.SeedSequence(entropy, spawn_key=(b, i, 1))))
+            u[:, row : row + nb] = gen.random((2, nb, cols.size))
+            row += nb
+        out[i] = (u[0], u[1])
+    return out
+
+
+def _bridge_hits(x0: FloatArray, x1: FloatArray, var: FloatArray, level: float, u: FloatArray,
+                 above: bool) -> BoolArray:
+    """Whether a Brownian bridge from x0 to x1 (variance ``var`` over the step,
+    the planned motion linear in the clock) crosses ``level`` when both ends
+    are on the same side: P = exp(-2 (level - x0)(level - x1) / var), drawn
+    with the uniform u (its quantile of the bridge's maximum, or minimum)."""
+    with np.errstate(all="ignore"):
+        d0, d1 = (level - x0, level - x1) if above else (x0 - level, x1 - level)
+        p = np.where(var > 0.0, np.exp(-2.0 * d0 * d1 / np.where(var > 0.0, var, 1.0)), 0.0)
+    return np.asarray(u < p, dtype=bool)
+
+
+def _inside_span(x0: FloatArray, x1: FloatArray, var: FloatArray, lo: float, hi: float, in0: BoolArray,
+                 in1: BoolArray, u_max: FloatArray, u_min: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The fraction of a step during which a process is inside (lo, hi), as an
+    interval [s, e] (empty: s > e), from its values at both ends: inside at
+    both ends, the whole step; entering or leaving, from or to the time the
+    straight line between the ends crosses the zone end; passing through, the
+    line's crossings of both ends; outside at both ends on one side, the whole
+    step when its bridge reaches over the zone end (drawn), else empty."""
+    with np.errstate(all="ignore"):
+        dx = x1 - x0
+        f_lo = np.clip((lo - x0) / dx, 0.0, 1.0)
+        f_hi = np.clip((hi - x0) / dx, 0.0, 1.0)
+    below0, below1 = x0 <= lo, x1 <= lo
+    above0, above1 = x0 >= hi, x1 >= hi
+    start = np.full(x0.shape, 2.0)
+    end = np.full(x0.shape, -1.0)
+    both = in0 & in1
+    start = np.where(both, 0.0, start)
+    end = np.where(both, 1.0, end)
+    leave = in0 & ~in1
+    start = np.where(leave, 0.0, start)
+    end = np.where(leave, np.where(above1, f_hi, f_lo), end)
+    enter = ~in0 & in1
+    start = np.where(enter, np.where(below0, f_lo, f_hi), start)
+    end = np.where(enter, 1.0, end)
+    up = ~in0 & ~in1 & below0 & above1
+    down = ~in0 & ~in1 & above0 & below1
+    start = np.where(up, f_lo, np.where(down, f_hi, start))
+    end = np.where(up, f_hi, np.where(down, f_lo, end))
+    # outside at both ends on one side: an excursion over the zone end
+    rise = ~in0 & ~in1 & below0 & below1 & _bridge_hits(x0, x1, var, lo, u_max, True)
+    fall = ~in0 & ~in1 & above0 & above1 & _bridge_hits(x0, x1, var, hi, u_min, False)
+    exc = rise | fall
+    start = np.where(exc, 0.0, start)
+    end = np.where(exc, 1.0, end)
+    return start, end
+
+
+#: exp(-2 d0 d1 / var) below exp(-_FAR) (~1e-17) counts as no excursion.
+_FAR = 40.0
+
+
+def _maybe_inside(x0: FloatArray, x1: FloatArray, var: FloatArray, lo: float, hi: float) -> BoolArray:
+    """Cheap filter: steps in which a process might be inside (lo, hi) (at an
+    end, passing an end, or close enough for its bridge to reach over)."""
+    near_lo = (lo - x0) * (lo - x1) < 0.5 * _FAR * var
+    near_hi = (x0 - hi) * (x1 - hi) < 0.5 * _FAR * var
+    return np.asarray(((x0 > lo) | (x1 > lo) | near_lo) & ((x0 < hi) | (x1 < hi) | near_hi), dtype=bool)
+
+
+def _between(grid: Grid, job: ZoneJob, noise: Noise, drift: Mapping[int, FloatArray],
+             bridge: Mapping[int, tuple[FloatArray, FloatArray]], hit: BoolArray, n: int) -> BoolArray:
+    """Per sample, a conflict in the zone at some time: at an instant, or
+    between two consecutive instants of the grid (both tested for this zone),
+    where each process's time inside the zone is taken from the straight line
+    between its values at the ends, and an excursion from outside from its
+    Brownian bridge (see _inside_span): a conflict when those times overlap.
+    Exact in the limit of short steps; for steps whose planned motion is far
+    from linear in the clock (curved by a |acc| dt^2 / 8 comparable to the
+    drift over the step) the line is an approximation (the grid's regular
+    step keeps that small). Only the steps a cheap filter keeps (both
+    robots, and the gap, possibly inside) are examined."""
+    cols = job.cols
+    any_instant = np.asarray(hit.any(axis=1) if hit.shape[0] > 1 else np.full(n, bool(hit.any())), dtype=bool)
+    step = np.flatnonzero(cols[1:] == cols[:-1] + 1)
+    if step.size == 0:
+        return any_instant.copy()
+    c0, c1 = cols[step], cols[step] + 1
+    xs: list[tuple[FloatArray, FloatArray]] = []
+    variances: list[FloatArray] = []
+    maybe = np.ones((n, step.size), dtype=bool)
+    for sd in job.sides:
+        r = sd.robot
+        x0 = np.broadcast_to(_executed(grid, noise, drift, r, c0), (n, step.size))
+        x1 = np.broadcast_to(_executed(grid, noise, drift, r, c1), (n, step.size))
+        sigma = noise_sigma(noise, r)
+        var = np.broadcast_to(sigma * sigma * np.maximum(grid.tau[r][c1] - grid.tau[r][c0], 0.0), (n, step.size))
+        maybe &= _maybe_inside(x0, x1, var, sd.lo, sd.hi)
+        xs.append((x0, x1))
+        variances.append(var)
+    if job.band is not None:
+        d, c = float(job.band.offset), float(job.band.half)
+        g0, g1 = xs[1][0] - xs[0][0] - d, xs[1][1] - xs[0][1] - d
+        maybe &= _maybe_inside(g0, g1, variances[0] + variances[1], -c, c)
+    maybe &= ~any_instant[:, None]
+    rows, ks = np.nonzero(maybe)
+    if rows.size == 0:
+        return any_instant.copy()
+    starts: list[FloatArray] = []
+    ends: list[FloatArray] = []
+    uniforms: list[tuple[FloatArray, FloatArray]] = []
+    for side, sd in enumerate(job.sides):
+        r = sd.robot
+        x0, x1 = xs[side][0][rows, ks], xs[side][1][rows, ks]
+        m0 = np.where(grid.s[r][c0[ks]] > 0, 0.0, DET_TOL)
+        m1 = np.where(grid.s[r][c1[ks]] > 0, 0.0, DET_TOL)
+        in0 = (x0 > sd.lo + m0) & (x0 < sd.hi - m0)
+        in1 = (x1 > sd.lo + m1) & (x1 < sd.hi - m1)
+        if r in bridge:
+            k = np.searchsorted(noise.cols[r], c1[ks])
+            u_max, u_min = bridge[r][0][rows, k], bridge[r][1][rows, k]
+        else:
+            u_max = u_min = np.ones(rows.size)
+        st, en = _inside_span(x0, x1, variances[side][rows, ks], sd.lo, sd.hi, in0, in1, u_max, u_min)
+        starts.append(st)
+        ends.append(en)
+        uniforms.append((u_max, u_min))
+    if job.band is not None:
+        ia, ib = job.sides[0].robot, job.sides[1].robot
+        g0 = xs[1][0][rows, ks] - xs[0][0][rows, ks] - d
+        g1 = xs[1][1][rows, ks] - xs[0][1][rows, ks] - d
+        m0 = np.where((grid.s[ia][c0[ks]] > 0) | (grid.s[ib][c0[ks]] > 0), 0.0, DET_TOL)
+        m1 = np.where((grid.s[ia][c1[ks]] > 0) | (grid.s[ib][c1[ks]] > 0), 0.0, DET_TOL)
+        # the gap's bridge: its own quantiles, from both robots' (a sum of
+        # independent uniforms modulo 1 is uniform)
+        ug_max = np.mod(uniforms[0][1] + uniforms[1][0], 1.0)
+        ug_min = np.mod(uniforms[0][0] + uniforms[1][1], 1.0)
+        var_g = variances[0][rows, ks] + variances[1][rows, ks]
+        st, en = _inside_span(g0, g1, var_g, -c, c, np.abs(g0) < c - m0, np.abs(g1) < c - m1, ug_max, ug_min)
+        starts.append(st)
+        ends.append(en)
+    overlap = np.max(np.vstack(starts), axis=0) < np.min(np.vstack(ends), axis=0)
+    out = any_instant.copy()
+    out[rows[overlap]] = True
+    return out
+
+
+def noise_sigma(noise: Noise, robot: int) -> float:
+    """sigma of a robot, from its increments' scale (0 when it has none)."""
+    return noise.sigma.get(robot, 0.0)
