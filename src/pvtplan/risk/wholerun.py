@@ -137,7 +137,9 @@ def _bl(x: ArrayLike, m: ArrayLike, t: ArrayLike) -> Array:
     sq = np.sqrt(t)
     z = (x + 2.0 * m * t) / sq
     val = _sf(x / sq) + _tail(x, z, t, 2.0 * m * (x + m * t))
-    out = np.where((x <= 0.0) | (x + m * t <= 0.0), 1.0, np.fmin(val, 1.0))
+    # (x <= 0, the planned position past the boundary at t, is fine: the
+    # formula needs only the line to start above W(0) = 0)
+    out = np.where(x + m * t <= 0.0, 1.0, np.fmin(val, 1.0))
     out = np.where(t <= 0.0, (x <= 0.0).astype(float), out)
     res: Array = np.where(np.isnan(out), 1.0, out)
     return res
@@ -145,14 +147,14 @@ def _bl(x: ArrayLike, m: ArrayLike, t: ArrayLike) -> Array:
 
 def _gline(d: ArrayLike, m: ArrayLike, th: ArrayLike) -> Array:
     """P(exists u >= th : V(u) >= d + m (u - th)), V a standard Brownian
-    motion from 0, for m > 0 (1 otherwise, and where d <= 0)."""
+    motion from 0, for m > 0 (1 otherwise); any d."""
     d, m, th = np.broadcast_arrays(np.asarray(d, float), np.asarray(m, float), np.asarray(th, float))
     sq = np.sqrt(th)
     z = (2.0 * m * th - d) / sq
     val = _sf(d / sq) + _tail(d, z, th, 2.0 * m * (m * th - d))
     at0 = np.exp(-2.0 * m * d)  # th = 0: V starts at 0 below the line
     val = np.where(th <= 0.0, at0, val)
-    out = np.where((d <= 0.0) | (m <= 0.0), 1.0, np.fmin(val, 1.0))
+    out = np.where(m <= 0.0, 1.0, np.fmin(val, 1.0))
     res: Array = np.where(np.isnan(out), 1.0, out)
     return res
 
@@ -481,10 +483,9 @@ class _Side:
         delta = (q - self.b) / self.sigma
         if self.distance:
             theta_end = self.length
-            val = np.fmin(_gline(delta, 1.0 / self.sigma, th), _reflect(delta, np.full(ts.size, theta_end)))
-            return np.where(delta > 0.0, val, 1.0)
+            return np.fmin(_gline(delta, 1.0 / self.sigma, th), _reflect(delta, np.full(ts.size, theta_end)))
         lo, _hi = self._window(self.b)
-        todo = (delta > 0.0) & (ts >= lo)
+        todo = ts >= lo
         if not todo.any():
             return out
         first = float(ts[todo][0])

@@ -18,7 +18,12 @@ meet, as docs/model.md defines them:
   exists (0 when it does not): before its start only if it is ``present``
   (at rest at p = 0, no drift), after its arrival only if it ``stay``s (at
   rest at p = L, its drift frozen), and tau_i its noise clock (``time``:
-  clamp(t, t_start, arrival) - t_start; ``distance``: p_i(t)).
+  clamp(t, t_start, arrival) - t_start; ``distance``: p_i(t));
+- every pair's whole-run bound (docs/model.md 7: the chance that it
+  conflicts at some time during the run) and the fleet's, their sum; in
+  ``safety.mode: whole-run`` the fleet's must be <= p_fleet. Evaluated by
+  :mod:`.wholerun`, a brute-force second implementation of the bound that
+  shares no code with :mod:`pvtplan.risk`.
 
 It deliberately shares no code with the planner, the covers or ``risk``: the
 Gaussian, the existence masks and the clocks are written out again in
@@ -72,7 +77,8 @@ from .analytic import (
     zones_list,
 )
 from .kinematics import check_robot
-from .report import KINDS, PeakCheck, VerifyReport, Violation, num, nums, probs, when
+from .report import KINDS, PeakCheck, VerifyReport, Violation, WholeRunCheck, num, nums, probs, when
+from .wholerun import ZoneRun, zone_run
 
 __all__ = [
     "KINDS",
@@ -82,6 +88,8 @@ __all__ = [
     "Track",
     "VerifyReport",
     "Violation",
+    "WholeRunCheck",
+    "ZoneRun",
     "Zones",
     "analytic_pair_peak",
     "bounded_peak",
@@ -93,6 +101,7 @@ __all__ = [
     "tracks",
     "verify_plan",
     "zone_band",
+    "zone_run",
     "zones_list",
 ]
 
@@ -121,10 +130,14 @@ def verify_plan(scenario: Scenario, plan: Plan, zones: Zones | None = None, tol:
     broken = _check_robots(scenario, plan, tol, found)
     fleet = {rid: tr for rid, tr in tracks(scenario, plan.trajectories).items() if rid not in broken}
     _check_obstacles(scenario, fleet, tol, found)
+    fleet_bound: float | None = None
     if plan.solved and not missing and not broken and plan.trajectories:
         _check_zones(scenario, fleet, zones, tol, found)
+        fleet_bound = _check_whole_run(scenario, fleet, zones, tol, found)
     log.debug("verify_plan %s: %d violations, checked %s", plan.scenario, len(found.violations), found.checked)
-    return VerifyReport(tuple(found.violations), found.checked, tuple(found.obstacles), tuple(found.pairs))
+    safety = scenario.safety
+    return VerifyReport(tuple(found.violations), found.checked, tuple(found.obstacles), tuple(found.pairs),
+                        tuple(found.whole_run), fleet_bound, safety.fleet_budget if safety.whole_run else None)
 
 
 @dataclass
@@ -137,6 +150,7 @@ class _Findings:
     )
     obstacles: list[PeakCheck] = field(default_factory=list)
     pairs: list[PeakCheck] = field(default_factory=list)
+    whole_run: list[WholeRunCheck] = field(default_factory=list)
 
 
 def _check_membership(scenario: Scenario, plan: Plan, found: _Findings) -> list[str]:
@@ -280,6 +294,33 @@ def _check_zones(scenario: Scenario, fleet: dict[str, Track], zones: Zones | Non
         found.pairs.append(PeakCheck((z.a, z.b), k, peak.value, peak.t, p_eps, tol))
         if peak.value > p_eps * (1.0 + tol):
             found.violations.append(_zone_violation(z, k, a, b, band, peak, p_eps))
+
+
+def _check_whole_run(scenario: Scenario, fleet: dict[str, Track], zones: Zones | None, tol: float,
+                     found: _Findings) -> float:
+    """Every pair's whole-run bound (the sum over its zones) and the fleet's
+    (the sum over pairs); in whole-run mode a violation when the fleet's
+    exceeds p_fleet. Returns the fleet's bound."""
+    per_pair: dict[tuple[str, str], list[tuple[ConflictZone, ZoneRun]]] = {}
+    for key, _k, z in zones_list(scenario, zones):
+        run = zone_run(fleet[z.a], z.zone_a, fleet[z.b], z.zone_b, zone_band(z), tol)
+        per_pair.setdefault(key, []).append((z, run))
+    for key, rows in per_pair.items():
+        a, b = rows[0][0].a, rows[0][0].b
+        found.whole_run.append(WholeRunCheck((a, b), min(1.0, sum(r.value for _z, r in rows)),
+                                             tuple(r.value for _z, r in rows), tuple(r.first for _z, r in rows)))
+    total = min(1.0, sum(w.bound for w in found.whole_run))
+    safety = scenario.safety
+    if safety.whole_run and total > safety.fleet_budget * (1.0 + tol):
+        worst = sorted(found.whole_run, key=lambda w: -w.bound)[:3]
+        got, bound = probs(total, safety.fleet_budget)
+        named = ", ".join(f"{w.robots[0]!r}-{w.robots[1]!r} {w.bound:.4g}" for w in worst)
+        found.violations.append(
+            Violation("whole_run_risk", worst[0].robots if worst else (),
+                      f"the fleet's whole-run conflict bound {got} is above p_fleet {bound} "
+                      f"(largest pairs: {named})", value=total, limit=safety.fleet_budget)
+        )
+    return total
 
 
 def _zone_violation(z: ConflictZone, k: int, a: Track, b: Track, band: BandLike | None, peak: Peak, p_eps: float) -> Violation:

@@ -25,6 +25,7 @@ KINDS: tuple[str, ...] = (
     "obstacle_risk",  # per-instant probability of being inside a known obstacle > p_eps
     "pair_conflict",  # two noiseless robots are inside their zones at once
     "pair_risk",  # per-instant pair conflict probability > p_eps
+    "whole_run_risk",  # whole-run mode: the fleet's whole-run bound > p_fleet
 )
 
 @dataclass(frozen=True)
@@ -88,6 +89,25 @@ class PeakCheck:
 
 
 @dataclass(frozen=True)
+class WholeRunCheck:
+    """The whole-run bound of one pair (docs/model.md 7), as verify evaluates it.
+
+    robots: the pair; bound: min(1, the sum over its zones); zones: each
+    zone's bound, in the pair's list order; first: per zone, the robot the
+    bound takes to pass first (None where neither order helps).
+    """
+
+    robots: tuple[str, str]
+    bound: float
+    zones: tuple[float, ...]
+    first: tuple[str | None, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"robots": list(self.robots), "bound": self.bound, "zones": list(self.zones),
+                "first": list(self.first)}
+
+
+@dataclass(frozen=True)
 class VerifyReport:
     """What :func:`verify_plan` found.
 
@@ -95,12 +115,24 @@ class VerifyReport:
     checked: how many robots, segments, obstacles, zones and time instants were examined.
     obstacles: per known obstacle, the largest probability of being inside it.
     pairs: per conflict zone, the largest per-instant conflict probability.
+    whole_run: per pair, its whole-run bound (docs/model.md 7).
+    fleet_whole_run: the fleet's whole-run bound, min(1, the pairs' sum)
+        (None when the pairs were not checked).
+    p_fleet: the scenario's whole-run budget in whole-run mode, else None.
     """
 
     violations: tuple[Violation, ...]
     checked: dict[str, int] = field(default_factory=dict)
     obstacles: tuple[PeakCheck, ...] = ()
     pairs: tuple[PeakCheck, ...] = ()
+    whole_run: tuple[WholeRunCheck, ...] = ()
+    fleet_whole_run: float | None = None
+    p_fleet: float | None = None
+
+    @property
+    def worst_whole_run(self) -> WholeRunCheck | None:
+        """The pair with the largest whole-run bound."""
+        return max(self.whole_run, key=lambda w: w.bound) if self.whole_run else None
 
     @property
     def ok(self) -> bool:
@@ -120,6 +152,9 @@ class VerifyReport:
             "checked": dict(self.checked),
             "obstacles": [c.to_dict() for c in self.obstacles],
             "pairs": [c.to_dict() for c in self.pairs],
+            "whole_run": [w.to_dict() for w in self.whole_run],
+            "fleet_whole_run": self.fleet_whole_run,
+            "p_fleet": self.p_fleet,
         }
 
     def __repr__(self) -> str:
