@@ -99,10 +99,11 @@ def _exact(domain: Domain[C, T], options: SearchOptions, stats: AutoStats, best:
 
 
 def _improve(domain: Domain[C, T], options: SearchOptions, stats: AutoStats, best: dict[str, T],
-             residual: list[Conflict], cost: tuple[float, float]) -> Best[T]:
-    """LNS from the best plan until the deadline or a stall."""
+             residual: list[Conflict], cost: tuple[float, float],
+             priorities: dict[str, frozenset[str]] | None) -> Best[T]:
+    """LNS from the best plan (made in the order ``priorities``, if known) until the deadline or a stall."""
     lns_stats = LnsStats(first_method=stats.improved_by[-1] if stats.improved_by else stats.first_method)
-    improved = improve(domain, options, best, stats=lns_stats, residual=residual)
+    improved = improve(domain, options, best, stats=lns_stats, residual=residual, priorities=priorities)
     stats.phases["lns"] = lns_stats.as_dict()
     stats.nodes_expanded += lns_stats.iterations
     stats.stopped = lns_stats.stopped
@@ -155,7 +156,8 @@ def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
         if len(domain.ids) <= SMALL_FLEET:
             best, residual, cost = _exact(domain, options, stats, best, residual, cost)
         if not stats.optimal:
-            best, residual, cost = _improve(domain, options, stats, best, residual, cost)
+            order = first.priorities if not stats.improved_by else None  # P-CBS's plan has no order
+            best, residual, cost = _improve(domain, options, stats, best, residual, cost, order)
     stats.time_search_s = time.perf_counter() - t0 - stats.time_root_s
     return SearchResult("solved", best, stats=stats, residual=residual)
 

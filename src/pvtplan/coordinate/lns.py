@@ -16,7 +16,9 @@ each kind, as in adaptive LNS):
 - ``delayed``: a robot drawn with a chance proportional to its delay
   (arrival minus its arrival alone), with the robots whose regions cut its
   motion alone (its blockers), their blockers, and so on;
-- ``critical``: the same from the robot that arrives last (the makespan);
+- ``chain``: a robot drawn likewise, the blocker that delays it most, the
+  one that delays that one most, ... (the chain of waits on a lane);
+- ``critical``: the chain from the robot that arrives last (the makespan);
 - ``random``: robots drawn at random, the delayed ones more often.
 
 The search stops at the deadline, at ``stall`` neighbourhoods in a row
@@ -26,6 +28,7 @@ every robot alone (then it is optimal).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import random
 import time
@@ -35,7 +38,7 @@ from typing import Generic, Hashable, Mapping, Sequence, TypeVar
 from ..errors import Infeasible
 from ..tolerances import COST_TOL
 from .contract import Conflict, Domain
-from .pbs import above, pbs
+from .pbs import PbsStats, above, pbs, repair
 from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, fresh_conflicts,
                      merge_conflicts, neighbours, plan_roots)
 
@@ -45,10 +48,17 @@ C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
 
 #: The kinds of neighbourhood, in the order of their weights.
-KINDS: tuple[str, ...] = ("delayed", "critical", "random")
+KINDS: tuple[str, ...] = ("delayed", "chain", "critical", "random")
 
 #: Robots re-planned per neighbourhood, at most (MAPF-LNS's default).
 DEFAULT_SIZE = 8
+
+#: How a neighbourhood is re-planned: prioritized planning in a random order
+#: (MAPF-LNS's default), or PBS among its robots (the orders searched).
+REPAIRS: tuple[str, ...] = ("pp", "pbs")
+
+#: PBS nodes a repair may expand, per robot of the neighbourhood.
+REPAIR_NODES = 4
 
 #: Weight given to the latest outcome of a kind (adaptive LNS's reaction factor).
 _REACTION = 0.1
@@ -98,17 +108,21 @@ def lns(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
     if first.status != "solved":
         return first
     stats = LnsStats(first_method="pbs", time_first_s=time.perf_counter() - t0)
-    return improve(domain, options, first.trajectories, stats=stats, residual=first.residual)
+    return improve(domain, options, first.trajectories, stats=stats, residual=first.residual,
+                   priorities=first.priorities)
 
 
 def improve(domain: Domain[C, T], options: SearchOptions, initial: Mapping[str, T], *,
             stats: LnsStats | None = None, residual: Sequence[Conflict] = (), size: int = DEFAULT_SIZE,
-            stall: int | None = None, free: Mapping[str, T] | None = None) -> SearchResult[T]:
+            stall: int | None = None, free: Mapping[str, T] | None = None,
+            priorities: Mapping[str, frozenset[str]] | None = None) -> SearchResult[T]:
     """LNS from the valid plan ``initial`` (every robot of ``domain``); always ``solved``.
 
     size: robots per neighbourhood, at most; stall: neighbourhoods in a row
     without an improvement before stopping (default :func:`stall_default`);
     free: every robot planned alone (default: planned here).
+    priorities: the order the plan was made in (robot -> robots above it,
+        transitively, as PBS returns it); PBS repairs keep it (None: none).
     """
     stats = stats if stats is not None else LnsStats(first_method="given")
     t0 = time.perf_counter()
@@ -118,7 +132,7 @@ def improve(domain: Domain[C, T], options: SearchOptions, initial: Mapping[str, 
         except Infeasible as exc:  # the initial plan moves every robot: this cannot happen for a valid domain
             raise AssertionError(f"a robot of a valid plan cannot be planned alone: {exc.reason}") from exc
     repair = _Repair(domain, options, dict(initial), free, stats, list(residual), size,
-                     stall if stall is not None else stall_default(len(domain.ids)))
+                     stall if stall is not None else stall_default(len(domain.ids)), priorities)
     result = repair.run()
     stats.time_search_s = time.perf_counter() - t0
     return result
@@ -126,14 +140,18 @@ def improve(domain: Domain[C, T], options: SearchOptions, initial: Mapping[str, 
 
 class _Repair(Generic[C, T]):
     def __init__(self, domain: Domain[C, T], options: SearchOptions, solution: dict[str, T], free: Mapping[str, T],
-                 stats: LnsStats, residual: list[Conflict], size: int, stall: int) -> None:
+                 stats: LnsStats, residual: list[Conflict], size: int, stall: int,
+                 priorities: Mapping[str, frozenset[str]] | None) -> None:
         self.domain, self.options, self.stats = domain, options, stats
+        self.higher = {rid: frozenset(priorities.get(rid, frozenset()) if priorities else frozenset())
+                       for rid in domain.ids}
         self.solution = solution
         self.free = free
         self.residual = residual
         most = max(1, min(size, len(domain.ids)))
         # small neighbourhoods move one robot past its blockers; larger ones reorder more
-        self.arms = [(kind, k) for kind in KINDS for k in sorted({min(most, k) for k in (2, 4, most)})]
+        self.arms = [(kind, k, how) for kind in KINDS for k in sorted({min(most, k) for k in (2, 4, most)})
+                     for how in REPAIRS]
         self.stall = stall
         self.near = neighbours(domain)
         self.key = conflict_order(domain)
@@ -162,13 +180,13 @@ class _Repair(Generic[C, T]):
                 break
             self.tick("improving", stats.iterations, self.bound[0], cost, 0)
             arm = self.rng.choices(range(len(self.arms)), weights=self.weights)[0]
-            kind, size = self.arms[arm]
+            kind, size, how = self.arms[arm]
             group = self._neighbourhood(kind, size)
             if not group:
                 stats.stopped = "no neighbourhood"
                 break
             stats.iterations += 1
-            new = self._try(group, cost)
+            new = self._try(group, cost) if how == "pp" else self._try_pbs(group, cost)
             reward = 0.0
             if new is not None:
                 reward = 1.0
@@ -215,6 +233,35 @@ class _Repair(Generic[C, T]):
             group.extend(pool[: size - len(group)])
         return group
 
+    def _chain(self, seed: str, size: int) -> list[str]:
+        """``seed``, the blocker that delays it most (planned against that one
+        alone), the blocker that delays that one most, ...: the chain of
+        waits behind a late robot (on a lane, each follower waits for the one
+        ahead); then filled as :meth:`_grow` does."""
+        group, current = [seed], seed
+        domain = self.domain
+        while len(group) < size:
+            worst, worst_arrival = None, -1.0
+            for o in self.blockers(current):
+                if o in group:
+                    continue
+                try:
+                    arrival = domain.cost({current: domain.plan_single(
+                        current, domain.constraint(current, o, self.solution[o]))})[1]
+                except Infeasible:
+                    arrival = float("inf")
+                if arrival > worst_arrival:
+                    worst, worst_arrival = o, arrival
+            if worst is None:
+                break
+            group.append(worst)
+            current = worst
+        if len(group) < size:
+            for rid in self._grow(group[-1], size - len(group) + 1)[1:]:
+                if rid not in group:
+                    group.append(rid)
+        return group
+
     def _neighbourhood(self, kind: str, size: int) -> list[str]:
         delays = {rid: self._delay(rid) for rid in self.domain.ids}
         late = [rid for rid, d in delays.items() if d > COST_TOL]
@@ -222,7 +269,9 @@ class _Repair(Generic[C, T]):
             return []
         if kind == "critical":
             worst = max(self.domain.ids, key=lambda r: (self.domain.cost({r: self.solution[r]})[1], r))
-            return self._grow(worst, size)
+            return self._chain(worst, size)
+        if kind == "chain":
+            return self._chain(self.rng.choices(late, weights=[delays[r] for r in late])[0], size)
         if kind == "delayed":
             seed = self.rng.choices(late, weights=[delays[r] for r in late])[0]
             return self._grow(seed, size)
@@ -238,6 +287,30 @@ class _Repair(Generic[C, T]):
         return group
 
     # -- repair ----------------------------------------------------------------
+    def _try_pbs(self, group: list[str], cost: tuple[float, float]) -> tuple[float, float] | None:
+        """Re-plan ``group`` by PBS among its robots (the others fixed above
+        them); keep the result and return its cost when better and no worse in
+        conflicts, else None."""
+        domain, stats = self.domain, self.stats
+        before = len(fresh_conflicts(domain, group, self.solution))
+        limited = dataclasses.replace(self.options, node_limit=REPAIR_NODES * len(group))
+        got = repair(domain, limited, self.solution, group, self.higher)
+        stats.replans += got.stats.replans if isinstance(got.stats, PbsStats) else 0
+        if got.status != "solved":
+            stats.failed_repairs += 1
+            return None
+        new = domain.cost(got.trajectories)
+        if not better(new, cost):
+            return None
+        after = fresh_conflicts(domain, group, got.trajectories)
+        if len(after) > before:
+            return None
+        self.solution = got.trajectories
+        if got.priorities is not None:
+            self.higher = dict(got.priorities)
+        self.residual = list(merge_conflicts(self.residual, group, after, self.key))
+        return new
+
     def _try(self, group: list[str], cost: tuple[float, float]) -> tuple[float, float] | None:
         """Re-plan ``group`` in a random order; keep it and return the new cost
         when better and no worse in conflicts, else restore and return None."""
@@ -271,6 +344,12 @@ class _Repair(Generic[C, T]):
             after = fresh_conflicts(domain, group, self.solution)
             if len(after) <= before:
                 self.residual = list(merge_conflicts(self.residual, group, after, self.key))
+                # each re-planned robot now lies below every robot outside the group and the ones re-planned before it
+                members = set(group)
+                self.higher = {rid: h - members for rid, h in self.higher.items()}
+                outside = frozenset(rid for rid in self.domain.ids if rid not in members)
+                for k, rid in enumerate(order):
+                    self.higher[rid] = outside | frozenset(order[:k])
                 return new
         for rid, traj in saved.items():
             self.solution[rid] = traj

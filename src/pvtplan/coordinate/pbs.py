@@ -28,14 +28,15 @@ re-planned (:func:`~.search.merge_conflicts`).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
-from typing import Generic, Hashable, Mapping, TypeVar
+from typing import Generic, Hashable, Mapping, Sequence, TypeVar
 
 from ..errors import Infeasible
 from .contract import Conflict, Domain
 from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, conflicts_of, describe,
-                     merge_conflicts, neighbours, plan_roots)
+                     fresh_conflicts, merge_conflicts, neighbours, plan_roots)
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
@@ -113,9 +114,44 @@ def pbs(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
                             failed="root")
     t1 = time.perf_counter()
     stats = PbsStats(time_root_s=t1 - t0)
-    result = _Search(domain, options, stats).run(roots)
+    search = _Search(domain, options, stats)
+    root = _Node({rid: frozenset() for rid in domain.ids}, dict(roots), tuple(domain.conflicts(roots)),
+                 domain.cost(roots), 0)
+    result = search.run(root)
     stats.time_search_s = time.perf_counter() - t1
     return result
+
+
+def repair(domain: Domain[C, T], options: SearchOptions, solution: Mapping[str, T], group: Sequence[str],
+           priorities: Mapping[str, frozenset[str]] | None = None) -> SearchResult[T]:
+    """PBS from the valid plan ``solution`` with the robots of ``group``
+    taken out of its order (LNS's repair step).
+
+    ``priorities`` is the plan's order (robot -> robots above it; None: no
+    order). The group's robots keep the robots above them that are not in
+    the group, and stop being above anyone: each is re-planned against those
+    above it, and then PBS resolves what conflicts remain (between group
+    robots, and with the robots that were below them, which may be re-planned
+    in turn). Re-planning a group robot against every other robot instead
+    would make it avoid the regions of robots that yield to it, which the
+    covers (conservative) can close off entirely. ``solved`` with the whole
+    plan and its new order, or why not.
+    """
+    stats = PbsStats()
+    search = _Search(domain, dataclasses.replace(options, progress=None), stats)  # the caller reports
+    members = set(group)
+    old = priorities if priorities is not None else {}
+    higher = {rid: frozenset(old.get(rid, frozenset()) - members) for rid in domain.ids}
+    plan = dict(solution)
+    for rid in sorted(members, key=lambda r: (len(higher[r]), search.place[r])):  # the domain's order on ties
+        try:
+            plan[rid] = domain.plan_single(rid, above(domain, rid, higher[rid], plan, search.near))
+        except Infeasible as exc:
+            return SearchResult("infeasible", reason=exc.reason, stats=stats, failed="root")
+        stats.replans += 1
+    # the others' pairs were valid and stay so: only the group's are checked
+    conflicts = merge_conflicts((), (), fresh_conflicts(domain, group, plan), search.key)
+    return search.run(_Node(higher, plan, conflicts, domain.cost(plan), 0))
 
 
 class _Search(Generic[C, T]):
@@ -129,10 +165,8 @@ class _Search(Generic[C, T]):
         self.activity: dict[tuple[str, str], float] = {}
         self.increment = 1.0
 
-    def run(self, roots: dict[str, T]) -> SearchResult[T]:
-        domain, stats, options = self.domain, self.stats, self.options
-        root = _Node({rid: frozenset() for rid in domain.ids}, dict(roots), tuple(domain.conflicts(roots)),
-                     domain.cost(roots), 0)
+    def run(self, root: _Node[T]) -> SearchResult[T]:
+        stats, options = self.stats, self.options
         bound = root.cost[0]  # every robot alone: no plan is shorter
         stack = [root]
         since, patience = 0, RESTART_AFTER
@@ -147,7 +181,8 @@ class _Search(Generic[C, T]):
             if picked is None:
                 stats.residual_conflicts = len(residual)
                 stats.priority_pairs = sum(len(h) for h in node.higher.values())
-                return SearchResult("solved", node.solution, stats=stats, residual=list(residual))
+                return SearchResult("solved", node.solution, stats=stats, residual=list(residual),
+                                    priorities=node.higher)
             conflict, ways = picked
             stats.nodes_expanded += 1
             try:
@@ -302,4 +337,4 @@ class _Search(Generic[C, T]):
         return _Node(higher, solution, conflicts, domain.cost(solution), node.depth + 1)
 
 
-__all__ = ["PbsStats", "above", "pbs"]
+__all__ = ["PbsStats", "above", "pbs", "repair"]

@@ -126,6 +126,9 @@ class SearchResult(Generic[T]):
     stats: the coordinator's statistics.
     failed: the phase that ended an unsolved run (None when solved).
     residual: conflicts the search left because no constraint could resolve them.
+    priorities: for a priority-based search, each robot's set of robots above
+        it (transitively) in the plan returned, for a repair that keeps them
+        (None: the method has no such order).
     """
 
     status: Status
@@ -134,6 +137,7 @@ class SearchResult(Generic[T]):
     stats: SearchStats = field(default_factory=SearchStats)
     failed: Phase | None = None
     residual: list[Conflict] = field(default_factory=list)
+    priorities: dict[str, frozenset[str]] | None = None
 
 
 class Coordinator(Protocol):
