@@ -27,6 +27,7 @@ from .domain import RiskDomain, SinglePlanner, free_duration
 from .prioritized import check_order, default_order
 from .registry import COORDINATORS, Method, register
 from .search import SearchOptions, SearchResult, SearchStats
+from .wholerun import WholeRunDomain, plan_whole_run
 
 log = logging.getLogger(__name__)
 
@@ -88,6 +89,8 @@ def _settings(scenario: Scenario, method: Method, time_limit: float | None, node
         "zones": scenario.safety.zones,
         "time_limit_s": time_limit,
     }
+    if scenario.safety.whole_run:
+        settings.update(mode="whole-run", p_fleet=scenario.safety.fleet_budget, split=scenario.safety.split)
     chosen: tuple[str, ...] | None = None
     if "order" in method.reads:
         chosen = check_order(order, scenario.ids) if order else default_order(scenario)
@@ -107,8 +110,8 @@ def _domain(scenario: Scenario, domain: Domain[Any, Trajectory] | None,
             raise InvalidInput(f"domain robots {list(domain.ids)} differ from the scenario's {list(scenario.ids)}")
         return domain, None
     zones = scenario_zones(scenario, deadline=deadline)
-    built: Domain[Any, Trajectory] = (RiskDomain(scenario, zones) if planner is None
-                                      else RiskDomain(scenario, zones, planner))
+    kind = WholeRunDomain if scenario.safety.whole_run else RiskDomain  # docs/model.md 7
+    built: Domain[Any, Trajectory] = kind(scenario, zones) if planner is None else kind(scenario, zones, planner)
     return built, sum(len(z) for z in zones.values())
 
 
@@ -254,6 +257,9 @@ def plan(
     if time_limit is not None:
         deadline = t_begin + time_limit if deadline is None else min(deadline, t_begin + time_limit)
     options, settings = _settings(scenario, chosen, time_limit, node_limit, order, deadline)
+    if domain is None and scenario.safety.whole_run and scenario.safety.split == "adaptive":
+        # the budget moved between the pairs over a few plans (coordinate/wholerun.py)
+        return plan_whole_run(scenario, method, planner, deadline, settings, node_limit=node_limit, order=order)
     try:
         searched, n_zones = _domain(scenario, domain, planner, deadline)
     except ZonesDeadline as exc:
@@ -261,6 +267,12 @@ def plan(
                     compute_time_s=time.perf_counter() - t_begin, stats={"failed_phase": "time"},
                     settings=settings)
     t_zones = time.perf_counter()
+    blocked = searched.unservable() if chosen.resolves and isinstance(searched, RiskDomain) else []
+    if blocked:
+        # a pair in contact before anyone moves: no search can help
+        return Plan(scenario=scenario.name, method=method, status="infeasible", trajectories={},
+                    reason="; ".join(blocked), compute_time_s=time.perf_counter() - t_begin,
+                    stats={"failed_phase": "root"}, settings=settings)
     result: SearchResult[Trajectory] = chosen(searched, options)
     t_end = time.perf_counter()
     check, remaining = _final_check(searched, chosen, result)
@@ -287,4 +299,4 @@ def plan(
 
 
 __all__ = ["COORDINATORS", "METHODS", "Conflict", "Domain", "RiskDomain", "SearchOptions", "SearchResult",
-           "SearchStats", "default_order", "plan", "register", "with_safety"]
+           "SearchStats", "WholeRunDomain", "default_order", "plan", "register", "with_safety"]

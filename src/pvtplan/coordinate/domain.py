@@ -33,7 +33,7 @@ from ..risk import (
     pair_conflict,
     pair_peak,
 )
-from ..risk.bands import band_cover, band_peak
+from ..risk.bands import BAND_STEP, band_cover, band_peak
 from ..single import plan_motion
 from ..tolerances import CUT_TOL, DET_TOL, POS_TOL, REL_TOL
 from .contract import Conflict, Counters, Domain
@@ -170,6 +170,9 @@ class RiskDomain:
         self._conflict_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float] | None]] = {}
         self._region_cache: dict[tuple[str, str, int], tuple[Trajectory, tuple[Box, ...]]] = {}
         self._window_cache: dict[tuple[int, str, int], tuple[Trajectory, tuple[float, float]]] = {}
+        # a pair's conflicts over all its zones, for one trajectory each: a
+        # search node re-checks only the pairs whose trajectories changed
+        self._pair_cache: dict[tuple[str, str, int, int], tuple[Trajectory, Trajectory, tuple[Conflict, ...]]] = {}
         # one trajectory's occupancy of a zone serves all the pairs it is in
         self._occupancies = OccupancyCache()
 
@@ -254,21 +257,54 @@ class RiskDomain:
         self._conflict_cache[key] = (ta, tb, result)
         return result
 
+    def _pair_conflicts(self, a: str, b: str, ta: Trajectory, tb: Trajectory) -> tuple[Conflict, ...]:
+        """The zones of pair (a, b) (a before b in ``ids``) where ``ta`` and
+        ``tb`` exceed p_eps, in zone order (cached per pair of trajectories)."""
+        key = (a, b, id(ta), id(tb))
+        hit = self._pair_cache.get(key)
+        if hit is not None:
+            return hit[2]
+        found: list[Conflict] = []
+        for zone in self._zones[(a, b)]:
+            self.counters.conflict_checks += 1
+            za, zb = (ta, tb) if zone.a == a else (tb, ta)
+            got = self._exceeds(zone, za, zb)
+            if got is not None:
+                found.append(Conflict(zone.a, zone.b, got[0], got[1], zone))
+        result = tuple(found)
+        self._pair_cache[key] = (ta, tb, result)
+        return result
+
+    def _sorted(self, found: list[Conflict]) -> list[Conflict]:
+        found.sort(key=lambda c: (c.t, self._order[c.a], self._order[c.b]))
+        return found
+
     def conflicts(self, solution: Mapping[str, Trajectory]) -> list[Conflict]:
         """Every (pair, zone) whose conflict probability exceeds p_eps, earliest first."""
         t0 = time.perf_counter()
         found: list[Conflict] = []
         for a, b in self.pairs:
-            if a not in solution or b not in solution:
-                continue
-            for zone in self._zones[(a, b)]:
-                self.counters.conflict_checks += 1
-                hit = self._exceeds(zone, solution[zone.a], solution[zone.b])
-                if hit is not None:
-                    found.append(Conflict(zone.a, zone.b, hit[0], hit[1], zone))
-        found.sort(key=lambda c: (c.t, self._order[c.a], self._order[c.b]))
+            if a in solution and b in solution:
+                found.extend(self._pair_conflicts(a, b, solution[a], solution[b]))
         self.counters.conflict_time_s += time.perf_counter() - t0
-        return found
+        return self._sorted(found)
+
+    def conflicts_of(self, rid: str, solution: Mapping[str, Trajectory]) -> list[Conflict]:
+        """The conflicts between ``rid`` and the other robots of ``solution``,
+        earliest first (as :meth:`conflicts` orders them): only ``rid``'s pairs
+        are looked at."""
+        t0 = time.perf_counter()
+        found: list[Conflict] = []
+        mine = solution[rid]
+        for other in self.neighbours[rid]:
+            theirs = solution.get(other)
+            if theirs is not None:
+                if self._order[rid] < self._order[other]:
+                    found.extend(self._pair_conflicts(rid, other, mine, theirs))
+                else:
+                    found.extend(self._pair_conflicts(other, rid, theirs, mine))
+        self.counters.conflict_time_s += time.perf_counter() - t0
+        return self._sorted(found)
 
     def worst_peak(self, solution: Mapping[str, Trajectory]) -> float:
         """The largest per-instant conflict probability over all pairs and zones."""
@@ -308,15 +344,43 @@ class RiskDomain:
             band = zone.band_for(rid)
             if band is not None:
                 # a following zone forbids only where the gap can close too: the
-                # product's boxes cut down to the band's staircase
+                # product's boxes cut down to the band's staircase (finer with tight)
                 product = band_cover(self._occupancy(zone, other, other_traj, det_tol=0.0), band, product, me.sigma,
-                                     self._models[rid], me.t_start, me.path_length, self.p_eps)
+                                     self._models[rid], me.t_start, me.path_length, self.p_eps,
+                                     step=BAND_STEP / 2 if self.cover == "tight" else BAND_STEP)
             boxes.extend(product)
         result = tuple(b for b in boxes if not b.empty)
         self._region_cache[key] = (other_traj, result)
         self.counters.constraint_time_s += time.perf_counter() - t0
         return result
 
+
+    def unservable(self) -> list[str]:
+        """Why some pairs conflict whatever their plans, one sentence each: both
+        robots stand at p = 0 without drift at a common instant (both present
+        before their starts, or one appearing while the other still waits),
+        inside their intervals of one zone and, for a following zone, inside
+        its headway band (docs/model.md, section 4). Empty when none does."""
+        out: list[str] = []
+        for a, b in self.pairs:
+            ra, rb = self._robots[a], self._robots[b]
+            since_a = -math.inf if ra.at_start == "present" else ra.t_start
+            since_b = -math.inf if rb.at_start == "present" else rb.t_start
+            if max(since_a, since_b) > min(ra.t_start, rb.t_start):
+                continue  # never both standing at their starts at once
+            for k, zone in enumerate(self._zones[(a, b)]):
+                if not all(lo + DET_TOL < 0.0 < hi - DET_TOL for lo, hi in (zone.zone_of(a), zone.zone_of(b))):
+                    continue
+                band = zone.band_for(b)
+                if band is None:
+                    out.append(f"robots {a!r} and {b!r} both stand at their starts inside conflict zone {k} of "
+                               "the pair, so no plan can separate them: the pair cannot be served")
+                elif abs(band.offset) < band.half - DET_TOL:
+                    out.append(f"robots {a!r} and {b!r} stand {abs(band.offset):.6g} m apart along their shared "
+                               f"lane at their starts, inside the headway band of zone {k} (their footprints "
+                               f"touch closer than {band.half:.6g} m), so no plan can separate them: the pair "
+                               "cannot be served")
+        return out
 
     def cuts(self, rid: str, constraints: Sequence[Box], traj: Trajectory) -> bool:
         """Whether ``traj`` violates any of the boxes, read as the planner reads
