@@ -74,6 +74,12 @@ class Domain(Protocol[C, T]):
         only some of the robots; pairs with a missing robot are skipped),
         earliest first, ties in the order of ``pairs``. Empty means the
         solution is acceptable.
+    ``conflicts_of(rid, solution) -> list[Conflict]``
+        The conflicts of ``conflicts(solution)`` that involve ``rid``, in the
+        same order, found by looking at ``rid``'s pairs only: the searches
+        re-check only the robots they re-planned and keep the rest
+        (:func:`~.search.merge_conflicts`). A domain without it still works:
+        :func:`~.search.conflicts_of` then filters ``conflicts``.
     ``constraint(rid, other, other_traj) -> tuple[C, ...]``
         What ``other`` moving along ``other_traj`` forbids to ``rid``: the
         constraints that, added to ``rid``'s, make ``rid``'s re-planned
@@ -126,6 +132,8 @@ class Domain(Protocol[C, T]):
     def plan_single(self, rid: str, constraints: Sequence[C]) -> T: ...
 
     def conflicts(self, solution: Mapping[str, T]) -> list[Conflict]: ...
+
+    def conflicts_of(self, rid: str, solution: Mapping[str, T]) -> list[Conflict]: ...
 
     def constraint(self, rid: str, other: str, other_traj: T) -> tuple[C, ...]: ...
 
