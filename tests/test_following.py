@@ -287,3 +287,217 @@ def test_staircase_box_count_and_tightness() -> None:
             assert b.p_hi - b.p_lo <= step * 2.0 + 2.0 * h_end + 1e-9
         follower = plan_motion(54.0, lim, obstacles=boxes)
         assert follower.arrival_time > lead.arrival_time
+
+
+# --------------------------------------------------------------------------
+# Whole scenarios: planned by both methods, verified, simulated
+
+from pathlib import Path  # noqa: E402
+
+from pvtplan.coordinate import RiskDomain, plan  # noqa: E402
+from pvtplan.geometry import scenario_zones  # noqa: E402
+from pvtplan.io import load_scenario  # noqa: E402
+from pvtplan.model import Plan, Robot, Scenario  # noqa: E402
+from pvtplan.simulate import simulate  # noqa: E402
+from pvtplan.verify import verify_plan  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+LANE_LIMITS = Limits(v_min=0.0, v_max=2.0, a_min=-1.5, a_max=1.0)
+
+
+def lane_robot(rid: str, x0: float, length: float = 54.0, **kw: object) -> Robot:
+    args: dict[str, object] = {"limits": LANE_LIMITS, "sigma": 0.1, "at_goal": "leave"}
+    args.update(kw)
+    return Robot(rid, ((x0, 0.0), (x0 + length, 0.0)), **args)  # type: ignore[arg-type]
+
+
+def without_bands(sc: Scenario) -> RiskDomain:
+    """The exclusion model of before: every shared stretch one zone, no band."""
+    import dataclasses
+
+    zones = {k: [dataclasses.replace(z, band=None) for z in v] for k, v in scenario_zones(sc).items()}
+    return RiskDomain(sc, zones)
+
+
+def checked(sc: Scenario, p: Plan, samples: int = 2000) -> None:
+    """A solved plan passes verify, and the Monte Carlo frequencies agree with
+    verify's bound (the analytic value bounds the contact probability from
+    above) and show no violation."""
+    assert p.solved, p.reason
+    rep = verify_plan(sc, p)
+    assert rep.ok, rep.violations
+    p_eps = sc.safety.p_eps
+    assert all(c.peak <= p_eps * (1 + 1e-6) for c in rep.pairs)
+    mc = simulate(sc, p, samples=samples, seed=1, dt=0.1)
+    assert not mc.violation
+    for row in mc.pairs:
+        for z in row.zones:
+            # frequencies at the analytic peak: the bound is not beaten beyond sampling error
+            assert z.ci_at_analytic_peak[0] <= z.analytic_peak + 1e-12, z
+
+
+def delay_needed(leader: Trajectory, d: float, c: float, sigma: float, p_eps: float) -> float:
+    """Reference headway in time: the smallest delay tau such that a copy of the
+    leader's motion started tau later (same path length, 'leave', distance
+    clock) keeps the gap probability <= p_eps at every instant (bisection on
+    a dense grid, with the reference Gaussian)."""
+    ts = np.linspace(leader.t_start, leader.arrival_time, 4001)
+    q_i = leader.position(ts)
+    s_i = sigma * np.sqrt(np.maximum(q_i, 0.0))
+
+    def worst(tau: float) -> float:
+        q_j = leader.position(ts - tau)
+        s_j = sigma * np.sqrt(np.maximum(q_j, 0.0))
+        return float(ref_gap(q_i, s_i, q_j, s_j, d, c).max())
+
+    lo, hi = 0.0, 10.0
+    assert worst(hi) <= p_eps
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if worst(mid) <= p_eps else (mid, hi)
+    return hi
+
+
+@pytest.mark.parametrize("method", ["prior", "pcbs"])
+def test_the_issues_convoy_of_three_follows_at_its_headway(method: str) -> None:
+    # a ahead of b ahead of c, 3 m apart (1 m between footprints); ids in
+    # lane order, so prioritized planning's default order (ties by id) is the lane's
+    sc = Scenario((lane_robot("a", 6.0), lane_robot("b", 3.0), lane_robot("c", 0.0)))
+    p = plan(sc, method, time_limit=60)
+    checked(sc, p)
+    free = plan_motion(54.0, LANE_LIMITS).arrival_time
+    tau = delay_needed(plan_motion(54.0, LANE_LIMITS), 3.0, 2.0, 0.1, 0.01)
+    reference = free + 2.0 * tau  # each follower a delayed copy of the one ahead
+    assert p.makespan is not None
+    assert free < p.makespan <= 1.1 * reference, (p.makespan, reference)
+    # the order on the lane holds: nobody passes through anybody
+    arrivals = [p.trajectories[r].arrival_time for r in ("a", "b", "c")]
+    assert arrivals == sorted(arrivals)
+    # under the exclusion model of before each waits until the one ahead has left the lane
+    old = plan(sc, method, domain=without_bands(sc), time_limit=30)
+    assert not old.solved or (old.makespan is not None and old.makespan > p.makespan + 2 * 20.0)
+
+
+def test_tight_cover_follows_closer() -> None:
+    sc = Scenario((lane_robot("a", 6.0), lane_robot("b", 3.0), lane_robot("c", 0.0)))
+    safe = plan(sc, "pcbs", time_limit=60)
+    tight = plan(sc, "pcbs", cover="tight", time_limit=60)
+    checked(sc, tight, samples=1000)
+    assert safe.makespan is not None and tight.makespan is not None
+    assert tight.makespan < safe.makespan - 0.2  # finer steps lose less headway
+
+
+def test_a_follower_20_m_behind_does_not_wait_for_the_whole_stretch() -> None:
+    sc = Scenario((lane_robot("lead", 20.0, 60.0), lane_robot("follow", 0.0, 60.0)))
+    free = plan_motion(60.0, LANE_LIMITS).arrival_time
+    for method in ("prior", "pcbs"):
+        p = plan(sc, method, order=("lead", "follow") if method == "prior" else None, time_limit=60)
+        checked(sc, p)
+        assert p.makespan == pytest.approx(free, abs=1e-6)  # 20 m is more than the headway it needs
+    # under exclusion the follower waits until the leader has left the shared 40 m
+    old = plan(sc, "pcbs", domain=without_bands(sc), time_limit=60)
+    assert old.solved and old.makespan is not None and old.makespan > free + 10.0
+
+
+def test_a_leader_at_rest_ahead_of_a_follower_at_speed() -> None:
+    # the follower enters the lane at 2 m/s 6 m behind a leader that starts from rest
+    lead = lane_robot("lead", 6.0, 60.0)
+    follow = lane_robot("follow", 0.0, 60.0, v_start=2.0, at_start="absent")
+    sc = Scenario((lead, follow))
+    for method in ("prior", "pcbs"):
+        p = plan(sc, method, order=("lead", "follow") if method == "prior" else None, time_limit=60)
+        checked(sc, p)
+        assert p.trajectories["lead"].arrival_time == pytest.approx(plan_motion(60.0, LANE_LIMITS).arrival_time)
+        # the follower brakes behind it
+        assert p.trajectories["follow"].arrival_time > plan_motion(60.0, LANE_LIMITS, v_start=2.0).arrival_time
+
+
+def test_wrong_priority_order_fails_for_that_robot_and_pcbs_finds_the_order() -> None:
+    sc = Scenario((lane_robot("lead", 3.0), lane_robot("follow", 0.0)))
+    wrong = plan(sc, "prior", order=("follow", "lead"))
+    assert wrong.status == "infeasible" and "robot 'lead'" in wrong.reason
+    right = plan(sc, "prior", order=("lead", "follow"))
+    checked(sc, right, samples=1000)
+    cbs = plan(sc, "pcbs")
+    assert cbs.solved and cbs.makespan == pytest.approx(right.makespan)
+
+
+def test_a_pair_starting_inside_its_band_cannot_be_served() -> None:
+    # 1 m apart with 2 m footprints: in contact before anyone moves
+    sc = Scenario((lane_robot("lead", 1.0), lane_robot("follow", 0.0)))
+    for method in ("prior", "pcbs"):
+        p = plan(sc, method)
+        assert p.status == "infeasible"
+        assert "'lead' and 'follow'" in p.reason and "headway band" in p.reason and "cannot be served" in p.reason
+    # one that appears only once the other has left its start is fine
+    later = Scenario((lane_robot("lead", 1.0), lane_robot("follow", 0.0, t_start=3.0, at_start="absent")))
+    checked(later, plan(later, "pcbs"), samples=1000)
+
+
+def test_head_on_on_a_shared_stretch_stays_whole_stretch_exclusion() -> None:
+    east = Robot("east", ((0.0, 0.0), (40.0, 0.0)), limits=LANE_LIMITS, sigma=0.1, at_start="absent",
+                 at_goal="leave")
+    west = Robot("west", ((50.0, 0.0), (10.0, 0.0)), limits=LANE_LIMITS, sigma=0.1, at_start="absent",
+                 at_goal="leave", t_start=0.0)
+    sc = Scenario((east, west))
+    (z,) = scenario_zones(sc)[("east", "west")]
+    assert z.band is None
+    p = plan(sc, "pcbs")
+    checked(sc, p, samples=1000)
+    # one of them waits until the other has left the shared stretch (x in [10, 40] plus the footprints)
+    te, tw = p.trajectories["east"], p.trajectories["west"]
+    first, second = (te, tw) if te.arrival_time < tw.arrival_time else (tw, te)
+    assert second.arrival_time > first.arrival_time + 10.0
+
+
+@pytest.mark.parametrize("method", ["prior", "pcbs"])
+def test_convoy_of_five_example(method: str) -> None:
+    sc = load_scenario(EXAMPLES / "convoy.yaml")
+    p = plan(sc, method, time_limit=60)
+    checked(sc, p)
+    arrivals = [p.trajectories[r].arrival_time for r in sc.ids]
+    assert arrivals == sorted(arrivals)
+    free = plan_motion(60.0, sc.robots[0].limits).arrival_time
+    assert p.makespan is not None and p.makespan < free + 4 * 2.0  # under 2 s per follower
+
+
+def test_merge_queue_example() -> None:
+    sc = load_scenario(EXAMPLES / "merge_queue.yaml")
+    # each lane's order is fixed by the band; who merges first is the planner's choice
+    for method, order in (("prior", ("m1", "m2", "q1", "q2")), ("pcbs", None)):
+        p = plan(sc, method, order=order, time_limit=60)
+        checked(sc, p)
+    # prioritized planning in an order against a lane's fails for that robot
+    wrong = plan(sc, "prior", order=("m1", "m2", "q2", "q1"))
+    assert wrong.status == "infeasible" and "robot 'q1'" in wrong.reason
+    # the ramp's robots queue: the second waits for the first to merge
+    p = plan(sc, "pcbs", time_limit=60)
+    q1, q2 = p.trajectories["q1"], p.trajectories["q2"]
+    alone = {r.id: plan_motion(r.path_length, r.limits, **_kw(r)).arrival_time for r in sc.robots}
+    assert q1.arrival_time > alone["q1"] + 1.0 and q2.arrival_time > alone["q2"] + 1.0
+
+
+def _kw(r: Robot) -> dict[str, object]:
+    from pvtplan.coordinate.domain import planner_kwargs
+
+    return planner_kwargs(r)
+
+
+def test_domain_band_peaks_agree_with_verify() -> None:
+    """Two independent computations of min(P_a P_b, G) on planned pairs: the
+    domain's branch and bound (risk.bands) and verify's event search."""
+    sc = load_scenario(EXAMPLES / "merge_queue.yaml")
+    p = plan(sc, "pcbs", time_limit=60)
+    assert p.solved
+    rep = verify_plan(sc, p)
+    zones = scenario_zones(sc)
+    dom = RiskDomain(sc, zones)
+    checks = {(c.robots, c.index): c.peak for c in rep.pairs}
+    n_band = 0
+    for (a, b), zs in zones.items():
+        for k, z in enumerate(zs):
+            peak = dom._peak(id(z), z, p.trajectories[z.a], p.trajectories[z.b])[1]
+            ver = checks[((a, b), k)]
+            assert ver <= peak * (1 + 1e-5) + 1e-12 and peak <= ver * (1 + 1e-3) + 1e-9, (a, b, peak, ver)
+            n_band += z.band is not None
+    assert n_band >= 5
