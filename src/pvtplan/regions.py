@@ -174,8 +174,11 @@ def _exact(
     induced: bool,
 ) -> tuple[ExactRegion, ...]:
     """The exact regions in ``robot``'s plane: {(t, q): P_other(t) P_robot(q, t) > p_eps}
-    per zone it shares with a planned robot, and each known obstacle's."""
-    from .risk import RobotModel, exact_forbidden, obstacle_forbidden
+    per zone it shares with a planned robot (for a following zone, where its
+    headway band's gap probability exceeds p_eps too: a band along the other's
+    motion), and each known obstacle's."""
+    from .risk import Occupancy, RobotModel, exact_forbidden, obstacle_forbidden
+    from .risk.bands import band_forbidden
 
     p_eps = scenario.safety.p_eps
     found: list[ExactRegion] = []
@@ -192,6 +195,11 @@ def _exact(
                 mask = exact_forbidden(traj, them.sigma, z.zone_of(other), z.zone_of(robot.id), robot.sigma,
                                        robot.t_start, p_eps, ts, qs, model_i=RobotModel.of(them),
                                        model_j=RobotModel.of(robot))
+                band = z.band_for(robot.id)
+                if band is not None:
+                    occ = Occupancy(traj, them.sigma, z.zone_of(other), model=RobotModel.of(them))
+                    mask &= band_forbidden(occ, band, robot.sigma, RobotModel.of(robot), robot.t_start,
+                                           robot.path_length, p_eps, ts, qs)
                 found.append(ExactRegion("robot", other, mask))
     for ob in scenario.obstacles_of(robot.id):
         found.append(ExactRegion("obstacle", robot.id,
