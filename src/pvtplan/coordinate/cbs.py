@@ -30,6 +30,14 @@ that node; when that trajectory later changes they can go stale, so P-CBS is
 not guaranteed optimal here (the paper claims it is; see docs/reproduction.md),
 nor complete: a child whose robot cannot avoid the other's whole trajectory
 is dropped even when a smaller constraint would have left a solution.
+
+Per node the search keeps only what changed there (the one robot re-planned,
+its new constraints, its trajectory, the conflicts), linked to its parent:
+constraints are persistent lists shared with the ancestors, a robot's full
+set is collected when a child needs it, and duplicate nodes are found by an
+order-free hash of the constraint set (checked exactly on a hit). A child's
+conflicts are its parent's with the re-planned robot's pairs checked afresh
+(:func:`~.search.merge_conflicts`), not a re-check of every pair.
 """
 
 from __future__ import annotations
@@ -38,20 +46,25 @@ import heapq
 import itertools
 import time
 from dataclasses import dataclass
-from typing import Generic, Hashable, Mapping, TypeVar
+from typing import Generic, Hashable, TypeVar
 
 from ..errors import Infeasible
 from ..tolerances import COST_TOL
 from .contract import Conflict, Domain
-from .search import SearchOptions, SearchResult, SearchStats, plan_roots
+from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, conflicts_of, merge_conflicts,
+                     plan_roots)
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
 
+#: Hashes of constraint sets are sums of their members' hashes modulo this.
+_MOD = 1 << 64
+
 
 @dataclass
 class CbsStats(SearchStats):
-    """P-CBS statistics (residual_conflicts only once solved)."""
+    """P-CBS statistics (residual_conflicts only once solved; pruned_by_incumbent
+    only when an incumbent was given)."""
 
     nodes_expanded: int = 0
     nodes_generated: int = 1
@@ -61,27 +74,75 @@ class CbsStats(SearchStats):
     max_depth: int = 0
     bypasses: int = 0
     residual_conflicts: int | None = None
+    pruned_by_incumbent: int | None = None
 
 
-@dataclass
+#: A robot's constraints: chunks added along a branch, newest first, shared with the ancestors.
+_Chain = tuple[tuple[C, ...], "_Chain[C] | None"]
+
+
 class _Node(Generic[C, T]):
-    constraints: dict[str, tuple[C, ...]]
-    solution: dict[str, T]
-    conflicts: list[Conflict]
-    cost: tuple[float, float]
-    depth: int = 0
+    """A constraint-tree node: what changed from ``parent`` (``rid``'s
+    constraint chain and trajectory; nothing at the root) and the node's
+    conflicts and cost. The solution and the constraint sets are the
+    ancestors' with these changes on top."""
+
+    __slots__ = ("parent", "rid", "chain", "traj", "conflicts", "cost", "depth", "key", "size")
+
+    def __init__(self, parent: _Node[C, T] | None, rid: str | None, chain: _Chain[C] | None, traj: T | None,
+                 conflicts: tuple[Conflict, ...], cost: tuple[float, float], depth: int, key: int,
+                 size: int) -> None:
+        self.parent, self.rid, self.chain, self.traj = parent, rid, chain, traj
+        self.conflicts, self.cost, self.depth = conflicts, cost, depth
+        self.key, self.size = key, size  # hash and number of all constraints
+
+    def chain_of(self, rid: str) -> _Chain[C] | None:
+        node: _Node[C, T] | None = self
+        while node is not None:
+            if node.rid == rid:
+                return node.chain
+            node = node.parent
+        return None
+
+    def solution(self, roots: dict[str, T]) -> dict[str, T]:
+        out: dict[str, T] = {}
+        node: _Node[C, T] | None = self
+        while node is not None:
+            if node.rid is not None and node.rid not in out:
+                assert node.traj is not None
+                out[node.rid] = node.traj
+            node = node.parent
+        return {rid: out.get(rid, traj) for rid, traj in roots.items()}
+
+    def constraint_sets(self) -> dict[str, frozenset[C]]:
+        out: dict[str, frozenset[C]] = {}
+        node: _Node[C, T] | None = self
+        while node is not None:
+            if node.rid is not None and node.rid not in out:
+                out[node.rid] = frozenset(unchain(node.chain))
+            node = node.parent
+        return {rid: cs for rid, cs in out.items() if cs}
 
 
-def _split(domain: Domain[C, T], node: _Node[C, T]) -> tuple[Conflict | None, list[tuple[str, tuple[C, ...]]],
-                                                         list[Conflict]]:
+def unchain(chain: _Chain[C] | None) -> tuple[C, ...]:
+    """A robot's constraints, oldest first."""
+    chunks: list[tuple[C, ...]] = []
+    while chain is not None:
+        chunks.append(chain[0])
+        chain = chain[1]
+    return tuple(c for chunk in reversed(chunks) for c in chunk)
+
+
+def _split(domain: Domain[C, T], conflicts: tuple[Conflict, ...], solution: dict[str, T]
+           ) -> tuple[Conflict | None, list[tuple[str, tuple[C, ...]]], list[Conflict]]:
     """The first conflict some child can cut, the children's (robot, constraints),
     and the conflicts passed over because no child can cut them."""
     residual: list[Conflict] = []
-    for c in node.conflicts:
+    for c in conflicts:
         children: list[tuple[str, tuple[C, ...]]] = []
         for rid, other in ((c.a, c.b), (c.b, c.a)):
-            new = domain.constraint(rid, other, node.solution[other])
-            if new and domain.cuts(rid, new, node.solution[rid]):
+            new = domain.constraint(rid, other, solution[other])
+            if new and domain.cuts(rid, new, solution[rid]):
                 children.append((rid, new))
         if children:
             return c, children, residual
@@ -89,16 +150,19 @@ def _split(domain: Domain[C, T], node: _Node[C, T]) -> tuple[Conflict | None, li
     return None, [], residual
 
 
-def _key(constraints: Mapping[str, tuple[C, ...]]) -> frozenset[tuple[str, C]]:
-    return frozenset((rid, x) for rid, cs in constraints.items() for x in cs)
-
-
-def pcbs(domain: Domain[C, T], options: SearchOptions, /, *, bypass: bool = True) -> SearchResult[T]:
+def pcbs(domain: Domain[C, T], options: SearchOptions, /, *, bypass: bool = True,
+         incumbent: tuple[float, float] | None = None) -> SearchResult[T]:
     """Search the constraint tree of ``domain`` from every robot planned alone.
 
-    Reads ``options.deadline`` and ``options.node_limit``. Fails in phase
-    ``root`` when a robot cannot reach its goal even alone, ``time`` or
-    ``nodes`` at a limit, ``search`` when every branch is infeasible.
+    Reads ``options.deadline``, ``options.node_limit`` and
+    ``options.progress``. Fails in phase ``root`` when a robot cannot reach
+    its goal even alone, ``time`` or ``nodes`` at a limit, ``search`` when
+    every branch is infeasible.
+
+    incumbent: the cost of a plan already known (:mod:`.auto`'s); nodes no
+    better are dropped, and when none is left the search ends in phase
+    ``search`` with ``stats.pruned_by_incumbent`` set: within its tree,
+    nothing beats the incumbent.
     """
     t0 = time.perf_counter()
     try:
@@ -109,81 +173,129 @@ def pcbs(domain: Domain[C, T], options: SearchOptions, /, *, bypass: bool = True
                             failed="root")
     t1 = time.perf_counter()
     stats = CbsStats(time_root_s=t1 - t0)
-    result = _search(domain, roots, options, bypass, stats)
+    result = _Search(domain, roots, options, bypass, stats, incumbent).run()
     stats.time_search_s = time.perf_counter() - t1
     return result
 
 
-def _search(domain: Domain[C, T], roots: dict[str, T], options: SearchOptions, bypass: bool,
-            stats: CbsStats) -> SearchResult[T]:
-    def node(constraints: dict[str, tuple[C, ...]], solution: dict[str, T], depth: int) -> _Node[C, T]:
-        found = domain.conflicts(solution)
+class _Search(Generic[C, T]):
+    def __init__(self, domain: Domain[C, T], roots: dict[str, T], options: SearchOptions, bypass: bool,
+                 stats: CbsStats, incumbent: tuple[float, float] | None) -> None:
+        self.domain, self.roots, self.options, self.bypass, self.stats = domain, roots, options, bypass, stats
+        self.incumbent = incumbent
+        self.order = conflict_order(domain)
+        self.tick = Ticker(options, "pcbs")
+        self.tie = itertools.count()
+        self.open: list[tuple[float, float, int, int, _Node[C, T]]] = []
+        # hash and size of a constraint set -> the first node that had it
+        self.seen: dict[tuple[int, int], _Node[C, T]] = {}
+        if incumbent is not None:
+            stats.pruned_by_incumbent = 0
+
+    def _dominated(self, cost: tuple[float, float]) -> bool:
+        """Whether a node of this cost cannot beat the incumbent (nor can its
+        descendants: costs never fall along a branch)."""
+        inc = self.incumbent
+        if inc is None:
+            return False
+        return not (cost[0] < inc[0] - COST_TOL or (cost[0] <= inc[0] + COST_TOL and cost[1] < inc[1] - COST_TOL))
+
+    def push(self, n: _Node[C, T]) -> None:
+        if self._dominated(n.cost):
+            assert self.stats.pruned_by_incumbent is not None
+            self.stats.pruned_by_incumbent += 1
+            return
+        heapq.heappush(self.open, (n.cost[0], n.cost[1], len(n.conflicts), next(self.tie), n))
+
+    def run(self) -> SearchResult[T]:
+        domain, stats, options = self.domain, self.stats, self.options
+        found = tuple(domain.conflicts(self.roots))
         stats.conflicts_found += len(found)
-        return _Node(constraints, solution, found, domain.cost(solution), depth)
-
-    root = node({rid: () for rid in domain.ids}, dict(roots), 0)
-    tie = itertools.count()
-    open_list: list[tuple[float, float, int, int, _Node[C, T]]] = []
-
-    def push(n: _Node[C, T]) -> None:
-        heapq.heappush(open_list, (n.cost[0], n.cost[1], len(n.conflicts), next(tie), n))
-
-    push(root)
-    seen = {_key(root.constraints)}
-    node_limit = options.node_limit
-    while open_list:
-        if options.past_deadline():
+        root: _Node[C, T] = _Node(None, None, None, None, found, domain.cost(self.roots), 0, 0, 0)
+        self.push(root)
+        self.seen[(0, 0)] = root
+        node_limit = options.node_limit
+        while self.open:
+            best = self.open[0][0]
+            if options.past_deadline():
+                return SearchResult(
+                    "limit", reason=f"time limit reached after {stats.nodes_expanded} nodes "
+                    f"(best open makespan {best:.3f} s)", stats=stats, failed="time",
+                )
+            if node_limit is not None and stats.nodes_expanded >= node_limit:
+                return SearchResult(
+                    "limit", reason=f"node limit of {node_limit} reached "
+                    f"(best open makespan {best:.3f} s)", stats=stats, failed="nodes",
+                )
+            *_, parent = heapq.heappop(self.open)
+            self.tick("search", stats.nodes_expanded, best, self.incumbent, len(parent.conflicts))
+            solution = parent.solution(self.roots)
+            conflict, children, residual = _split(domain, parent.conflicts, solution)
+            if conflict is None:
+                stats.residual_conflicts = len(residual)
+                return SearchResult("solved", solution, stats=stats, residual=residual)
+            stats.nodes_expanded += 1
+            self._expand(parent, solution, children)
+        if self.incumbent is not None:
             return SearchResult(
-                "limit", reason=f"time limit reached after {stats.nodes_expanded} nodes "
-                f"(best open makespan {open_list[0][0]:.3f} s)", stats=stats, failed="time",
+                "infeasible", reason="no node of the constraint tree beats the incumbent plan "
+                f"(makespan {self.incumbent[0]:.3f} s, sum {self.incumbent[1]:.3f} s; {stats.nodes_expanded} nodes "
+                "expanded)", stats=stats, failed="search",
             )
-        if node_limit is not None and stats.nodes_expanded >= node_limit:
-            return SearchResult(
-                "limit", reason=f"node limit of {node_limit} reached "
-                f"(best open makespan {open_list[0][0]:.3f} s)", stats=stats, failed="nodes",
-            )
-        *_, parent = heapq.heappop(open_list)
-        conflict, children, residual = _split(domain, parent)
-        if conflict is None:
-            stats.residual_conflicts = len(residual)
-            return SearchResult("solved", parent.solution, stats=stats, residual=residual)
-        stats.nodes_expanded += 1
+        return SearchResult(
+            "infeasible",
+            reason=f"every branch of the constraint tree is infeasible ({stats.nodes_expanded} nodes expanded); "
+            "P-CBS branching is not complete, so this is strong evidence, not a proof",
+            stats=stats, failed="search",
+        )
+
+    def _duplicate(self, parent: _Node[C, T], rid: str, added: tuple[C, ...], key: int, size: int) -> bool:
+        """Whether ``parent`` with ``added`` for ``rid`` has the constraints of a node seen before."""
+        other = self.seen.get((key, size))
+        if other is None:
+            return False
+        mine = parent.constraint_sets()
+        mine[rid] = mine.get(rid, frozenset()) | frozenset(added)
+        return mine == other.constraint_sets()
+
+    def _expand(self, parent: _Node[C, T], solution: dict[str, T],
+                children: list[tuple[str, tuple[C, ...]]]) -> None:
+        domain, stats = self.domain, self.stats
         made: list[_Node[C, T]] = []
-        bypassed = False
         for rid, new in children:
-            constraints = dict(parent.constraints)
-            constraints[rid] = constraints[rid] + new
-            key = _key(constraints)
-            if key in seen:
+            chain = parent.chain_of(rid)
+            have = unchain(chain)
+            known = set(have)
+            added = tuple(dict.fromkeys(c for c in new if c not in known))  # a set: each constraint once
+            key = (parent.key + sum(hash((rid, c)) for c in added)) % _MOD
+            size = parent.size + len(added)
+            if self._duplicate(parent, rid, added, key, size):
                 stats.children_duplicate += 1
                 continue
-            seen.add(key)
             try:
-                traj = domain.plan_single(rid, constraints[rid])
+                traj = domain.plan_single(rid, have + added)
             except Infeasible:
                 stats.children_infeasible += 1
+                self.seen.setdefault((key, size), _Node(parent, rid, (added, chain), None, (), parent.cost,
+                                                        parent.depth + 1, key, size))
                 continue
-            solution = dict(parent.solution)
-            solution[rid] = traj
-            child = node(constraints, solution, parent.depth + 1)
-            if (bypass and child.cost[0] <= parent.cost[0] + COST_TOL
-                    and len(child.conflicts) < len(parent.conflicts)):
+            child_solution = dict(solution)
+            child_solution[rid] = traj
+            mine = conflicts_of(domain, rid, child_solution)
+            stats.conflicts_found += len(mine)
+            conflicts = merge_conflicts(parent.conflicts, (rid,), mine, self.order)
+            cost = domain.cost(child_solution)
+            child = _Node(parent, rid, (added, chain), traj, conflicts, cost, parent.depth + 1, key, size)
+            self.seen.setdefault((key, size), child)
+            if (self.bypass and cost[0] <= parent.cost[0] + COST_TOL
+                    and len(conflicts) < len(parent.conflicts)):
                 # same makespan, fewer conflicts: keep the parent's constraints
                 # with the child's motion, and look at the parent again
                 stats.bypasses += 1
-                push(_Node(parent.constraints, solution, child.conflicts, child.cost, parent.depth))
-                bypassed = True
-                break
+                self.push(_Node(parent, rid, chain, traj, conflicts, cost, parent.depth, parent.key, parent.size))
+                return
             made.append(child)
-        if bypassed:
-            continue
         for child in made:
             stats.nodes_generated += 1
             stats.max_depth = max(stats.max_depth, child.depth)
-            push(child)
-    return SearchResult(
-        "infeasible",
-        reason=f"every branch of the constraint tree is infeasible ({stats.nodes_expanded} nodes expanded); "
-        "P-CBS branching is not complete, so this is strong evidence, not a proof",
-        stats=stats, failed="search",
-    )
+            self.push(child)

@@ -167,7 +167,6 @@ class RiskDomain:
             self._static[r.id] = tuple(boxes)
         # keyed by id(); each entry holds its trajectories so no id is reused
         self._peak_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float]]] = {}
-        self._conflict_cache: dict[tuple[int, int, int], tuple[Trajectory, Trajectory, tuple[float, float] | None]] = {}
         self._region_cache: dict[tuple[str, str, int], tuple[Trajectory, tuple[Box, ...]]] = {}
         self._window_cache: dict[tuple[int, str, int], tuple[Trajectory, tuple[float, float]]] = {}
         # a pair's conflicts over all its zones, for one trajectory each: a
@@ -234,14 +233,11 @@ class RiskDomain:
         return hit[1]
 
     def _exceeds(self, zone: ConflictZone, ta: Trajectory, tb: Trajectory) -> tuple[float, float] | None:
-        key = (id(zone), id(ta), id(tb))
-        hit = self._conflict_cache.get(key)
-        if hit is not None:
-            return hit[2]
+        """(time, peak) where ``zone``'s pair exceeds p_eps, or None (not cached:
+        :meth:`_pair_conflicts` caches every zone of the pair at once)."""
         # the product exceeds p_eps only where both factors do
         wa, wb = self._window(zone, zone.a, ta), self._window(zone, zone.b, tb)
         if max(wa[0], wb[0]) >= min(wa[1], wb[1]):
-            self._conflict_cache[key] = (ta, tb, None)
             return None
         ra, rb = self._robots[zone.a], self._robots[zone.b]
         level = self.p_eps * (1.0 + REL_TOL)
@@ -253,9 +249,7 @@ class RiskDomain:
         else:
             found = pair_conflict(ta, ra.sigma, zone.zone_a, tb, rb.sigma, zone.zone_b, level,
                                   model_i=self._models[ra.id], model_j=self._models[rb.id], cache=self._occupancies)
-        result = None if found is None else (float(found[0]), float(found[1]))
-        self._conflict_cache[key] = (ta, tb, result)
-        return result
+        return None if found is None else (float(found[0]), float(found[1]))
 
     def _pair_conflicts(self, a: str, b: str, ta: Trajectory, tb: Trajectory) -> tuple[Conflict, ...]:
         """The zones of pair (a, b) (a before b in ``ids``) where ``ta`` and
