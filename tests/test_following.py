@@ -501,3 +501,25 @@ def test_domain_band_peaks_agree_with_verify() -> None:
             assert ver <= peak * (1 + 1e-5) + 1e-12 and peak <= ver * (1 + 1e-3) + 1e-9, (a, b, peak, ver)
             n_band += z.band is not None
     assert n_band >= 5
+
+
+def test_the_followers_plane_shows_the_band_and_its_staircase() -> None:
+    from pvtplan.regions import plan_regions
+
+    sc = Scenario((lane_robot("a", 6.0), lane_robot("b", 3.0), lane_robot("c", 0.0)))
+    p = plan(sc, "pcbs", time_limit=60)
+    ts = np.linspace(0.0, 32.0, 200)
+    regions = plan_regions(sc, p, t_grid=ts, q_points=150)
+    reg = regions["b"]
+    assert reg.exact is not None
+    (from_a,) = [r for r in reg.exact if r.source == "a"]
+    boxes = [b for b in reg.induced if b.source == "a"]
+    tt, qq = np.meshgrid(reg.t_grid, reg.q_grid, indexing="ij")
+    # a band along a's motion (3 m ahead on b's path), not the whole lane
+    centre = p.trajectories["a"].position(reg.t_grid)[:, None] + 3.0
+    assert from_a.mask.any()
+    assert not (from_a.mask & (np.abs(qq - centre) > 8.0)).any()
+    assert (from_a.mask & (np.abs(qq - centre) < 1.0)).sum() > 0.9 * (np.abs(qq - centre) < 1.0).sum()
+    # covered by its staircase, a box per metre of a's travel or so
+    assert _in_boxes(boxes, tt, qq)[from_a.mask].all()
+    assert 40 <= len(boxes) <= 80

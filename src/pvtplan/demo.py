@@ -39,6 +39,14 @@ FIGURES = [("fig1-prior.png", "fig1, prioritized: each robot's path-time plane")
                                 "does not (docs/execution.md)"),
            ("sweep-noise.png", "small noise sweep (paper Fig. 7 layout)"),
            ("sweep-threshold.png", "small threshold sweep (paper Fig. 8 layout)")]
+#: What an example's path-time figure shows, where there is more to say than its name.
+EXAMPLE_NOTES = {
+    "convoy": "five robots following each other on one lane: in each plane the robots ahead induce headway "
+              "bands along their motions (shaded: where both the zone product and the gap probability exceed "
+              "p_eps), covered by staircases of boxes, a step per c/2 of the leader's travel",
+    "merge_queue": "a merge with queueing: on the merged lane the order is fixed by the headway bands; "
+                   "at the merge the ramp's robots wait their turn",
+}
 
 
 def find_examples(start: Path | None = None) -> Path:
@@ -223,7 +231,9 @@ def report_page(result: DemoResult, others: Sequence[Path], mc_samples: int) -> 
     for path in others:
         name = f"{path.stem}-pcbs.png"
         if (out / name).exists():
-            imgs.append(f"<figure><img src='{name}' alt='{path.stem}'><figcaption>{path.stem}, P-CBS"
+            note = EXAMPLE_NOTES.get(path.stem)
+            cap = f"{path.stem}, P-CBS" + (f": {note}" if note else "")
+            imgs.append(f"<figure><img src='{name}' alt='{path.stem}'><figcaption>{html.escape(cap)}"
                         "</figcaption></figure>")
     return f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>pvtplan demo</title>
