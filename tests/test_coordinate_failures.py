@@ -34,7 +34,7 @@ def test_two_robots_facing_each_other_are_named_with_their_stretch() -> None:
     (z,) = zones[("a", "b")]
     assert found[0].zone == z and z.zone_a[0] < 0.0 < z.zone_a[1] and z.zone_b[0] < 0.0 < z.zone_b[1]
     text = found[0].message()
-    assert "'a' and 'b' cannot both be served" in text and "t = 0 s" in text
+    assert "'a' and 'b' cannot be served" in text and "t = 0 s" in text
     assert f"[{z.zone_a[0]:.6g}, {z.zone_a[1]:.6g}] m on 'a'" in text and "whatever the plan" in text
 
 
@@ -99,3 +99,14 @@ def test_prior_names_the_robots_whose_regions_block_the_failed_one(order: list[s
     domain.plan_single("L", domain.constraint("L", "M", solo["M"]))
     # another order serves everyone
     assert plan(sc, "pbs").status == "solved"
+
+
+@pytest.mark.parametrize("method", ["auto", "pcbs", "pbs", "prior", "lns"])
+def test_plan_names_the_hopeless_pair_before_searching(method: str) -> None:
+    for sc in (_facing(), _parking("distance")):
+        got = plan(sc, method)
+        assert got.status == "infeasible" and got.stats["failed_phase"] == "root"
+        assert "'a' and 'b' cannot be served" in got.reason and "whatever the plan" in got.reason
+        assert "low_level_calls" not in got.stats  # no search was run
+    alone = plan(_facing(), "independent")  # it does not resolve conflicts: it plans and counts them
+    assert alone.status == "solved" and alone.stats["conflicts_remaining"] >= 1

@@ -350,31 +350,17 @@ class RiskDomain:
 
 
     def unservable(self) -> list[str]:
-        """Why some pairs conflict whatever their plans, one sentence each: both
-        robots stand at p = 0 without drift at a common instant (both present
-        before their starts, or one appearing while the other still waits),
-        inside their intervals of one zone and, for a following zone, inside
-        its headway band (docs/model.md, section 4). Empty when none does."""
-        out: list[str] = []
-        for a, b in self.pairs:
-            ra, rb = self._robots[a], self._robots[b]
-            since_a = -math.inf if ra.at_start == "present" else ra.t_start
-            since_b = -math.inf if rb.at_start == "present" else rb.t_start
-            if max(since_a, since_b) > min(ra.t_start, rb.t_start):
-                continue  # never both standing at their starts at once
-            for k, zone in enumerate(self._zones[(a, b)]):
-                if not all(lo + DET_TOL < 0.0 < hi - DET_TOL for lo, hi in (zone.zone_of(a), zone.zone_of(b))):
-                    continue
-                band = zone.band_for(b)
-                if band is None:
-                    out.append(f"robots {a!r} and {b!r} both stand at their starts inside conflict zone {k} of "
-                               "the pair, so no plan can separate them: the pair cannot be served")
-                elif abs(band.offset) < band.half - DET_TOL:
-                    out.append(f"robots {a!r} and {b!r} stand {abs(band.offset):.6g} m apart along their shared "
-                               f"lane at their starts, inside the headway band of zone {k} (their footprints "
-                               f"touch closer than {band.half:.6g} m), so no plan can separate them: the pair "
-                               "cannot be served")
-        return out
+        """Why some pairs conflict whatever their plans, one sentence each,
+        naming the pair and the stretch (:mod:`.hopeless`): both robots stand
+        at p = 0 without drift at a common instant (both present before their
+        starts, or one appearing while the other still waits) inside their
+        intervals of one zone and, for a following zone, inside its headway
+        band (docs/model.md, section 4); or both park in one zone for ever
+        with a drift the plan does not decide. Empty when none does."""
+        from .hopeless import unservable
+
+        zones = {pair: self._zones[pair] for pair in self.pairs}
+        return [u.message() for u in unservable(self.scenario, zones)]
 
     def cuts(self, rid: str, constraints: Sequence[Box], traj: Trajectory) -> bool:
         """Whether ``traj`` violates any of the boxes, read as the planner reads

@@ -47,8 +47,9 @@ class Unservable:
     def message(self) -> str:
         z = self.zone
         za, zb = z.zone_of(self.a), z.zone_of(self.b)
-        kind = "shared stretch" if z.band is not None else "conflict zone"
-        return (f"robots {self.a!r} and {self.b!r} cannot both be served: {self.why} their {kind} "
+        kind = (f"the headway band (footprints touching closer than {z.band.half:.6g} m) of their shared stretch"
+                if z.band is not None else "their conflict zone")
+        return (f"robots {self.a!r} and {self.b!r} cannot be served: {self.why} {kind} "
                 f"[{za[0]:.6g}, {za[1]:.6g}] m on {self.a!r}'s path and [{zb[0]:.6g}, {zb[1]:.6g}] m on "
                 f"{self.b!r}'s (near ({z.where[0] + 0.0:.6g}, {z.where[1] + 0.0:.6g})), whatever the plan")
 
@@ -96,7 +97,7 @@ def _verdict(a: Robot, b: Robot, z: ConflictZone, p_eps: float) -> str | None:
     za, zb = z.zone_of(a.id), z.zone_of(b.id)
     (a_lo, a_hi), (b_lo, b_hi) = _sure_at_start(a), _sure_at_start(b)
     if (max(a_lo, b_lo) <= min(a_hi, b_hi) and _inside(za, 0.0) and _inside(zb, 0.0)
-            and _in_band(z, a, 0.0, 0.0, 0.0) == 1.0):
+            and (z.band is None or abs(z.band.offset) < z.band.half - DET_TOL)):
         when = min(a_hi, b_hi)
         return f"both stand at their starts (p = 0) at t = {when:.6g} s, before either can move, inside"
     if a.at_goal == "stay" and b.at_goal == "stay":
