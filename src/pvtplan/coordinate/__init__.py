@@ -4,7 +4,12 @@
   (for scenarios without interaction; conflicts are counted, not resolved),
   :mod:`.independent`;
 - ``prior``: prioritized planning (paper Algorithm 3), :mod:`.prioritized`;
-- ``pcbs``: probabilistic conflict-based search (paper Algorithm 2), :mod:`.cbs`.
+- ``pcbs``: probabilistic conflict-based search (paper Algorithm 2), :mod:`.cbs`;
+- ``pbs``: priority-based search (Ma et al. 2019), :mod:`.pbs`;
+- ``lns``: PBS's plan, then large neighbourhood search until the limit
+  (MAPF-LNS), :mod:`.lns`;
+- ``auto``: a valid plan fast (PBS), then better ones until the limit (P-CBS
+  on small fleets, LNS), :mod:`.auto`.
 
 The methods see only a :class:`~.contract.Domain` (:mod:`.contract` states
 the contract); :class:`~.domain.RiskDomain` is pvtplan's, built from the
@@ -17,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from ..errors import InvalidInput
 from ..geometry import ZonesDeadline, scenario_zones
@@ -26,7 +31,7 @@ from .contract import Conflict, Counters, Domain
 from .domain import RiskDomain, SinglePlanner, free_duration
 from .prioritized import check_order, default_order
 from .registry import COORDINATORS, Method, register
-from .search import SearchOptions, SearchResult, SearchStats
+from .search import Progress, SearchOptions, SearchResult, SearchStats
 from .wholerun import WholeRunDomain, plan_whole_run
 
 log = logging.getLogger(__name__)
@@ -219,8 +224,10 @@ def plan(
     cover: str | None = None,
     zones: str | None = None,
     deadline: float | None = None,
+    progress: Callable[[Progress], None] | None = None,
 ) -> Plan:
-    """Plan every robot of ``scenario`` with ``method`` (independent | prior | pcbs, or any registered).
+    """Plan every robot of ``scenario`` with ``method`` (independent | prior | pcbs | pbs | lns | auto, or
+    any registered).
 
     domain: the conflict model to search (default: a :class:`RiskDomain` of
         the scenario); its ids must be the scenario's. Its counters are
@@ -236,6 +243,9 @@ def plan(
     deadline: a ``time.perf_counter()`` value the call must end by, for a
         caller whose own clock started earlier (the CLI's covers reading the
         file); the earlier of it and ``time_limit`` applies.
+    progress: called with a :class:`~.search.Progress` now and then (at most
+        every 0.25 s) while the search runs (nodes, bound, best plan so far,
+        conflicts left), for a display; the library itself prints nothing.
 
     Never raises for an unsolvable scenario: the plan's ``status`` is
     ``infeasible`` or ``limit``, ``reason`` says why and
@@ -257,6 +267,8 @@ def plan(
     if time_limit is not None:
         deadline = t_begin + time_limit if deadline is None else min(deadline, t_begin + time_limit)
     options, settings = _settings(scenario, chosen, time_limit, node_limit, order, deadline)
+    if progress is not None:
+        options = dataclasses.replace(options, progress=progress)
     if domain is None and scenario.safety.whole_run and scenario.safety.split == "adaptive":
         # the budget moved between the pairs over a few plans (coordinate/wholerun.py)
         return plan_whole_run(scenario, method, planner, deadline, settings, node_limit=node_limit, order=order)
@@ -298,5 +310,5 @@ def plan(
     )
 
 
-__all__ = ["COORDINATORS", "METHODS", "Conflict", "Domain", "RiskDomain", "SearchOptions", "SearchResult",
-           "SearchStats", "WholeRunDomain", "default_order", "plan", "register", "with_safety"]
+__all__ = ["COORDINATORS", "METHODS", "Conflict", "Domain", "Progress", "RiskDomain", "SearchOptions",
+           "SearchResult", "SearchStats", "WholeRunDomain", "default_order", "plan", "register", "with_safety"]
