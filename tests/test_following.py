@@ -285,6 +285,10 @@ def test_staircase_box_count_and_tightness() -> None:
         h_end = 2.0 + s_end * norm.ppf(0.99)  # an upper bound of the half-width
         for b in boxes:
             assert b.p_hi - b.p_lo <= step * 2.0 + 2.0 * h_end + 1e-9
+        # consecutive steps overlap in position: no motion slips between them
+        steps = sorted(boxes, key=lambda b: b.t_lo)
+        for b1, b2 in zip(steps, steps[1:]):
+            assert b1.t_hi == b2.t_lo and b2.p_lo < b1.p_hi and b2.p_hi >= b1.p_hi
         follower = plan_motion(54.0, lim, obstacles=boxes)
         assert follower.arrival_time > lead.arrival_time
 
