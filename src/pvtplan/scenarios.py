@@ -323,6 +323,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             "zones": scenario.safety.zones,
         },
     }
+    if scenario.safety.whole_run:  # docs/model.md 7
+        out["safety"].update(mode="whole-run", p_fleet=scenario.safety.fleet_budget, split=scenario.safety.split)
     if scenario.horizon is not None:
         out["horizon"] = scenario.horizon
     out["robots"] = robots

@@ -64,6 +64,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     "turn_speed": (_V[0], _V[1], "m/s"),
     "speed limit v_max": (_V[0], _V[1], "m/s"),
     "p_eps": (1e-12, 0.99, ""),
+    "p_fleet": (1e-12, 0.99, ""),
     "horizon": (1e-3, _T, "s"),
     "obstacle t": (-_T, _T, "s"),
     "obstacle p": (-1e9, 1e9, "m"),
@@ -114,11 +115,14 @@ def _from_dict(data: Any, source: str, shape_checked: bool) -> Scenario:
         raise fail(first_error(exc, data)) from None
 
     try:
-        safety = Safety(p_eps=spec.safety.p_eps, cover=spec.safety.cover, zones=spec.safety.zones)
+        safety = Safety(p_eps=spec.safety.p_eps, cover=spec.safety.cover, zones=spec.safety.zones,
+                        mode=spec.safety.mode, p_fleet=spec.safety.p_fleet, split=spec.safety.split)
     except InvalidInput as exc:
         raise fail(str(exc)) from None
     if _out_of_range("p_eps", safety.p_eps):
         raise fail(f"safety.p_eps must be in {_range_text('p_eps')} (the supported range), got {safety.p_eps:g}")
+    if safety.p_fleet is not None and _out_of_range("p_fleet", safety.p_fleet):
+        raise fail(f"safety.p_fleet must be in {_range_text('p_fleet')} (the supported range), got {safety.p_fleet:g}")
     if spec.horizon is not None and spec.horizon > 0 and _out_of_range("horizon", spec.horizon):
         raise fail(f"horizon must be in {_range_text('horizon')} (the supported range), got {spec.horizon:g}")
 

@@ -190,6 +190,9 @@ class SafetyIn(_Strict):
     p_eps: Num = 0.01
     cover: Literal["paper", "safe", "tight"] = "safe"
     zones: Literal["geometric", "paper"] = "geometric"
+    mode: Literal["per-instant", "whole-run"] = "per-instant"
+    p_fleet: Num | None = None
+    split: Literal["even", "adaptive"] = "adaptive"
 
 
 class ObstacleIn(_Strict):
