@@ -2,15 +2,44 @@
 
 from __future__ import annotations
 
+import dataclasses
+from enum import Enum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from ..errors import InvalidInput
 from . import base
-from .base import (EXIT_FAILED, NODE_LIMIT, TIME_LIMIT, CoverChoice, Method, Output, PlanArg, ScenarioArg, Watchdog,
-                   ZonesChoice, app, console, current_run, handle_errors, load_checked, no_trajectories, path_option)
+from .base import (EXIT_FAILED, NODE_LIMIT, TIME_LIMIT, CoverChoice, Method, Output, PlanArg, Range, ScenarioArg,
+                   Watchdog, ZonesChoice, app, console, current_run, handle_errors, load_checked, no_trajectories,
+                   path_option)
+
+if TYPE_CHECKING:
+    from ..model import Plan, Scenario
+    from ..verify import VerifyReport
+
+
+class ModeChoice(str, Enum):
+    per_instant = "per-instant"
+    whole_run = "whole-run"
+
+
+#: The whole-run budget's range (as p_eps's).
+P_FLEET = Range(1e-12, 0.99)
+
+
+def with_mode(sc: Scenario, mode: ModeChoice | None, p_fleet: float | None) -> Scenario:
+    """The scenario with ``--mode`` and ``--p-fleet`` applied (None keeps the
+    file's); --p-fleet needs whole-run mode, from the file or --mode."""
+    if mode is None and p_fleet is None:
+        return sc
+    new_mode = mode.value if mode is not None else sc.safety.mode
+    if p_fleet is not None and new_mode != "whole-run":
+        raise InvalidInput("--p-fleet applies to --mode whole-run only (the scenario's safety.mode is per-instant); "
+                           "add --mode whole-run")
+    budget = (p_fleet if p_fleet is not None else sc.safety.p_fleet) if new_mode == "whole-run" else None
+    return dataclasses.replace(sc, safety=dataclasses.replace(sc.safety, mode=new_mode, p_fleet=budget))
 
 
 def parse_order(order: str | None) -> list[str] | None:
@@ -47,6 +76,12 @@ def plan_cmd(
     ] = None,
     cover: Annotated[CoverChoice | None, typer.Option(help="Override safety.cover.", show_default=False)] = None,
     zones: Annotated[ZonesChoice | None, typer.Option(help="Override safety.zones.", show_default=False)] = None,
+    mode: Annotated[ModeChoice | None, typer.Option(
+        help="Override safety.mode: per-instant (every pair below p_eps at every instant) or whole-run (the chance "
+             "that any pair conflicts during the run below p_fleet).", show_default=False)] = None,
+    p_fleet: Annotated[float | None, typer.Option(
+        "--p-fleet", help=f"Override safety.p_fleet, the whole-run budget {P_FLEET} (with --mode whole-run).",
+        show_default=False), P_FLEET] = None,
 ) -> None:
     """Plan every robot of SCENARIO and write a plan file.
 
@@ -71,7 +106,7 @@ def plan_cmd(
     with Watchdog() as watchdog:
         # the limit counts from the command's start: reading a huge file uses it up too
         watchdog.arm(run.began + limit, f"the time limit of {g(limit)} s ran out while reading {scenario}")
-        sc = load_scenario(scenario)
+        sc = with_mode(load_scenario(scenario), mode, p_fleet)
         watchdog.arm(run.began + limit + GRACE_S, f"the time limit of {g(limit)} s ran out while planning")
         limits: dict[str, Any] = {} if node_limit is None else {"node_limit": node_limit}
         result = coordinate.plan(sc, method.value, order=parse_order(order), cover=cover.value if cover else None,
@@ -82,6 +117,10 @@ def plan_cmd(
     out = console()
     out.print(plan_table(sc, result))
     out.print(plan_summary(result))
+    bound = result.stats.get("whole_run_fleet_bound")
+    if sc.safety.whole_run and isinstance(bound, float):
+        out.print(f"whole-run bound {g(bound)} of p_fleet {g(sc.safety.fleet_budget)} "
+                  f"({sc.safety.split} split, {len(result.stats.get('whole_run_rounds', []))} round(s))")
     out.print(f"wrote {escape(str(target))}")
     if not result.solved:
         raise typer.Exit(EXIT_FAILED)
@@ -107,11 +146,48 @@ def verify_cmd(scenario: ScenarioArg, plan: PlanArg) -> None:
         out.print(f"[red]not verified[/]: {escape(str(plan))}: {escape(no_trajectories(pl))}; "
                   "no trajectories to check", soft_wrap=True)
         raise typer.Exit(EXIT_FAILED)
+    if pl.settings.get("mode") == "whole-run" and not sc.safety.whole_run:
+        # the plan was made for a whole-run budget (plan --mode whole-run): hold it to it
+        budget = pl.settings.get("p_fleet")
+        sc = with_mode(sc, ModeChoice.whole_run, budget if isinstance(budget, float) else None)
     report = verify_plan(sc, pl)
     for v in report.violations:
         out.print(f"[red]violation[/] {escape(v.message)}", soft_wrap=True)
+    _print_whole_run(report, sc)
     if report.ok:
         out.print(f"[green]ok[/]: {escape(str(plan))} satisfies {escape(str(scenario))}")
     else:
         out.print(plural(len(report.violations), "violation"))
         raise typer.Exit(EXIT_FAILED)
+
+
+#: Pairs listed by verify's whole-run table, at most (the largest bounds).
+_LISTED = 10
+
+
+def _print_whole_run(report: VerifyReport, sc: Scenario) -> None:
+    """The pairs with the largest whole-run bounds next to their per-instant
+    peaks, and the fleet's whole-run bound (docs/model.md 7)."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from .render import g, num
+
+    if report.fleet_whole_run is None:
+        return
+    peaks: dict[tuple[str, str], float] = {}
+    for c in report.pairs:
+        key = (c.robots[0], c.robots[1])
+        peaks[key] = max(peaks.get(key, 0.0), c.peak)
+    rows = sorted(report.whole_run, key=lambda w: -w.bound)
+    out = console()
+    if rows:
+        more = f" (the {_LISTED} largest of {len(rows)})" if len(rows) > _LISTED else ""
+        table = Table(title=f"whole-run bounds per pair{more}", title_justify="left")
+        for col in ("a", "b", "per-instant peak", "whole-run bound"):
+            table.add_column(col, justify="left" if col in ("a", "b") else "right")
+        for w in rows[:_LISTED]:
+            table.add_row(escape(w.robots[0]), escape(w.robots[1]), num(peaks.get(w.robots, 0.0)), num(w.bound))
+        out.print(table)
+    budget = f" (p_fleet {g(sc.safety.fleet_budget)})" if sc.safety.whole_run else ""
+    out.print(f"fleet whole-run bound: P(any conflict in the run) <= {num(report.fleet_whole_run)}{budget}")

@@ -269,8 +269,8 @@ def plan(
     options, settings = _settings(scenario, chosen, time_limit, node_limit, order, deadline)
     if progress is not None:
         options = dataclasses.replace(options, progress=progress)
-    if domain is None and scenario.safety.whole_run and scenario.safety.split == "adaptive":
-        # the budget moved between the pairs over a few plans (coordinate/wholerun.py)
+    if domain is None and scenario.safety.whole_run:
+        # the budget split over the pairs, calibrated over a few plans with split adaptive (coordinate/wholerun.py)
         return plan_whole_run(scenario, method, planner, deadline, settings, node_limit=node_limit, order=order)
     try:
         searched, n_zones = _domain(scenario, domain, planner, deadline)

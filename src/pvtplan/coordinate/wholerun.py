@@ -242,10 +242,11 @@ class WholeRunDomain(RiskDomain):
 
 def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | None, deadline: float | None,
                    settings: Mapping[str, Any], **kwargs: Any) -> Plan:
-    """Plan in whole-run mode with the adaptive split: :data:`ADAPTIVE_ROUNDS`
-    plans through :func:`pvtplan.coordinate.plan`, each with a
-    :class:`WholeRunDomain` whose shares come from the plan before
-    (:func:`adapt_shares`), all within ``deadline``. Returns the solved plan
+    """Plan in whole-run mode: one plan with the even split, or with the
+    adaptive split :data:`ADAPTIVE_ROUNDS` plans, each through
+    :func:`pvtplan.coordinate.plan` with a :class:`WholeRunDomain` whose
+    shares come from the plan before (:func:`adapt_shares`), all within
+    ``deadline``. Returns the solved plan
     with the shortest makespan (the first one when none is solved), its
     compute time the whole loop's; its stats record every round
     (``whole_run_rounds``) and the shares and pair bounds of the one kept."""
@@ -265,7 +266,7 @@ def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | Non
     best: tuple[Plan, WholeRunDomain, dict[Pair, float]] | None = None
     history: list[dict[str, Any]] = []
     shares: dict[Pair, float] | None = None
-    for k in range(ADAPTIVE_ROUNDS):
+    for k in range(ADAPTIVE_ROUNDS if scenario.safety.split == "adaptive" else 1):
         if k and deadline is not None and time.perf_counter() >= deadline:
             break
         domain = WholeRunDomain(scenario, zones, shares=shares) if planner is None else \
