@@ -125,8 +125,8 @@ def plan_summary(plan: Plan) -> str:
 
 def simulation_table(report: SimulationReport) -> Table:
     """Per pair: the largest per-instant conflict frequency, its 95% interval,
-    the analytic peak, the bound, and the whole-run probability; red where
-    the pair exceeds its bound."""
+    the analytic peak, the bound, and the whole-run probability observed at
+    the grid's instants; red where the pair exceeds its bound."""
     table = Table(title="Monte Carlo conflict frequencies", title_justify="left")
     for col in ("a", "b", "peak freq", "95% CI", "analytic peak", "p_eps", "P(any conflict)"):
         table.add_column(col, justify="left" if col in ("a", "b") else "right")
@@ -141,6 +141,21 @@ def simulation_table(report: SimulationReport) -> Table:
             num(row.p_any),
             style="red" if row.exceeds else None,
         )
+    return table
+
+
+def whole_run_table(report: SimulationReport, most: int = 10) -> Table:
+    """The pairs with the largest simulated whole-run frequency (a conflict at
+    some time during the run, between the grid's instants too), its 95%
+    interval, and verify's whole-run bound (docs/model.md 7)."""
+    rows = sorted(report.pairs, key=lambda r: (-r.run_freq, -r.run_bound))
+    more = f" (the {most} largest of {len(rows)})" if len(rows) > most else ""
+    table = Table(title=f"whole-run conflict frequencies{more}", title_justify="left")
+    for col in ("a", "b", "whole-run freq", "95% CI", "whole-run bound"):
+        table.add_column(col, justify="left" if col in ("a", "b") else "right")
+    for row in rows[:most]:
+        table.add_row(escape(row.a), escape(row.b), num(row.run_freq),
+                      f"[{num(row.run_ci[0])}, {num(row.run_ci[1])}]", num(row.run_bound))
     return table
 
 

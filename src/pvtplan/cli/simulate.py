@@ -29,9 +29,14 @@ def simulate_cmd(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     from ..simulate import simulate
-    from .render import num, simulation_table
+    from .render import num, simulation_table, whole_run_table
 
     sc, pl = load_checked(scenario, plan)
+    if pl.settings.get("mode") == "whole-run" and not sc.safety.whole_run:
+        from .plan import ModeChoice, with_mode  # a plan made for a whole-run budget is held to it
+
+        budget = pl.settings.get("p_fleet")
+        sc = with_mode(sc, ModeChoice.whole_run, budget if isinstance(budget, float) else None)
     if not pl.solved:
         raise fail(f"nothing to simulate: {no_trajectories(pl)}", EXIT_FAILED)
     # a chunk left out keeps the library's default
@@ -49,10 +54,18 @@ def simulate_cmd(
     out = console()
     if report.pairs:
         out.print(simulation_table(report))
+        out.print(whole_run_table(report))
     else:
         out.print("no two robots share a conflict zone: nothing can collide")
-    out.print(f"P(any conflict in the fleet) = {num(report.fleet_p_any)}")
+    lo, hi = report.fleet_run_ci
+    budget = f", p_fleet {num(report.p_fleet)}" if report.p_fleet is not None else ""
+    out.print(f"P(any conflict in the fleet during the run) = {num(report.fleet_run_freq)} "
+              f"(95% CI [{num(lo)}, {num(hi)}]; whole-run bound {num(report.fleet_run_bound)}{budget}; "
+              f"at the grid's instants only {num(report.fleet_p_any)})")
     if report.violation:
         out.print("[red]simulated conflict frequency exceeds p_eps[/]")
+        raise typer.Exit(EXIT_FAILED)
+    if report.run_exceeds:
+        out.print("[red]simulated whole-run frequency exceeds p_fleet[/]")
         raise typer.Exit(EXIT_FAILED)
     out.print("[green]ok[/]: within the bound")
