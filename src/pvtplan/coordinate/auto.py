@@ -83,10 +83,13 @@ def _exact(domain: Domain[C, T], options: SearchOptions, stats: AutoStats, best:
     and its plan is then makespan-optimal within its search."""
     half = options if options.deadline is None else dataclasses.replace(
         options, deadline=time.perf_counter() + options.remaining() / 2)
-    exact = pcbs(domain, half)
+    exact = pcbs(domain, half, incumbent=cost)
     stats.phases["pcbs"] = exact.stats.as_dict()
     stats.nodes_expanded += _nodes(exact)
     if exact.status != "solved":
+        if exact.failed == "search" and getattr(exact.stats, "pruned_by_incumbent", None) is not None:
+            # the whole tree is searched: nothing in it beats the plan we have
+            stats.optimal, stats.optimality, stats.stopped = True, "pcbs", "pcbs finished"
         return best, residual, cost
     exact_cost = domain.cost(exact.trajectories)
     if better(exact_cost, cost):
