@@ -38,7 +38,7 @@ THRESHOLD_P_EPS: tuple[float, ...] = (1e-4, 1e-3, 1e-2, 1e-1)
 COLUMNS: tuple[str, ...] = (
     "n", "robots", "sigma", "p_eps", "method", "zones", "cover", "time_limit_s", "mc", "seed", "status", "makespan",
     "sum_of_arrival_times", "compute_time_s", "nodes", "low_level_calls",
-    "conflicts_remaining", "analytic_worst", "mc_samples", "mc_worst_freq", "mc_worst_ci_hi",
+    "conflicts_remaining", "analytic_worst", "whole_run_bound", "mc_samples", "mc_worst_freq", "mc_worst_ci_hi",
     "mc_at_analytic_peak", "mc_at_analytic_peak_ci_lo", "mc_at_analytic_peak_ci_hi", "mc_violation",
     "mc_p_any", "mc_fleet_p_any", "reason",
 )
@@ -161,7 +161,7 @@ def run_instance(inst: Instance) -> dict[str, Any]:
         "nodes": stats.get("nodes_expanded", ""),
         "low_level_calls": stats.get("low_level_calls", ""),
         "conflicts_remaining": stats.get("conflicts_remaining", ""),
-        "analytic_worst": "", "mc_samples": "", "mc_worst_freq": "", "mc_worst_ci_hi": "",
+        "analytic_worst": "", "whole_run_bound": "", "mc_samples": "", "mc_worst_freq": "", "mc_worst_ci_hi": "",
         "mc_at_analytic_peak": "", "mc_at_analytic_peak_ci_lo": "", "mc_at_analytic_peak_ci_hi": "",
         "mc_violation": "", "mc_p_any": "", "mc_fleet_p_any": "",
         "reason": result.reason,
@@ -170,8 +170,13 @@ def run_instance(inst: Instance) -> dict[str, Any]:
         from .coordinate.domain import RiskDomain
         from .geometry import scenario_zones
 
-        domain = RiskDomain(scenario, scenario_zones(scenario))
+        from .risk import fleet_whole_run
+
+        zone_map = scenario_zones(scenario)
+        domain = RiskDomain(scenario, zone_map)
         row["analytic_worst"] = f"{domain.worst_peak(result.trajectories):.6g}"
+        # the certified bound of P(some pair conflicts at some time), docs/model.md 7
+        row["whole_run_bound"] = f"{fleet_whole_run(scenario, result.trajectories, zone_map).bound:.6g}"
     if inst.mc > 0 and result.solved:
         from .simulate import simulate
 
@@ -188,13 +193,14 @@ def run_instance(inst: Instance) -> dict[str, Any]:
             row["mc_at_analytic_peak"] = f"{crit.freq_at_analytic_peak:.6g}"
             row["mc_at_analytic_peak_ci_lo"] = f"{crit.ci_at_analytic_peak[0]:.6g}"
             row["mc_at_analytic_peak_ci_hi"] = f"{crit.ci_at_analytic_peak[1]:.6g}"
-            row["mc_p_any"] = f"{max(r.p_any for r in rep.pairs):.6g}"
+            # whole-run frequencies: a conflict at some time, between the instants too (bridge-corrected)
+            row["mc_p_any"] = f"{max(r.run_freq for r in rep.pairs):.6g}"
         else:
             for col in ("mc_worst_freq", "mc_worst_ci_hi", "mc_at_analytic_peak", "mc_p_any"):
                 row[col] = "0"
         row["mc_violation"] = str(bool(rep.violation)).lower()
         row["mc_samples"] = inst.mc
-        row["mc_fleet_p_any"] = f"{rep.fleet_p_any:.6g}"
+        row["mc_fleet_p_any"] = f"{rep.fleet_run_freq:.6g}"
     return row
 
 

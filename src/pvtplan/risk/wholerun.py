@@ -79,7 +79,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -699,8 +699,8 @@ def pair_whole_run(tr_a: Trajectory, sigma_a: float, tr_b: Trajectory, sigma_b: 
     return PairRisk(a, b, min(1.0, sum(r.bound for r in rows)), tuple(rows))
 
 
-def fleet_whole_run(scenario: Scenario, trajectories: dict[str, Trajectory],
-                    zones: dict[tuple[str, str], Sequence[ConflictZone]],
+def fleet_whole_run(scenario: Scenario, trajectories: Mapping[str, Trajectory],
+                    zones: Mapping[tuple[str, str], Sequence[ConflictZone]],
                     cache: OccupancyCache | None = None) -> FleetRisk:
     """Every pair's whole-run bound and the fleet's (their sum, capped at 1),
     for the robots of ``scenario`` following ``trajectories`` (each robot's
