@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 from enum import Enum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -11,13 +12,81 @@ import typer
 
 from ..errors import InvalidInput
 from . import base
-from .base import (EXIT_FAILED, NODE_LIMIT, TIME_LIMIT, CoverChoice, Method, Output, PlanArg, Range, ScenarioArg,
-                   Watchdog, ZonesChoice, app, console, current_run, handle_errors, load_checked, no_trajectories,
-                   path_option)
+from .base import (EXIT_FAILED, NODE_LIMIT, TIME_LIMIT, CoverChoice, Output, PlanArg, Range, ScenarioArg, Watchdog,
+                   ZonesChoice, app, console, current_run, handle_errors, load_checked, no_trajectories, path_option)
 
 if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.live import Live
+
+    from ..coordinate.search import Progress
     from ..model import Plan, Scenario
     from ..verify import VerifyReport
+
+
+class PlanMethod(str, Enum):
+    """``--method``: the coordinators of :mod:`pvtplan.coordinate` (auto first: the default)."""
+
+    auto = "auto"
+    independent = "independent"
+    prior = "prior"
+    pcbs = "pcbs"
+    pbs = "pbs"
+    lns = "lns"
+
+
+#: Seconds into a plan after which its progress is shown (shorter runs stay quiet).
+PROGRESS_AFTER_S = 2.0
+
+#: Seconds between two plain progress lines when stderr is not a terminal.
+PLAIN_EVERY_S = 10.0
+
+
+def progress_text(p: Progress, elapsed: float) -> str:
+    """One line for a progress report: what runs, how far, the bound, the best plan, the conflicts left."""
+    unit = "neighbourhoods" if p.method == "lns" else "nodes"
+    parts = [f"{p.method} ({p.phase}) {elapsed:.0f} s", f"{p.nodes} {unit}"]
+    if p.bound is not None:
+        parts.append(f"bound {p.bound:.3f} s")
+    if p.best is not None:
+        parts.append(f"best makespan {p.best[0]:.3f} s (sum {p.best[1]:.1f} s)")
+    if p.conflicts is not None:
+        parts.append(f"{p.conflicts} conflict{'' if p.conflicts == 1 else 's'} left")
+    return "planning: " + ", ".join(parts)
+
+
+class ProgressLine:
+    """The planner's progress reports on stderr, from PROGRESS_AFTER_S into the
+    command on: one live line on a terminal (rich, cleared at the end), else a
+    plain line every PLAIN_EVERY_S. Called in the planning thread."""
+
+    def __init__(self, began: float, out: Console) -> None:
+        self.began, self.out = began, out
+        self.live: Live | None = None
+        self.next_plain = began + PROGRESS_AFTER_S
+
+    def __call__(self, p: Progress) -> None:
+        now = time.perf_counter()
+        if now - self.began < PROGRESS_AFTER_S:
+            return
+        from rich.text import Text
+
+        text = Text(progress_text(p, now - self.began))
+        if self.out.is_terminal:
+            if self.live is None:
+                from rich.live import Live
+
+                self.live = Live(text, console=self.out, transient=True, auto_refresh=False)
+                self.live.start()
+            self.live.update(text, refresh=True)
+        elif now >= self.next_plain:
+            self.out.print(text, soft_wrap=True)
+            self.next_plain = now + PLAIN_EVERY_S
+
+    def close(self) -> None:
+        if self.live is not None:
+            self.live.stop()
+            self.live = None
 
 
 class ModeChoice(str, Enum):
@@ -64,7 +133,9 @@ def plan_cmd(
     output: Annotated[
         Path | None, path_option("-o", "--output", help="Plan file to write (default: <scenario stem>.plan.json in the current directory).", show_default=False), Output()
     ] = None,
-    method: Annotated[Method, typer.Option("--method", "-m", help="Coordination method (see above).")] = Method.pcbs,
+    method: Annotated[
+        PlanMethod, typer.Option("--method", "-m", help="Coordination method (see above).")
+    ] = PlanMethod.auto,
     order: Annotated[
         str | None, typer.Option(help="Priority order for --method prior: robot ids separated by commas, each once.")
     ] = None,
@@ -82,15 +153,23 @@ def plan_cmd(
     p_fleet: Annotated[float | None, typer.Option(
         "--p-fleet", help=f"Override safety.p_fleet, the whole-run budget {P_FLEET} (with --mode whole-run).",
         show_default=False), P_FLEET] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Do not show the search's progress on stderr.")] = False,
 ) -> None:
     """Plan every robot of SCENARIO and write a plan file.
 
-    Methods: [bold]independent[/] plans each robot alone against its known
-    obstacles (robot-robot conflicts are counted, not resolved);
-    [bold]prior[/] is prioritized planning (paper Alg. 3): robots in descending
-    start-goal distance (or --order), each avoiding the regions induced by
-    those before it; [bold]pcbs[/] is probabilistic conflict-based search
-    (paper Alg. 2), best-first on (makespan, sum of arrival times).
+    Methods: [bold]auto[/] (the default) finds a valid plan fast (PBS), then
+    better ones until the time limit (P-CBS on small fleets, LNS), and
+    returns the best; when the limit ends it, the plan is valid but not
+    proven optimal (the summary says so). [bold]independent[/] plans each
+    robot alone against its known obstacles (robot-robot conflicts are
+    counted, not resolved); [bold]prior[/] is prioritized planning (paper
+    Alg. 3): robots in descending start-goal distance (or --order), each
+    avoiding the regions induced by those before it; [bold]pcbs[/] is
+    probabilistic conflict-based search (paper Alg. 2), best-first on
+    (makespan, sum of arrival times); [bold]pbs[/] is priority-based search
+    (Ma et al. 2019), fast on large fleets; [bold]lns[/] is PBS's plan
+    improved by large neighbourhood search until the limit. Runs longer than
+    2 s show their progress on stderr (--quiet: not).
     Exits 1 when the result is infeasible or hit a limit.
     """
     from rich.markup import escape
@@ -109,14 +188,26 @@ def plan_cmd(
         sc = with_mode(load_scenario(scenario), mode, p_fleet)
         watchdog.arm(run.began + limit + GRACE_S, f"the time limit of {g(limit)} s ran out while planning")
         limits: dict[str, Any] = {} if node_limit is None else {"node_limit": node_limit}
-        result = coordinate.plan(sc, method.value, order=parse_order(order), cover=cover.value if cover else None,
-                                 zones=zones.value if zones else None, time_limit=limit,
-                                 deadline=run.began + limit, **limits)
+        shown = None if quiet else ProgressLine(run.began, console(stderr=True))
+        if shown is not None:
+            limits["progress"] = shown
+        try:
+            result = coordinate.plan(sc, method.value, order=parse_order(order),
+                                     cover=cover.value if cover else None, zones=zones.value if zones else None,
+                                     time_limit=limit, deadline=run.began + limit, **limits)
+        finally:
+            if shown is not None:
+                shown.close()
         save_plan(result, target)
         base.wrote(target)
     out = console()
     out.print(plan_table(sc, result))
     out.print(plan_summary(result))
+    optimality = result.stats.get("optimality")
+    if result.solved and isinstance(optimality, str):
+        stopped = result.stats.get("stopped")
+        why = f" ({stopped})" if optimality == "not proven" and stopped else ""
+        out.print(f"optimality: {escape(optimality)}{escape(why)}")
     bound = result.stats.get("whole_run_fleet_bound")
     if sc.safety.whole_run and isinstance(bound, float):
         out.print(f"whole-run bound {g(bound)} of p_fleet {g(sc.safety.fleet_budget)} "
