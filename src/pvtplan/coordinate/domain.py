@@ -186,7 +186,7 @@ class RiskDomain:
         t0 = time.perf_counter()
         self.counters.low_level_calls += 1
         try:
-            return self.planner(
+            traj = self.planner(
                 r.path_length,
                 r.limits,
                 obstacles=(*self._static[rid], *constraints),
@@ -195,6 +195,13 @@ class RiskDomain:
             )
         finally:
             self.counters.low_level_time_s += time.perf_counter() - t0
+        if not all(math.isfinite(g.t + g.p + g.v + g.a + g.dt) for g in traj.segments):
+            # a planner bug must not reach the risk model (which refuses such a
+            # motion) nor a plan: the search treats it as no motion, and says so
+            log.warning("the single-robot planner returned a motion with non-finite segments for robot %r "
+                        "(%d constraints); treated as no motion", rid, len(constraints))
+            raise Infeasible("the single-robot planner returned a motion with non-finite segments")
+        return traj
 
     # -- pairs ----------------------------------------------------------------
     def _peak(self, zi: int, zone: ConflictZone, ta: Trajectory, tb: Trajectory) -> tuple[float, float]:
