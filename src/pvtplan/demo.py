@@ -6,6 +6,7 @@ Nothing here prints; progress goes through a callback so the CLI can show it.
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import json
 import logging
@@ -28,9 +29,11 @@ log = logging.getLogger(__name__)
 Say = Callable[[str], None]
 
 PLAN_COLUMNS = ["scenario", "method", "status", "makespan_s", "sum_of_arrivals_s", "compute_s", "nodes",
-                "verify", "analytic_worst", "mc_worst_freq", "mc_worst_ci_hi", "mc_fleet_p_any"]
+                "verify", "analytic_worst", "mc_worst_freq", "mc_worst_ci_hi", "whole_run_bound", "mc_fleet_p_any"]
 SWEEP_COLUMNS = ["n", "robots", "sigma", "p_eps", "method", "status", "makespan", "compute_time_s",
-                 "nodes", "analytic_worst", "mc_at_analytic_peak", "mc_p_any", "mc_fleet_p_any"]
+                 "nodes", "analytic_worst", "mc_at_analytic_peak", "whole_run_bound", "mc_p_any", "mc_fleet_p_any"]
+#: The whole-run budget of the demo's whole-run plan of fig1 (docs/model.md 7).
+DEMO_P_FLEET = 0.01
 FIGURES = [("fig1-prior.png", "fig1, prioritized: each robot's path-time plane"),
            ("fig1-pcbs.png", "fig1, P-CBS: each robot's path-time plane"),
            ("fig1-pcbs.gif", "fig1, P-CBS: the robots crossing (band: +-2 sigma)"),
@@ -119,27 +122,32 @@ def _draw(scenario: Scenario, p: Plan, path: Path) -> None:
 
 
 def plan_main(fig1: Scenario, out: Path, mc_samples: int, note: Say) -> list[dict[str, Any]]:
-    """The paper's scenario by prioritized planning and P-CBS: each plan saved,
-    verified, simulated and drawn; the P-CBS plan animated. One row per method."""
+    """The paper's scenario by prioritized planning and P-CBS, and by P-CBS in
+    whole-run mode (p_fleet DEMO_P_FLEET, docs/model.md 7): each plan saved,
+    verified, simulated and drawn; the P-CBS plan animated. One row each."""
     rows = []
     plans: dict[str, Plan] = {}
-    for method in ("prior", "pcbs"):
-        note(f"fig1: planning {len(fig1.robots)} robots with {method}")
-        p = plans[method] = plan(fig1, method)
-        save_plan(p, out / f"fig1-{method}.plan.json")
-        row = _row("fig1", method, p)
+    whole = dataclasses.replace(fig1, safety=dataclasses.replace(fig1.safety, mode="whole-run", p_fleet=DEMO_P_FLEET))
+    for method, sc, key in (("prior", fig1, "prior"), ("pcbs", fig1, "pcbs"), ("pcbs", whole, "pcbs-whole-run")):
+        note(f"fig1: planning {len(sc.robots)} robots with {method}"
+             + (f" in whole-run mode, p_fleet {DEMO_P_FLEET:g}" if sc is whole else ""))
+        p = plans[key] = plan(sc, method)
+        save_plan(p, out / f"fig1-{key}.plan.json")
+        row = _row("fig1", method if sc is not whole else f"pcbs whole-run {DEMO_P_FLEET:g}", p)
         if p.solved:
-            row["verify"] = _verified(fig1, p)
-            note(f"fig1/{method}: Monte Carlo, {mc_samples} samples")
-            mc = simulate(fig1, p, samples=mc_samples, seed=0)
-            atomic_write_text(out / f"fig1-{method}.mc.json", json.dumps(mc.to_dict(), indent=2))
+            row["verify"] = _verified(sc, p)
+            note(f"fig1/{key}: Monte Carlo, {mc_samples} samples")
+            mc = simulate(sc, p, samples=mc_samples, seed=0)
+            atomic_write_text(out / f"fig1-{key}.mc.json", json.dumps(mc.to_dict(), indent=2))
             worst = max(mc.pairs, key=lambda r: r.peak_freq, default=None)
             row["mc_worst_freq"] = worst.peak_freq if worst else 0.0
             row["mc_worst_ci_hi"] = worst.ci_hi if worst else 0.0
             row["analytic_worst"] = max((r.analytic_peak for r in mc.pairs), default=0.0)
-            row["mc_fleet_p_any"] = mc.fleet_p_any
-            note(f"fig1/{method}: path-time figure")
-            _draw(fig1, p, out / f"fig1-{method}.png")
+            row["whole_run_bound"] = mc.fleet_run_bound
+            row["mc_fleet_p_any"] = mc.fleet_run_freq
+            if key != "pcbs-whole-run":  # (its figure would repeat P-CBS's, with other boxes)
+                note(f"fig1/{key}: path-time figure")
+                _draw(sc, p, out / f"fig1-{key}.png")
         rows.append(row)
     if plans["pcbs"].solved:
         note("fig1/pcbs: animation")
@@ -248,12 +256,16 @@ Made in {result.seconds:.0f} s.</p>
 <h2>Plans</h2>{_table(result.rows, PLAN_COLUMNS)}
 <p><i>analytic_worst</i>: the largest per-instant conflict probability of any pair, computed from the plan;
 <i>mc_worst_freq</i> / <i>mc_worst_ci_hi</i>: the largest per-instant conflict frequency seen in the
-simulation and the upper end of its 95% interval; <i>mc_fleet_p_any</i>: how often any pair conflicted at
-any time during the whole motion (a different, larger quantity than the per-instant bound).</p>
+simulation and the upper end of its 95% interval; <i>whole_run_bound</i>: the certified bound of the chance
+that any pair conflicts at any time during the whole motion (docs/model.md 7), and <i>mc_fleet_p_any</i>: how
+often that happened in the simulation (bridge-corrected: between its time steps too) &mdash; a different,
+larger quantity than the per-instant bound. The <i>pcbs whole-run</i> row is P-CBS planned to keep that bound
+below p_fleet = {DEMO_P_FLEET:g} instead (<code>safety: {{mode: whole-run, p_fleet: {DEMO_P_FLEET:g}}}</code>).</p>
 <h2>Sweep</h2>{_table(result.sweep_rows, SWEEP_COLUMNS)}
 <p><i>analytic_worst</i> must not exceed <i>p_eps</i>; <i>mc_at_analytic_peak</i> is the simulated
-frequency at the instant of that peak (it should agree within sampling error); <i>mc_fleet_p_any</i> is the
-whole-run probability that any pair conflicts, which the per-instant bound does not limit.
+frequency at the instant of that peak (it should agree within sampling error); <i>whole_run_bound</i> and
+<i>mc_fleet_p_any</i> are the whole-run probability that any pair conflicts, bounded and simulated, which the
+per-instant bound does not limit.
 Raw rows: <a href="sweep-noise.csv">sweep-noise.csv</a>, <a href="sweep-threshold.csv">sweep-threshold.csv</a>.
 Full sweeps: <code>pvtplan bench noise</code> and <code>pvtplan bench threshold</code>.</p>
 <h2>Figures</h2>{''.join(imgs)}
