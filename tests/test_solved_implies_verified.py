@@ -9,8 +9,8 @@ a speed limit on part of their path, with known
 obstacles beyond the goal (closed until further notice or not), just before
 the goal while the robot would park there, and over the goal for a while (a
 robot that stays must wait for it). The default run is small; the marked-slow
-one draws ten times as many fleets. The fleets with speed limits run apart,
-as expected failures until the planner applies them (``SPEED_LIMITS_PENDING``).
+one draws ten times as many fleets. The fleets with speed limits (and turn
+speeds) run in their own tests.
 
 verify shares no code with the planner, so a failure here is a disagreement
 between the two readings of the model: the message names the scenario and
@@ -117,16 +117,6 @@ def test_solved_implies_verified(scenario: Scenario, method: str) -> None:
     _check(scenario, method)
 
 
-# The planner does not apply a robot's speed limits yet: the coordinator hands
-# them to pvtplan.single.plan_motion, which takes them but still plans the
-# stretch at full speed, and verify reports kind "speed" (e.g. "speed 3.0 m/s
-# above speed_limits[0] 2.2022 m/s on [4.2024, 7.9086] m").
-SPEED_LIMITS_PENDING = pytest.mark.xfail(
-    strict=False, reason="planner side: pvtplan.single.plan_motion takes speed_limits but does not apply them yet"
-)
-
-
-@SPEED_LIMITS_PENDING
 @settings(max_examples=30, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(scenario=fleets(with_speed_limits=True), method=st.sampled_from(["pcbs", "prior"]))
 def test_solved_implies_verified_with_speed_limits(scenario: Scenario, method: str) -> None:
@@ -141,7 +131,6 @@ def test_solved_implies_verified_many(scenario: Scenario, method: str) -> None:
 
 
 @pytest.mark.slow
-@SPEED_LIMITS_PENDING
 @settings(max_examples=300, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(scenario=fleets(with_speed_limits=True), method=st.sampled_from(["pcbs", "prior"]))
 def test_solved_implies_verified_many_with_speed_limits(scenario: Scenario, method: str) -> None:
