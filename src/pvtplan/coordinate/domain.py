@@ -172,6 +172,7 @@ class RiskDomain:
         # a pair's conflicts over all its zones, for one trajectory each: a
         # search node re-checks only the pairs whose trajectories changed
         self._pair_cache: dict[tuple[str, str, int, int], tuple[Trajectory, Trajectory, tuple[Conflict, ...]]] = {}
+        self._planner_failed: set[str] = set()
         # one trajectory's occupancy of a zone serves all the pairs it is in
         self._occupancies = OccupancyCache()
 
@@ -193,6 +194,14 @@ class RiskDomain:
                 horizon=self.scenario.horizon,
                 **self._single_kwargs[rid],
             )
+        except RuntimeError as exc:
+            # the planner's own consistency checks ("please report this
+            # instance"): one robot's failure must not end a fleet's search
+            if rid not in self._planner_failed:  # once per robot: searches ask again and again
+                self._planner_failed.add(rid)
+                log.warning("the single-robot planner failed for robot %r (%d constraints), treated as no motion "
+                            "(said once per robot): %s", rid, len(constraints), exc)
+            raise Infeasible(f"the single-robot planner failed: {exc}") from exc
         finally:
             self.counters.low_level_time_s += time.perf_counter() - t0
         if not all(math.isfinite(g.t + g.p + g.v + g.a + g.dt) for g in traj.segments):
