@@ -242,10 +242,10 @@ def tested_cells(jobs: Sequence[ZoneJob]) -> int:
 
 def _blocks_per_chunk(chunk: int, noise: Noise, jobs: Sequence[ZoneJob]) -> int:
     """Whole blocks per chunk: ``chunk`` rounded up, lowered to keep the working set near _CHUNK_BYTES."""
-    # increments and the bridge's two uniforms per noisy column; per zone its
-    # instants' tests and the arrays of the steps between them
-    per_sample = (24 * sum(c.size for c in noise.cols.values()) + sum(int(j.cols.size) for j in jobs)
-                  + 80 * max((int(j.cols.size) for j in jobs), default=0))
+    # increments per noisy column; per zone its instants' tests, and for the
+    # zone at hand its executed positions and the tests of the steps between
+    per_sample = (8 * sum(c.size for c in noise.cols.values()) + sum(int(j.cols.size) for j in jobs)
+                  + 48 * max((int(j.cols.size) for j in jobs), default=0))
     return max(1, min(math.ceil(chunk / BLOCK), _CHUNK_BYTES // max(1, per_sample * BLOCK)))
 
 
@@ -270,9 +270,12 @@ def sample_chunks(
         blocks = range(first_block, min(n_blocks, first_block + blocks_per_chunk))
         sizes = [min(BLOCK, samples - b * BLOCK) for b in blocks]
         drift = _draw(noise, blocks, sizes, entropy)
-        bridge = _draw_uniforms(noise, blocks, sizes, entropy)
-        hits = [_conflicts(grid, job, noise, drift) for job in jobs]
-        runs = [_between(grid, job, noise, drift, bridge, hit, sum(sizes)) for job, hit in zip(jobs, hits)]
+        hits: list[BoolArray] = []
+        runs: list[BoolArray] = []
+        for zi, job in enumerate(jobs):
+            hit, xs, inside = _instants(grid, job, noise, drift)
+            hits.append(hit)
+            runs.append(_between(grid, job, zi, noise, xs, inside, hit, blocks, sizes, entropy))
         _tally_chunk(tally, jobs, hits, sum(sizes), runs)
         done += sum(sizes)
         if progress is not None:
@@ -313,6 +316,12 @@ def _conflicts(grid: Grid, job: ZoneJob, noise: Noise, drift: Mapping[int, Float
     robots inside their zone intervals, and with a band, their gap within it.
     A robot whose drift is zero at an instant counts as inside only strictly,
     by DET_TOL, as in :mod:`pvtplan.verify`."""
+    return _instants(grid, job, noise, drift)[0]
+
+
+def _instants(grid: Grid, job: ZoneJob, noise: Noise, drift: Mapping[int, FloatArray]
+              ) -> tuple[BoolArray, list[FloatArray], list[BoolArray]]:
+    """_conflicts' hits, and per side the executed positions and inside tests."""
     cols = job.cols
     inside: list[BoolArray] = []
     xs: list[FloatArray] = []
@@ -327,7 +336,7 @@ def _conflicts(grid: Grid, job: ZoneJob, noise: Noise, drift: Mapping[int, Float
         margin = np.where((grid.s[ia][cols] > 0) | (grid.s[ib][cols] > 0), 0.0, DET_TOL)
         gap = xs[1] - xs[0] - float(job.band.offset)
         hit &= np.abs(gap) < float(job.band.half) - margin
-    return np.asarray(hit, dtype=bool)
+    return np.asarray(hit, dtype=bool), xs, inside
 
 
 def _tally_chunk(tally: Tally, jobs: Sequence[ZoneJob], hits: Sequence[BoolArray], n: int,
@@ -364,26 +373,6 @@ def _tally_chunk(tally: Tally, jobs: Sequence[ZoneJob], hits: Sequence[BoolArray
 
 
 # --------------------------------------------------------------------------- between the instants
-
-
-def _draw_uniforms(noise: Noise, blocks: range, sizes: Sequence[int],
-                   entropy: int | Sequence[int]) -> dict[int, tuple[FloatArray, FloatArray]]:
-    """Per noisy robot, two uniforms per sample and column (the step that ends
-    there): quantiles of the maximum and of the minimum of its Brownian bridge
-    over the step. Block b of robot i from its own stream
-    ``SeedSequence(entropy, spawn_key=(b, i, 1))``, apart from the increments'
-    (so the instants' draws, and every per-instant count, are as before)."""
-    n = sum(sizes)
-    out: dict[int, tuple[FloatArray, FloatArray]] = {}
-    for i, cols in noise.cols.items():
-        u = np.empty((2, n, cols.size))
-        row = 0
-        for b, nb in zip(blocks, sizes):
-            gen = np.random.Generator(np.random.PCG64(np.random.SeedSequence(entropy, spawn_key=(b, i, 1))))
-            u[:, row : row + nb] = gen.random((2, nb, cols.size))
-            row += nb
-        out[i] = (u[0], u[1])
-    return out
 
 
 def _bridge_hits(x0: FloatArray, x1: FloatArray, var: FloatArray, level: float, u: FloatArray,
@@ -436,20 +425,14 @@ def _inside_span(x0: FloatArray, x1: FloatArray, var: FloatArray, lo: float, hi:
     return start, end
 
 
-#: exp(-2 d0 d1 / var) below exp(-_FAR) (~1e-17) counts as no excursion.
+#: exp(-2 d0 d1 / var) below exp(-_FAR) (~1e-17) counts as no excursion: an
+#: excursion needs an end within sqrt(_FAR / 2) drift deviations of the zone.
 _FAR = 40.0
+_NEAR = math.sqrt(0.5 * _FAR)
 
 
-def _maybe_inside(x0: FloatArray, x1: FloatArray, var: FloatArray, lo: float, hi: float) -> BoolArray:
-    """Cheap filter: steps in which a process might be inside (lo, hi) (at an
-    end, passing an end, or close enough for its bridge to reach over)."""
-    near_lo = (lo - x0) * (lo - x1) < 0.5 * _FAR * var
-    near_hi = (x0 - hi) * (x1 - hi) < 0.5 * _FAR * var
-    return np.asarray(((x0 > lo) | (x1 > lo) | near_lo) & ((x0 < hi) | (x1 < hi) | near_hi), dtype=bool)
-
-
-def _between(grid: Grid, job: ZoneJob, noise: Noise, drift: Mapping[int, FloatArray],
-             bridge: Mapping[int, tuple[FloatArray, FloatArray]], hit: BoolArray, n: int) -> BoolArray:
+def _between(grid: Grid, job: ZoneJob, zi: int, noise: Noise, xs: Sequence[FloatArray], inside: Sequence[BoolArray],
+             hit: BoolArray, blocks: range, sizes: Sequence[int], entropy: int | Sequence[int]) -> BoolArray:
     """Per sample, a conflict in the zone at some time: at an instant, or
     between two consecutive instants of the grid (both tested for this zone),
     where each process's time inside the zone is taken from the straight line
@@ -458,69 +441,79 @@ def _between(grid: Grid, job: ZoneJob, noise: Noise, drift: Mapping[int, FloatAr
     Exact in the limit of short steps; for steps whose planned motion is far
     from linear in the clock (curved by a |acc| dt^2 / 8 comparable to the
     drift over the step) the line is an approximation (the grid's regular
-    step keeps that small). Only the steps a cheap filter keeps (both
-    robots, and the gap, possibly inside) are examined."""
+    step keeps that small).
+
+    Only the steps where each process has an end within _NEAR of its step's
+    drift deviations of its zone (nothing else can reach it) in samples
+    without a conflict at an instant are examined; their bridges' uniforms
+    come from one stream per block and zone, ``SeedSequence(entropy,
+    spawn_key=(b, 2**20 + zone, 1))``, drawn for those steps in row order, so
+    counts do not depend on ``chunk`` and the instants' draws are untouched."""
+    n = sum(sizes)
     cols = job.cols
     any_instant = np.asarray(hit.any(axis=1) if hit.shape[0] > 1 else np.full(n, bool(hit.any())), dtype=bool)
     step = np.flatnonzero(cols[1:] == cols[:-1] + 1)
     if step.size == 0:
         return any_instant.copy()
     c0, c1 = cols[step], cols[step] + 1
-    xs: list[tuple[FloatArray, FloatArray]] = []
-    variances: list[FloatArray] = []
-    maybe = np.ones((n, step.size), dtype=bool)
-    for sd in job.sides:
-        r = sd.robot
-        x0 = np.broadcast_to(_executed(grid, noise, drift, r, c0), (n, step.size))
-        x1 = np.broadcast_to(_executed(grid, noise, drift, r, c1), (n, step.size))
-        sigma = noise_sigma(noise, r)
-        var = np.broadcast_to(sigma * sigma * np.maximum(grid.tau[r][c1] - grid.tau[r][c0], 0.0), (n, step.size))
-        maybe &= _maybe_inside(x0, x1, var, sd.lo, sd.hi)
-        xs.append((x0, x1))
-        variances.append(var)
-    if job.band is not None:
-        d, c = float(job.band.offset), float(job.band.half)
-        g0, g1 = xs[1][0] - xs[0][0] - d, xs[1][1] - xs[0][1] - d
-        maybe &= _maybe_inside(g0, g1, variances[0] + variances[1], -c, c)
-    maybe &= ~any_instant[:, None]
-    rows, ks = np.nonzero(maybe)
-    if rows.size == 0:
-        return any_instant.copy()
-    starts: list[FloatArray] = []
-    ends: list[FloatArray] = []
-    uniforms: list[tuple[FloatArray, FloatArray]] = []
+    sds: list[FloatArray] = []
+    near = np.ones((n, step.size), dtype=bool)
     for side, sd in enumerate(job.sides):
         r = sd.robot
-        x0, x1 = xs[side][0][rows, ks], xs[side][1][rows, ks]
-        m0 = np.where(grid.s[r][c0[ks]] > 0, 0.0, DET_TOL)
-        m1 = np.where(grid.s[r][c1[ks]] > 0, 0.0, DET_TOL)
-        in0 = (x0 > sd.lo + m0) & (x0 < sd.hi - m0)
-        in1 = (x1 > sd.lo + m1) & (x1 < sd.hi - m1)
-        if r in bridge:
-            k = np.searchsorted(noise.cols[r], c1[ks])
-            u_max, u_min = bridge[r][0][rows, k], bridge[r][1][rows, k]
-        else:
-            u_max = u_min = np.ones(rows.size)
-        st, en = _inside_span(x0, x1, variances[side][rows, ks], sd.lo, sd.hi, in0, in1, u_max, u_min)
+        sigma = noise_sigma(noise, r)
+        var = sigma * sigma * np.maximum(grid.tau[r][c1] - grid.tau[r][c0], 0.0)
+        # per column, the reach of the steps on either side of it
+        reach = np.zeros(cols.size)
+        dev = _NEAR * np.sqrt(var) + DET_TOL
+        np.maximum.at(reach, step, dev)
+        np.maximum.at(reach, step + 1, dev)
+        x = xs[side]
+        close = (x > sd.lo - reach) & (x < sd.hi + reach) | inside[side]
+        near &= np.broadcast_to(close[:, step] | close[:, step + 1], (n, step.size))
+        sds.append(var)
+    near &= ~any_instant[:, None]
+    rows, ks = np.nonzero(near)
+    out = any_instant.copy()
+    if rows.size == 0:
+        return out
+    # the bridges' uniforms: per block, for its steps in row order (max, min per side)
+    uni = np.empty((rows.size, 2 * len(job.sides)))
+    first = blocks[0]
+    block_of = rows // BLOCK
+    for b_off in np.unique(block_of):
+        sel = block_of == b_off
+        gen = np.random.Generator(np.random.PCG64(np.random.SeedSequence(
+            entropy, spawn_key=(first + int(b_off), 2**20 + zi, 1))))
+        uni[sel] = gen.random((int(sel.sum()), uni.shape[1]))
+    starts: list[FloatArray] = []
+    ends: list[FloatArray] = []
+    pos: list[tuple[FloatArray, FloatArray]] = []
+    for side, sd in enumerate(job.sides):
+        r = sd.robot
+        x = xs[side]
+        rr = rows if x.shape[0] > 1 else np.zeros(rows.size, dtype=np.intp)
+        x0, x1 = x[rr, step[ks]], x[rr, step[ks] + 1]
+        ins = inside[side]
+        in0, in1 = ins[rr, step[ks]], ins[rr, step[ks] + 1]
+        st, en = _inside_span(x0, x1, sds[side][ks], sd.lo, sd.hi, in0, in1, uni[:, 2 * side], uni[:, 2 * side + 1])
         starts.append(st)
         ends.append(en)
-        uniforms.append((u_max, u_min))
+        pos.append((x0, x1))
     if job.band is not None:
         ia, ib = job.sides[0].robot, job.sides[1].robot
-        g0 = xs[1][0][rows, ks] - xs[0][0][rows, ks] - d
-        g1 = xs[1][1][rows, ks] - xs[0][1][rows, ks] - d
+        d, c = float(job.band.offset), float(job.band.half)
+        g0, g1 = pos[1][0] - pos[0][0] - d, pos[1][1] - pos[0][1] - d
         m0 = np.where((grid.s[ia][c0[ks]] > 0) | (grid.s[ib][c0[ks]] > 0), 0.0, DET_TOL)
         m1 = np.where((grid.s[ia][c1[ks]] > 0) | (grid.s[ib][c1[ks]] > 0), 0.0, DET_TOL)
         # the gap's bridge: its own quantiles, from both robots' (a sum of
         # independent uniforms modulo 1 is uniform)
-        ug_max = np.mod(uniforms[0][1] + uniforms[1][0], 1.0)
-        ug_min = np.mod(uniforms[0][0] + uniforms[1][1], 1.0)
-        var_g = variances[0][rows, ks] + variances[1][rows, ks]
-        st, en = _inside_span(g0, g1, var_g, -c, c, np.abs(g0) < c - m0, np.abs(g1) < c - m1, ug_max, ug_min)
-        starts.append(st)
-        ends.append(en)
+        ug_max = np.mod(uni[:, 1] + uni[:, 2], 1.0)
+        ug_min = np.mod(uni[:, 0] + uni[:, 3], 1.0)
+        gs, ge = _inside_span(g0, g1, sds[0][ks] + sds[1][ks], -c, c, np.abs(g0) < c - m0, np.abs(g1) < c - m1,
+                              ug_max, ug_min)
+        starts.append(gs)
+        ends.append(ge)
     overlap = np.max(np.vstack(starts), axis=0) < np.min(np.vstack(ends), axis=0)
-    out = any_instant.copy()
     out[rows[overlap]] = True
     return out
 
