@@ -379,7 +379,10 @@ class _Side:
         if self.sigma == 0.0:
             return np.array([self.planned_exit()])
         lo, hi = self._window(self.b)
-        return np.concatenate((np.linspace(lo, hi, _DENSE), [self.t1]))
+        # the arrival, and just after it: a robot that leaves is gone then, so
+        # G drops from P(X(t1) < b) to 0 at once
+        t1 = self.t1
+        return np.concatenate((np.linspace(lo, hi, _DENSE), [t1, t1 + 1e-9 * max(1.0, abs(t1))]))
 
     # -- the bounds -----------------------------------------------------------
     def _state(self, t: Array) -> tuple[Array, Array, Array, Array]:

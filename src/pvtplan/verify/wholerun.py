@@ -315,7 +315,11 @@ def _abel(f: FloatArray, g: FloatArray) -> float:
 def order_value(x: Track, zone_x: Interval, e: Track, zone_e: Interval, tol: float = 1e-6) -> float:
     """The bound of P(T_e < L_x) (x planned first) on a dense partition of
     both windows."""
-    parts = [_dense(x, zone_x[1]), _dense(e, zone_e[0])]
+    # both robots' starts and arrivals, and just after x's arrival: a robot
+    # that leaves is gone then, so G drops from P(X(t1) < b) to 0 at once
+    t1 = x.traj.arrival_time
+    ends = [x.traj.t_start, t1, t1 + 1e-9 * max(1.0, abs(t1)), e.traj.t_start, e.traj.arrival_time]
+    parts = [_dense(x, zone_x[1]), _dense(e, zone_e[0]), np.array(ends)]
     if x.sigma == 0.0:
         parts.append(np.array([_first_reach(x, zone_x[1] - tol)]))
     if e.sigma == 0.0:

@@ -1,0 +1,216 @@
+"""Whole-run mode (docs/model.md 7): validation and the price of a whole-run guarantee.
+
+Run by hand:
+
+  .venv/bin/python benchmarks/wholerun_study.py validate [--samples 50000] [--out results/wholerun]
+  .venv/bin/python benchmarks/wholerun_study.py tradeoff [--n 4] [--sigma 0.5] [--samples 20000]
+  .venv/bin/python benchmarks/wholerun_study.py figure [--out results/wholerun]
+
+validate: every plan made in whole-run mode (p_fleet 0.01) on the paper's
+grid (n = 2, 4, 6; sigma from --sigmas), the examples and random angled
+crossings, by prior and pcbs, is simulated (--samples executions, the bridge
+correction on, grid step --dt): the simulated fleet whole-run frequency
+must stay below p_fleet at 95% confidence (the upper end of its Wilson
+interval), and the certified bound is compared with it (their ratio, where
+the frequency is measurable: at least 30 conflicts seen). One CSV row per
+plan: results/wholerun/validate.csv.
+
+tradeoff: on grid(n, sigma), the makespan in whole-run mode for p_fleet in
+1e-3 .. 1e-1, and the makespan in per-instant mode for p_eps on a log grid,
+each plan's whole-run frequency simulated; per-instant mode "tuned to the
+same measured risk" is read off by interpolating its makespan at the
+p_eps whose measured frequency equals each p_fleet (the largest p_eps whose
+frequency's upper 95% end is below it, for the safe reading). CSV:
+results/wholerun/tradeoff.csv; figure: results/wholerun/tradeoff.png.
+
+Rows are written as they finish (atomic rewrite of the whole file), so an
+interrupted run keeps what it has.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import io
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from pvtplan.coordinate import plan
+from pvtplan.io import atomic_write_text, load_scenario
+from pvtplan.model import Safety, Scenario
+from pvtplan.scenarios import grid, random_crossings
+from pvtplan.simulate import simulate
+from pvtplan.verify import verify_plan
+
+P_FLEET = 0.01
+VALIDATE_COLUMNS = ["case", "method", "robots", "sigma", "status", "makespan", "compute_s", "rounds",
+                    "bound", "verify_bound", "mc_samples", "mc_freq", "mc_ci_lo", "mc_ci_hi", "mc_conflicts",
+                    "below_p_fleet", "bound_over_mc", "verify_ok"]
+TRADEOFF_COLUMNS = ["n", "sigma", "method", "mode", "level", "status", "makespan", "compute_s", "bound",
+                    "mc_samples", "mc_freq", "mc_ci_lo", "mc_ci_hi"]
+
+
+def _write(path: Path, columns: list[str], rows: list[dict[str, Any]]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, restval="")
+    w.writeheader()
+    w.writerows(rows)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, buf.getvalue())
+
+
+def whole_run(sc: Scenario, p_fleet: float = P_FLEET) -> Scenario:
+    return dataclasses.replace(sc, safety=dataclasses.replace(sc.safety, mode="whole-run", p_fleet=p_fleet))
+
+
+def _cases(sigmas: list[float], ns: list[int], randoms: int) -> Iterable[tuple[str, Scenario]]:
+    for n in ns:
+        for s in sigmas if n < 6 else sigmas[::2]:
+            yield f"grid{n}-s{s:g}", grid(n, sigma=s, p_eps=0.01, zones="paper")
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    for path in sorted(examples.glob("*.yaml")):
+        yield path.stem, load_scenario(path)
+    for k in range(randoms):
+        yield f"random6-{k}", random_crossings(6, seed=100 + k, sigmas=(0.1, 0.3))
+
+
+def validate(args: argparse.Namespace) -> int:
+    out = Path(args.out) / "validate.csv"
+    rows: list[dict[str, Any]] = []
+    ns = [int(x) for x in args.n.split(",")]
+    sigmas = [float(x) for x in args.sigmas.split(",")]
+    methods = args.methods.split(",")
+    for case, sc in _cases(sigmas, ns, args.randoms):
+        if args.only and args.only not in case:
+            continue
+        for method in methods:
+            scw = whole_run(sc)
+            t = time.perf_counter()
+            pl = plan(scw, method, time_limit=args.time_limit)
+            row: dict[str, Any] = {"case": case, "method": method, "robots": len(sc.robots),
+                                   "sigma": max(r.sigma for r in sc.robots), "status": pl.status,
+                                   "makespan": pl.makespan, "compute_s": round(time.perf_counter() - t, 3),
+                                   "rounds": len(pl.stats.get("whole_run_rounds", [])),
+                                   "bound": pl.stats.get("whole_run_fleet_bound")}
+            if pl.solved:
+                rep = verify_plan(scw, pl)
+                row["verify_bound"] = rep.fleet_whole_run
+                row["verify_ok"] = rep.ok
+                mc = simulate(scw, pl, samples=args.samples, seed=args.seed, dt=args.dt)
+                k = round(mc.fleet_run_freq * args.samples)
+                lo, hi = mc.fleet_run_ci
+                row.update(mc_samples=args.samples, mc_freq=mc.fleet_run_freq, mc_ci_lo=lo, mc_ci_hi=hi,
+                           mc_conflicts=k, below_p_fleet=hi < P_FLEET)
+                if k >= 30 and row["bound"]:
+                    row["bound_over_mc"] = float(row["bound"]) / mc.fleet_run_freq
+            rows.append(row)
+            _write(out, VALIDATE_COLUMNS, rows)
+            print(" ".join(f"{c}={row.get(c, '')}" for c in VALIDATE_COLUMNS), flush=True)
+    return 0
+
+
+def tradeoff(args: argparse.Namespace) -> int:
+    out = Path(args.out) / f"tradeoff-n{args.n}-s{args.sigma:g}.csv"
+    sc = grid(int(args.n), sigma=args.sigma, p_eps=0.01, zones="paper")
+    rows: list[dict[str, Any]] = []
+    levels_w = [1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 1e-1]
+    levels_p = [1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2]
+    for method in args.methods.split(","):
+        for mode, levels in (("whole-run", levels_w), ("per-instant", levels_p)):
+            for level in levels:
+                s2 = whole_run(sc, level) if mode == "whole-run" else dataclasses.replace(
+                    sc, safety=Safety(level, sc.safety.cover, sc.safety.zones))
+                t = time.perf_counter()
+                pl = plan(s2, method, time_limit=args.time_limit)
+                row: dict[str, Any] = {"n": args.n, "sigma": args.sigma, "method": method, "mode": mode,
+                                       "level": level, "status": pl.status, "makespan": pl.makespan,
+                                       "compute_s": round(time.perf_counter() - t, 3)}
+                if pl.solved:
+                    mc = simulate(s2, pl, samples=args.samples, seed=args.seed, dt=args.dt)
+                    lo, hi = mc.fleet_run_ci
+                    row.update(bound=mc.fleet_run_bound, mc_samples=args.samples, mc_freq=mc.fleet_run_freq,
+                               mc_ci_lo=lo, mc_ci_hi=hi)
+                rows.append(row)
+                _write(out, TRADEOFF_COLUMNS, rows)
+                print(" ".join(f"{c}={row.get(c, '')}" for c in TRADEOFF_COLUMNS), flush=True)
+    return 0
+
+
+def matched(rows: list[dict[str, str]], method: str, p_fleet: float) -> float | None:
+    """Per-instant mode tuned to a measured whole-run risk of p_fleet: the
+    makespan interpolated (in log p_eps) where the measured frequency
+    crosses p_fleet, from the solved per-instant rows of ``method``."""
+    pts = sorted((float(r["level"]), float(r["mc_freq"]), float(r["makespan"])) for r in rows
+                 if r["method"] == method and r["mode"] == "per-instant" and r["status"] == "solved")
+    for (l0, f0, m0), (l1, f1, m1) in zip(pts, pts[1:]):
+        if f0 <= p_fleet <= f1 and f1 > f0:
+            w = (math.log(max(p_fleet, 1e-300)) - math.log(max(f0, 1e-300))) / (
+                math.log(max(f1, 1e-300)) - math.log(max(f0, 1e-300))) if f0 > 0 else (p_fleet / f1)
+            return m0 + min(max(w, 0.0), 1.0) * (m1 - m0)
+    return None
+
+
+def figure(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pvtplan.io import save_figure
+
+    for path in sorted(Path(args.out).glob("tradeoff-*.csv")):
+        rows = list(csv.DictReader(path.open()))
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        for method, colour in (("prior", "tab:blue"), ("pcbs", "tab:red")):
+            w = sorted((float(r["level"]), float(r["makespan"])) for r in rows
+                       if r["method"] == method and r["mode"] == "whole-run" and r["status"] == "solved")
+            if w:
+                ax.plot([x for x, _ in w], [y for _, y in w], "o-", color=colour, label=f"{method}, whole-run mode")
+                m = [(x, matched(rows, method, x)) for x, _ in w]
+                m = [(x, y) for x, y in m if y is not None]
+                if m:
+                    ax.plot([x for x, _ in m], [y for _, y in m], "s--", color=colour, alpha=0.7,
+                            label=f"{method}, per-instant at the same measured risk")
+        ax.set_xscale("log")
+        ax.set_xlabel("p_fleet: P(any conflict during the run)")
+        ax.set_ylabel("makespan (s)")
+        ax.set_title(path.stem)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        save_figure(fig, path.with_suffix(".png"))
+        plt.close(fig)
+        print(f"wrote {path.with_suffix('.png')}")
+    return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("what", choices=("validate", "tradeoff", "figure"))
+    ap.add_argument("--out", default="results/wholerun")
+    ap.add_argument("--samples", type=int, default=50000)
+    ap.add_argument("--dt", type=float, default=0.05, help="simulation grid step, s (the bridge correction covers "
+                                                            "what happens between steps)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--n", default="2,4,6")
+    ap.add_argument("--sigma", type=float, default=0.5)
+    ap.add_argument("--sigmas", default="0.1,0.3,0.5,0.7,0.9")
+    ap.add_argument("--methods", default="prior,pcbs")
+    ap.add_argument("--randoms", type=int, default=3)
+    ap.add_argument("--only", default="", help="only cases whose name contains this")
+    ap.add_argument("--time-limit", type=float, default=120.0)
+    args = ap.parse_args()
+    if args.what == "validate":
+        return validate(args)
+    if args.what == "tradeoff":
+        return tradeoff(args)
+    return figure(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
