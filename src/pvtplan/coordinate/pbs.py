@@ -71,6 +71,11 @@ class _Node(Generic[T]):
 #: Dead ends after which the search starts again from the root (then 1.5
 #: times as many each time), and the most restarts before plain depth first.
 RESTART_AFTER = 8
+
+#: Fleets up to this size make both children of a node in full (better plans on
+#: the paper's grid); larger ones finish the second only on backtracking (about
+#: half the re-planning on a 50-robot warehouse).
+EAGER_UP_TO = 24
 MAX_RESTARTS = 12
 
 
@@ -83,6 +88,14 @@ class _Start(Generic[T]):
     higher: dict[str, frozenset[str]]
     below: list[str]
     traj: T
+
+
+@dataclass
+class _Later(Generic[T]):
+    """A child of ``node`` begun (its re-planned robot) and finished only on backtracking."""
+
+    node: _Node[T]
+    start: _Start[T]
 
 
 class _OutOfTime(Exception):
@@ -164,18 +177,32 @@ class _Search(Generic[C, T]):
         self.tested: dict[tuple[str, str], bool] = {}
         self.activity: dict[tuple[str, str], float] = {}
         self.increment = 1.0
+        # Ma et al. make both children; beyond a small fleet the robots below
+        # are re-planned only for the child expanded first
+        self.eager = len(domain.ids) <= EAGER_UP_TO
 
     def run(self, root: _Node[T]) -> SearchResult[T]:
         stats, options = self.stats, self.options
         bound = root.cost[0]  # every robot alone: no plan is shorter
-        stack = [root]
+        stack: list[_Node[T] | _Later[T]] = [root]
         since, patience = 0, RESTART_AFTER
         while stack:
             if options.past_deadline():
                 return self._limit("time", f"time limit reached after {stats.nodes_expanded} PBS nodes")
             if options.node_limit is not None and stats.nodes_expanded >= options.node_limit:
                 return self._limit("nodes", f"node limit of {options.node_limit} reached")
-            node = stack.pop()
+            item = stack.pop()
+            if isinstance(item, _Later):
+                try:
+                    later = self._finish(item.node, item.start)
+                except _OutOfTime:
+                    return self._limit("time", f"time limit reached after {stats.nodes_expanded} PBS nodes")
+                if later is None:
+                    stats.children_infeasible += 1
+                    continue
+                self._count(later)
+                item = later
+            node = item
             self.tick("search", stats.nodes_expanded, bound, None, len(node.conflicts))
             picked, residual = self._pick(node)
             if picked is None:
@@ -210,9 +237,12 @@ class _Search(Generic[C, T]):
                     since, patience, stack = 0, int(patience * 1.5) + 1, [root]
                 continue
             # depth first, the cheaper child on top of the stack
-            for made in (*reversed(rest), child):
-                self._count(made)
+            for made in reversed(rest):
+                if isinstance(made, _Node):
+                    self._count(made)
                 stack.append(made)
+            self._count(child)
+            stack.append(child)
         return SearchResult(
             "infeasible",
             reason=f"no priority order PBS tried lets every robot reach its goal ({stats.nodes_expanded} nodes "
@@ -278,11 +308,14 @@ class _Search(Generic[C, T]):
         self.stats.nodes_generated += 1
         self.stats.max_depth = max(self.stats.max_depth, child.depth)
 
-    def _children(self, node: _Node[T], ways: list[tuple[str, str]]) -> tuple[_Node[T] | None, list[_Node[T]]]:
+    def _children(self, node: _Node[T], ways: list[tuple[str, str]]
+                  ) -> tuple[_Node[T] | None, list[_Node[T] | _Later[T]]]:
         """The children of ``node`` for ``ways``, the cheaper first (Ma et al.:
         both are made, so that the cheaper is expanded first; ordering on the
         re-planned robot alone, before the robots below it, gave plans 10-20%
         longer on the grid)."""
+        if not self.eager:
+            return self._lazy_children(node, ways)
         made: list[_Node[T]] = []
         for hi, lo in ways:
             start = self._start(node, hi, lo)
@@ -294,7 +327,30 @@ class _Search(Generic[C, T]):
         if not made:
             return None, []
         made.sort(key=lambda n: (n.cost, len(n.conflicts)))
-        return made[0], made[1:]
+        rest: list[_Node[T] | _Later[T]] = list(made[1:])
+        return made[0], rest
+
+    def _lazy_children(self, node: _Node[T], ways: list[tuple[str, str]]
+                       ) -> tuple[_Node[T] | None, list[_Node[T] | _Later[T]]]:
+        """On a large fleet: both re-planned robots first, then the robots
+        below only for the child whose re-planned robot costs less; the other
+        child is finished only if the search comes back to it."""
+        starts: list[tuple[tuple[float, float], _Start[T]]] = []
+        for hi, lo in ways:
+            start = self._start(node, hi, lo)
+            if start is None:
+                self.stats.children_infeasible += 1
+                continue
+            changed = dict(node.solution)
+            changed[lo] = start.traj
+            starts.append((self.domain.cost(changed), start))
+        starts.sort(key=lambda cs: cs[0])
+        while starts:
+            child = self._finish(node, starts.pop(0)[1])
+            if child is not None:
+                return child, [_Later(node, start) for _, start in starts]
+            self.stats.children_infeasible += 1
+        return None, []
 
     def _start(self, node: _Node[T], hi: str, lo: str) -> _Start[T] | None:
         """``hi`` above ``lo`` in ``node``, ``lo`` re-planned; None when it cannot be."""
