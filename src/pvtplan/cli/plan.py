@@ -143,7 +143,7 @@ def plan_cmd(
         float | None, typer.Option(help=f"Wall-time limit of the whole command (reading, planning, writing), {TIME_LIMIT} (default: the planner's, 60 s).", show_default=False), TIME_LIMIT
     ] = None,
     node_limit: Annotated[
-        int | None, typer.Option(help=f"Most P-CBS nodes to expand, {NODE_LIMIT} (default: the planner's, 20000).", show_default=False), NODE_LIMIT
+        int | None, typer.Option(help=f"Most search nodes to expand (P-CBS, PBS; each of auto's searches), {NODE_LIMIT} (default: the planner's, 20000).", show_default=False), NODE_LIMIT
     ] = None,
     cover: Annotated[CoverChoice | None, typer.Option(help="Override safety.cover.", show_default=False)] = None,
     zones: Annotated[ZonesChoice | None, typer.Option(help="Override safety.zones.", show_default=False)] = None,

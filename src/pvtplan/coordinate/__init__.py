@@ -235,7 +235,8 @@ def plan(
     planner: the single-robot planner of the default RiskDomain (default
         :func:`pvtplan.single.plan_motion`; same signature).
     time_limit: seconds of wall time for the whole call (None: no limit).
-    node_limit: most constraint-tree nodes P-CBS expands (None: no limit).
+    node_limit: most nodes a tree search expands (P-CBS, PBS; each of
+        auto's searches; None: no limit).
     order: explicit priority order for ``prior`` (default: longest start-goal
         distance first, ties by id).
     cover, zones: override the scenario's ``safety.cover`` / ``safety.zones``
