@@ -342,6 +342,9 @@ class _KeptOrderDomain:
     def conflicts(self, solution: Mapping[str, Trajectory]) -> Any:
         return self.base.conflicts(solution)
 
+    def conflicts_of(self, rid: str, solution: Mapping[str, Trajectory]) -> Any:
+        return self.base.conflicts_of(rid, solution)
+
     def constraint(self, rid: str, other: str, other_traj: Trajectory) -> tuple[Box, ...]:
         boxes = list(self.base.constraint(rid, other, other_traj))
         for leader, lo, hi, release in self.orders.get(rid, ()):
