@@ -256,3 +256,51 @@ def test_known_obstacles_are_drawn_while_active(tmp_path: Path) -> None:
     for t in (5.0, 8.0, 12.0):
         assert changed(round(t * fps)) > outline + 100, f"t = {t}: the active obstacle is hatched"
     assert abs(changed(round(13.0 * fps)) - outline) <= 20, "inactive again"
+
+
+# two robots on one lane, the same direction: a following zone (a headway band)
+FOLLOW = scenario_from_dict(
+    {
+        "version": 1,
+        "name": "follow",
+        # they appear at the start and leave at the end: only the lane is shared
+        "defaults": {"sigma": 0.0, "at_start": "absent", "at_goal": "leave"},
+        "robots": [
+            {"id": "lead", "path": [[0, 0], [70, 0]]},
+            {"id": "back", "path": [[0, 0], [70, 0]]},
+        ],
+    }
+)
+
+
+def test_following_zone_is_red_only_when_closer_than_its_band() -> None:
+    zones = plan_zones(FOLLOW, Plan("follow", "pcbs", "solved", {"lead": lane(), "back": lane(t0=3.0)}))
+    assert any(z.band is not None for pair in zones.values() for z in pair)
+
+    def states(plan: Plan) -> np.ndarray:
+        animation = animate_plan(FOLLOW, plan, zones, fps=2)
+        update = animation._update  # the scene's frame states
+        scene = update.__self__  # type: ignore[attr-defined]
+        return np.asarray(scene.state)
+
+    # 3 s apart at up to 3 m/s: both on the lane for most of the run, never within 2 m
+    apart = states(Plan("follow", "pcbs", "solved", {"lead": lane(), "back": lane(t0=3.0)}))
+    assert (apart == 1).any() and not (apart == 2).any(), "following at a distance is no conflict"
+    # 0.3 s apart: 0.9 m behind once both cruise, footprints 2 m long overlap
+    close = states(Plan("follow", "pcbs", "solved", {"lead": lane(), "back": lane(t0=0.3)}))
+    assert (close == 2).any()
+
+
+def test_still_at_an_instant(tmp_path: Path) -> None:
+    def red_at(t: float) -> int:
+        still = animate(SCENARIO, CLASH, at=t)
+        assert still.frames == 1 and still.times[0] == t
+        target = tmp_path / f"still-{t}.png"
+        still.figure.savefig(target)
+        return red_pixels(np.asarray(Image.open(target).convert("RGB")))
+
+    legend = red_at(1.0)  # neither robot in the zone: only the legend's swatch is red
+    assert red_at(20.0) == legend
+    assert red_at(12.0) > legend + 50, "both robots in the zone at 12 s (11.92-12.92): drawn red"
+    with pytest.raises(InvalidInput, match="at must be"):
+        animate(SCENARIO, CLASH, at=math.inf)

@@ -513,6 +513,21 @@ def test_animate_writes_gif(tmp_path: Path, lane_file: Path) -> None:
         assert im.format == "GIF" and im.n_frames == 7
 
 
+def test_animate_still_at_an_instant(tmp_path: Path, lane_file: Path) -> None:
+    plan = tmp_path / "p.json"
+    save_plan(lane_plan(), plan)
+    result = invoke("animate", lane_file, plan, "--at", "2.5")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert "(the plan at t = 2.5 s)" in flat(result.output)
+    from PIL import Image
+
+    with Image.open(tmp_path / "p.png") as im:
+        assert im.format == "PNG" and im.size == (630, 630)
+    assert_one_line_error(invoke("animate", lane_file, plan, "--at", "2", "-o", tmp_path / "a.gif"),
+                          "must end in .png, .pdf or .svg")
+    assert_one_line_error(invoke("animate", lane_file, plan, "--at", "nan"), "--at")
+
+
 def test_animate_mp4_without_ffmpeg_exit_2(tmp_path: Path, lane_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import shutil
 

@@ -10,7 +10,7 @@ import typer
 
 from ..errors import InvalidInput
 from . import base
-from .base import (DURATION, EXIT_FAILED, FPS, MAX_FRAMES, Output, PlanArg, ScenarioArg, app, console, fail,
+from .base import (DURATION, EXIT_FAILED, FPS, INSTANT, MAX_FRAMES, Output, PlanArg, ScenarioArg, app, console, fail,
                    handle_errors, load_checked, no_trajectories, path_option)
 
 if TYPE_CHECKING:
@@ -120,8 +120,15 @@ def animate_cmd(
         float | None, typer.Option(help=f"Playback length, {DURATION} (default: real time).", show_default=False),
         DURATION
     ] = None,
+    at: Annotated[
+        float | None,
+        typer.Option(help=f"Write one still at this plan instant, {INSTANT}, to a .png, .pdf or .svg instead of an "
+                          "animation.", show_default=False),
+        INSTANT
+    ] = None,
 ) -> None:
-    """Animate PLAN seen from above (GIF, or MP4 with ffmpeg).
+    """Animate PLAN seen from above (GIF, or MP4 with ffmpeg), or draw one
+    instant of it (--at).
 
     Robots move along their paths with their +-2 sigma noise bands; a
     conflict zone turns red while both of its robots are inside it.
@@ -138,6 +145,16 @@ def animate_cmd(
     sc, pl = load_checked(scenario, plan)
     if not pl.trajectories:
         raise fail(f"nothing to animate: {no_trajectories(pl)}", EXIT_FAILED)
+    if at is not None:
+        from ..io import figure_format, save_figure
+
+        target = base.output("-o", output if output is not None else beside(plan, ".png"))
+        figure_format(target)
+        still = animate_plan(sc, pl, plan_zones(sc, pl), at=at)
+        save_figure(still.figure, target)
+        base.wrote(target)
+        console().print(f"wrote {escape(str(target))} (the plan at t = {g(at)} s)", soft_wrap=True)
+        return
     target = base.output("-o", output if output is not None else beside(plan, ".gif"))
     check_animation_file(target)
     began = time.perf_counter()

@@ -222,6 +222,7 @@ def animate_plan(
     fps: float = 10,
     duration: float | None = None,
     max_frames: int = 300,
+    at: float | None = None,
     fig: Figure | None = None,
 ) -> Animation:
     """The animation of ``plan`` seen from above, drawn into ``fig`` (default:
@@ -246,6 +247,8 @@ def animate_plan(
     duration: playback length in seconds; left out, the plan plays in real
         time. Either way the count is capped at ``max_frames``
         (ceil(seconds * fps) + 1 frames), the plan then playing faster.
+    at: a single frame at this plan instant, s (a still: save ``figure``);
+        fps, duration and max_frames are then unused.
     """
     if not (math.isfinite(fps) and fps > 0):
         raise InvalidInput(f"fps must be > 0, got {fps}")
@@ -257,8 +260,13 @@ def animate_plan(
     if makespan is None:
         raise InvalidInput(f"plan {plan.scenario!r} is {plan.status} and has no trajectories to animate")
 
+    if at is not None and not (math.isfinite(at) and abs(at) <= 1e6):
+        raise InvalidInput(f"at must be a finite instant within 1e6 s, got {at}")
     t0 = min(r.t_start for r in scenario.robots)
-    times = _frame_times(t0, max(makespan, t0), fps, duration, max_frames)
+    if at is not None:
+        times = np.array([float(at)])
+    else:
+        times = _frame_times(t0, max(makespan, t0), fps, duration, max_frames)
     movers = [_mover(r, plan.trajectories.get(r.id), times) for r in scenario.robots]
     figure = fig if fig is not None else new_figure(_ANIM_SIZE_IN, _ANIM_SIZE_IN, dpi=_ANIM_DPI, constrained=False)
     update = _Scene(figure, scenario, plan, zones, movers, times, fps).update
@@ -357,7 +365,8 @@ class _Scene:
     ) -> tuple[list[np.ndarray[Any, Any]], np.ndarray[Any, Any]]:
         """Each zone's stretch on each of its two paths, and per stretch and
         frame its state: 0 free, 1 its robot inside, 2 both robots inside (a
-        conflict at this instant)."""
+        conflict at this instant; in a following zone, both inside and closer
+        than its headway band allows)."""
         from ..geometry import points_at
 
         stretches: list[np.ndarray[Any, Any]] = []
@@ -369,6 +378,8 @@ class _Scene:
                 in_a = ma.exists & (ma.model_p >= alo) & (ma.model_p <= ahi)
                 in_b = mb.exists & (mb.model_p >= blo) & (mb.model_p <= bhi)
                 on = in_a & in_b
+                if z.band is not None:  # a following zone: touching only within the headway band
+                    on &= np.abs(mb.model_p - ma.model_p - z.band.offset) < z.band.half
                 for mover, (lo, hi), inside in ((ma, z.zone_a, in_a), (mb, z.zone_b, in_b)):
                     stretches.append(points_at(mover.robot.path, np.linspace(lo, hi, 8)))
                     states.append(np.where(on, 2, np.where(inside, 1, 0)))
@@ -398,7 +409,7 @@ class _Scene:
         handles: list[Any] = [
             Line2D([], [], color=_ZONE_RGBA[0], lw=5, solid_capstyle="butt", label="conflict zone, free"),
             Line2D([], [], color=_ZONE_RGBA[1], lw=5, solid_capstyle="butt", label="zone: its robot inside"),
-            Line2D([], [], color=_ZONE_RGBA[2], lw=5, solid_capstyle="butt", label="zone: both robots inside"),
+            Line2D([], [], color=_ZONE_RGBA[2], lw=5, solid_capstyle="butt", label="zone: both robots inside (too close)"),
             Line2D([], [], color="0.3", alpha=0.3, lw=5, solid_capstyle="butt", label="±2σ band (95% of noise)"),
             Patch(facecolor="0.5", edgecolor="black", alpha=0.3, lw=0.6, label="standing at its start or goal"),
         ]
