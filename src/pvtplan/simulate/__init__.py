@@ -246,7 +246,8 @@ def _report(
         pairs=tuple(pairs),
         fleet_p_any=tally.fleet_any / samples,
         fleet_p_any_ci=wilson(tally.fleet_any, samples),
-        violation=any(p.exceeds for p in pairs),
+        # per-instant mode only: in whole-run mode the pairs are held to p_fleet (run_exceeds)
+        violation=p_fleet is None and any(p.exceeds for p in pairs),
         samples=samples,
         dt=step,
         window=window,

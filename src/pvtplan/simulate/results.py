@@ -161,8 +161,9 @@ class SimulationReport:
     pairs: one row per pair that has at least one zone, in the zones' order.
     fleet_p_any, fleet_p_any_ci: fraction of samples in which some pair
         conflicts at some grid instant, and its 95 % interval.
-    violation: some pair's per-instant frequency exceeds p_eps with 95 %
-        family-wise confidence (see the module docstring).
+    violation: in per-instant mode, some pair's per-instant frequency exceeds
+        p_eps with 95 % family-wise confidence (see the module docstring); in
+        whole-run mode always False (the pairs are held to p_fleet: run_exceeds).
     samples, dt: sample count and regular grid step, s.
     window: (first, last) instant tested at some zone, s (the plan's span when none is).
     tests: m, the number of (zone, instant) cells tested (Bonferroni divisor).

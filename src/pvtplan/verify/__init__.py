@@ -283,8 +283,12 @@ def _doing(track: Track, t: float) -> str:
 
 
 def _check_zones(scenario: Scenario, fleet: dict[str, Track], zones: Zones | None, tol: float, found: _Findings) -> None:
-    """Every pair's per-instant conflict probability at every zone."""
+    """Every pair's per-instant conflict probability at every zone; above
+    p_eps a violation in per-instant mode only (in whole-run mode the pairs
+    are held to p_fleet by _check_whole_run instead, docs/model.md 7.5, and
+    the peaks are reported)."""
     p_eps = scenario.safety.p_eps
+    held = not scenario.safety.whole_run
     for _key, k, z in zones_list(scenario, zones):
         a, b = fleet[z.a], fleet[z.b]
         band = zone_band(z)
@@ -292,7 +296,7 @@ def _check_zones(scenario: Scenario, fleet: dict[str, Track], zones: Zones | Non
         found.checked["zones"] += 1
         found.checked["instants"] += peak.evaluations
         found.pairs.append(PeakCheck((z.a, z.b), k, peak.value, peak.t, p_eps, tol))
-        if peak.value > p_eps * (1.0 + tol):
+        if held and peak.value > p_eps * (1.0 + tol):
             found.violations.append(_zone_violation(z, k, a, b, band, peak, p_eps))
 
 
