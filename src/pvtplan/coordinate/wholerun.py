@@ -240,6 +240,21 @@ class WholeRunDomain(RiskDomain):
         return result
 
 
+def verified_fleet_bound(scenario: Scenario, zones: Mapping[Pair, Sequence[ConflictZone]],
+                         trajectories: Mapping[str, Trajectory]) -> float:
+    """The fleet's whole-run bound as ``verify`` computes it (the sum over
+    zones of :func:`pvtplan.verify.zone_run`, capped at 1): the check a plan
+    made in whole-run mode must pass before it is returned as solved."""
+    from ..verify import tracks, zone_band, zone_run, zones_list
+
+    fleet = tracks(scenario, trajectories)
+    total = 0.0
+    for _key, _k, z in zones_list(scenario, zones):
+        if z.a in fleet and z.b in fleet:
+            total += zone_run(fleet[z.a], z.zone_a, fleet[z.b], z.zone_b, zone_band(z)).value
+    return min(1.0, total)
+
+
 def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | None, deadline: float | None,
                    settings: Mapping[str, Any], **kwargs: Any) -> Plan:
     """Plan in whole-run mode: one plan with the even split, or with the
@@ -264,6 +279,7 @@ def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | Non
 
     first: Plan | None = None
     best: tuple[Plan, WholeRunDomain, dict[Pair, float]] | None = None
+    kept: list[tuple[Plan, WholeRunDomain, dict[Pair, float]]] = []
     history: list[dict[str, Any]] = []
     shares: dict[Pair, float] | None = None
     for k in range(ADAPTIVE_ROUNDS if scenario.safety.split == "adaptive" else 1):
@@ -282,6 +298,8 @@ def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | Non
                         "fleet_bound": fleet if result.solved else None, "within_budget": within})
         if not result.solved and k == 0:
             break
+        if within:
+            kept.append((result, domain, bounds))
         if within and (best is None or (result.makespan or math.inf) < (best[0].makespan or math.inf) - 1e-9):
             best = (result, domain, bounds)
         if result.solved:
@@ -293,14 +311,37 @@ def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | Non
         if new == domain.shares:
             break
         shares = new
+    # one model everywhere: the plan returned must pass verify's independent
+    # evaluation of the whole-run bound too (pvtplan.verify.wholerun, computed
+    # apart from the planner's certificates); the shortest round that does
+    checked: float | None = None
+    refused: list[str] = []
+    if kept:
+        kept.sort(key=lambda c: c[0].makespan or math.inf)  # stable: the earliest round among equals
+        best = None
+        for cand in kept:
+            value = verified_fleet_bound(scenario, zones, cand[0].trajectories)
+            if value <= p_fleet * (1.0 + REL_TOL):
+                best, checked = cand, value
+                break
+            refused.append(f"{value:.4g}")
+        if refused:
+            log.warning("whole-run %s: %d round(s) within p_fleet by the planner's bound but not by verify's "
+                        "(%s > %g)", method, len(refused), ", ".join(refused), p_fleet)
     if best is not None:
         chosen, domain, bounds = best
         stats = {**chosen.stats, "whole_run_fleet_bound": min(1.0, sum(bounds.values())),
+                 "whole_run_verified_bound": checked,
                  "whole_run_shares": {f"{a}|{b}": v for (a, b), v in domain.shares.items()},
                  "whole_run_pairs": {f"{a}|{b}": v for (a, b), v in bounds.items()}}
     else:
         assert first is not None
         chosen, stats = first, dict(first.stats)
+        if refused:  # solved by the planner's bound, refused by verify's: not a plan to execute
+            reason = (f"every plan within p_fleet {p_fleet:g} by the planner's certified bound is above it by "
+                      f"verify's independent bound ({', '.join(refused)}); please report this instance")
+            chosen = dataclasses.replace(chosen, status="infeasible", trajectories={}, reason=reason)
+            stats["failed_phase"] = "check"
     stats["whole_run_rounds"] = history
     log.debug("whole-run %s: %d round(s), %.3f s", method, len(history), time.perf_counter() - t_begin)
     return dataclasses.replace(chosen, compute_time_s=time.perf_counter() - t_begin, stats=stats, settings=record)
