@@ -71,7 +71,7 @@ def whole_run(sc: Scenario, p_fleet: float = P_FLEET) -> Scenario:
 
 def _cases(sigmas: list[float], ns: list[int], randoms: int) -> Iterable[tuple[str, Scenario]]:
     for n in ns:
-        for s in sigmas if n < 6 else sigmas[::2]:
+        for s in sigmas:
             yield f"grid{n}-s{s:g}", grid(n, sigma=s, p_eps=0.01, zones="paper")
     examples = Path(__file__).resolve().parents[1] / "examples"
     for path in sorted(examples.glob("*.yaml")):
