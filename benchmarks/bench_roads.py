@@ -101,10 +101,59 @@ def _scenario(spec: dict[str, Any]) -> Any:
 
         return grid(spec["n"], sigma=spec["sigma"], zones=spec.get("zones", "geometric"))
     if kind == "movingai":
+        if spec.get("pairwise"):
+            return _movingai(spec["map"], spec["scen"], spec["robots"])
         from pvtplan.layouts import movingai
 
         return movingai(spec["map"], spec["scen"], spec["robots"])
     raise ValueError(kind)
+
+
+def _movingai(map_path: str, scen_path: str, count: int) -> Any:
+    """The first ``count`` agents of the file that layouts.movingai keeps and
+    that have, pairwise, an order (see pbs: each of two agents planned alone,
+    the other can avoid it one way round); the others are skipped and counted.
+
+    This is a second, stricter filter than the layout's own (which skips only
+    agents that no plan could separate from an earlier one): the fleet it
+    gives is easier than the file's first agents, and the section reports it
+    apart, as such, never as the target's row."""
+    import dataclasses
+
+    from pvtplan.coordinate import RiskDomain
+    from pvtplan.errors import Infeasible
+    from pvtplan.geometry import conflict_zones, scenario_zones
+    from pvtplan.layouts import movingai
+
+    pool = movingai(map_path, scen_path, 2 * count)
+    kept: list[Any] = []
+    skipped = 0
+    for robot in pool.robots:
+        if len(kept) == count:
+            break
+        ok = True
+        for other in kept:
+            if not conflict_zones(other, robot, pool.safety.zones):
+                continue
+            pair = dataclasses.replace(pool, robots=(other, robot))
+            domain = RiskDomain(pair, scenario_zones(pair))
+            orders = 0
+            for hi, lo in ((other.id, robot.id), (robot.id, other.id)):
+                try:
+                    domain.plan_single(lo, domain.constraint(lo, hi, domain.plan_single(hi, ())))
+                    orders += 1
+                except Infeasible:
+                    pass
+            if orders == 0:
+                ok = False
+                break
+        if ok:
+            kept.append(robot)
+        else:
+            skipped += 1
+    print(f"movingai: kept {len(kept)} agents, skipped {skipped} without an order against an earlier one",
+          file=sys.stderr)
+    return dataclasses.replace(pool, robots=tuple(kept), name=f"{pool.name}-pairwise-ordered-n{len(kept)}")
 
 
 def run_row(spec: dict[str, Any]) -> dict[str, Any]:
@@ -120,18 +169,25 @@ def run_row(spec: dict[str, Any]) -> dict[str, Any]:
     free = [free_duration(r) for r in sc.robots]
     lb = max(f for f in free if f is not None)
     free_sum = sum(f for f in free if f is not None)
+    load0 = os.getloadavg()[0]
+    cpu0 = time.process_time()
     p = plan(sc, spec["method"], time_limit=spec["limit"])
+    cpu = time.process_time() - cpu0
     row: dict[str, Any] = {
+        "cpu_s": cpu, "load": [load0, os.getloadavg()[0]], "ids": [r.id for r in sc.robots],
         "robots": len(sc.robots), "method": spec["method"], "limit": spec["limit"], "status": p.status,
         "time_s": p.compute_time_s, "gen_s": t_gen, "makespan": p.makespan, "lb": lb,
         "sum": p.sum_of_arrival_times, "free_sum": free_sum, "reason": p.reason,
         "nodes": p.stats.get("nodes_expanded"), "optimality": p.stats.get("optimality"),
         "stopped": p.stats.get("stopped"), "first": p.stats.get("first_makespan"),
+        "first_s": p.stats.get("time_first_s"), "first_method": p.stats.get("first_method"),
         "time_conflicts_s": p.stats.get("time_conflicts_s"), "time_low_level_s": p.stats.get("time_low_level_s"),
         "time_constraints_s": p.stats.get("time_constraints_s"),
     }
     if p.trajectories:
+        t1 = time.perf_counter()
         row["verify"] = verify_plan(sc, p).ok
+        row["verify_s"] = time.perf_counter() - t1
     if spec.get("hopeless"):
         row["unservable"] = [u.message() for u in unservable(sc, scenario_zones(sc))]
     row["rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -158,7 +214,8 @@ def _ratio(a: Any, b: Any) -> str:
     return "-" if a is None or not b else f"{a / b:.3f}"
 
 
-HEAD = (f"{'robots':>6} {'method':>6} {'limit':>6} {'status':>10} {'time_s':>7} {'makespan':>9} {'lb':>7} "
+HEAD = (f"{'robots':>6} {'method':>6} {'limit':>6} {'status':>10} {'time_s':>7} {'cpu_s':>6} {'load':>9} "
+        f"{'makespan':>9} {'lb':>7} "
         f"{'ms/lb':>6} {'sum':>8} {'free_sum':>8} {'sum/fr':>6} {'verify':>6} {'rss_mb':>7}  notes")
 
 
@@ -170,10 +227,14 @@ def _line(row: dict[str, Any]) -> str:
         notes.append(f"{row['optimality']}" + (f", stopped: {row['stopped']}" if row.get("stopped") else ""))
     if row.get("nodes") is not None:
         notes.append(f"{row['nodes']} nodes")
+    if row.get("first_s") is not None and row.get("first") is not None:
+        notes.append(f"first plan ({row.get('first_method')}) after {row['first_s']:.2f} s, makespan "
+                     f"{row['first']:.2f}")
     if row["status"] != "solved" and row.get("reason"):
         notes.append(row["reason"][:160])
+    load = f"{row['load'][0]:.1f}-{row['load'][1]:.1f}"
     return (f"{row['robots']:>6} {row['method']:>6} {row['limit']:>6.0f} {row['status']:>10} {row['time_s']:>7.2f} "
-            f"{_f(row['makespan']):>9} {row['lb']:>7.2f} {_ratio(row['makespan'], row['lb']):>6} "
+            f"{row['cpu_s']:>6.2f} {load:>9} {_f(row['makespan']):>9} {row['lb']:>7.2f} {_ratio(row['makespan'], row['lb']):>6} "
             f"{_f(row['sum'], '.1f'):>8} {row['free_sum']:>8.1f} {_ratio(row['sum'], row['free_sum']):>6} "
             f"{str(row.get('verify', '-')):>6} {row['rss_mb']:>7.0f}  {'; '.join(notes)}")
 
@@ -200,7 +261,7 @@ def section_warehouse(args: argparse.Namespace) -> None:
                           "limit": limit})
             print(_line(row), flush=True)
             print(f"{'':>6} targets met: {_targets(row, limit)}   (generating the scenario: "
-                  f"{_f(row.get('gen_s'))} s)", flush=True)
+                  f"{_f(row.get('gen_s'))} s, verifying: {_f(row.get('verify_s'))} s)", flush=True)
 
 
 def section_one_lane(args: argparse.Namespace) -> None:
@@ -228,13 +289,24 @@ def section_movingai(args: argparse.Namespace) -> None:
                 fh.write(text)
             with open(scen_path, "w", encoding="utf-8") as fh:
                 fh.write(room_scen(text, 400, seed=args.seed, name=os.path.basename(map_path)))
-            print("# map: generated (32 x 32, 3 x 3 rooms, seed {}); agents: the first 50 that can share "
-                  "the floor (movingai skips hopeless ones)".format(args.seed))
+            print(f"# map: generated (32 x 32, 3 x 3 rooms, seed {args.seed}), not MovingAI's room-32-32-4 "
+                  "(no internet here); its .scen: 400 random start/goal pairs")
         print(HEAD)
-        for method in args.methods:
-            row = _child({"kind": "movingai", "map": map_path, "scen": scen_path, "robots": 50, "method": method,
-                          "limit": 60.0})
-            print(_line(row), flush=True)
+        for pairwise in (False, True):
+            if pairwise:
+                print("# the same file, agents ALSO filtered by the benchmark: kept only if each pair with an "
+                      "earlier kept agent has an order (an easier fleet; NOT the target's row)")
+            else:
+                print("# the file's agents as `pvtplan scenario movingai` takes them (it skips an agent that no "
+                      "plan could separate from an earlier one, layouts.blocking)")
+            for method in args.methods:
+                row = _child({"kind": "movingai", "map": map_path, "scen": scen_path, "robots": 50,
+                              "method": method, "limit": 60.0, "pairwise": pairwise})
+                print(_line(row), flush=True)
+                if "ids" in row:
+                    read = max(int(rid[1:]) for rid in row["ids"])
+                    print(f"{'':>6} agents: {len(row['ids'])} kept of the file's first {read}, "
+                          f"{read - len(row['ids'])} skipped")
 
 
 def section_grid(args: argparse.Namespace) -> None:
