@@ -20,6 +20,8 @@ from pvtplan.risk.occupancy import Occupancy
 from pvtplan.risk.presence import RobotModel
 from pvtplan.single import plan_motion
 
+from risk.risk_cases import random_traj, traj
+
 MODELS = [RobotModel(n, s, g) for n in ("time", "distance") for s in ("present", "absent") for g in ("stay", "leave")]
 
 
@@ -59,40 +61,6 @@ def ref_gap(qi: np.ndarray, si: np.ndarray, qj: np.ndarray, sj: np.ndarray, d: f
     s = np.hypot(si, sj)
     m = qj - qi - d
     return ref_inside(m, s, -c, c)
-
-
-def make_traj(t0: float, v0: float, pieces: list[tuple[float, float]]) -> Trajectory:
-    segs = []
-    t, p, v = t0, 0.0, v0
-    for a, dt in pieces:
-        seg = Segment(t, p, v, a, dt)
-        segs.append(seg)
-        t, p, v = seg.t_end, seg.p_end, max(seg.v_end, 0.0)
-    return Trajectory(tuple(segs))
-
-
-def random_traj(rng: np.random.Generator) -> Trajectory:
-    """A few constant-acceleration pieces, never reversing, sometimes waiting."""
-    t0 = float(rng.uniform(0.0, 3.0))
-    v = v0 = float(rng.choice([0.0, rng.uniform(0.0, 2.0)]))
-    pieces: list[tuple[float, float]] = []
-    for _ in range(int(rng.integers(2, 6))):
-        if rng.random() < 0.2:
-            if v > 0.0:
-                pieces.append((-v / 0.5, 0.5))
-                v = 0.0
-            pieces.append((0.0, float(rng.uniform(0.5, 4.0))))
-            continue
-        a = float(rng.uniform(-1.5, 1.5))
-        dt = float(rng.uniform(0.5, 4.0))
-        if a < 0.0 and v + a * dt < 0.0:
-            if v > 0.0:
-                dt = -v / a
-            else:
-                a = -a
-        pieces.append((a, dt))
-        v = max(v + a * dt, 0.0)
-    return make_traj(t0, v0, pieces)
 
 
 def random_pair(rng: np.random.Generator) -> tuple[Trajectory, Trajectory, Band, tuple[float, float], tuple[float, float]]:

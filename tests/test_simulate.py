@@ -21,7 +21,7 @@ import pytest
 from scipy.special import ndtr
 
 from pvtplan.errors import InvalidInput, InvalidPlan
-from pvtplan.model import ConflictZone, Plan, Robot, Safety, Scenario, Segment, Trajectory
+from pvtplan.model import Band, ConflictZone, Plan, Robot, Safety, Scenario, Segment, Trajectory
 from pvtplan.simulate import BLOCK, SimulationReport, simulate, wilson
 
 V = 2.0
@@ -432,7 +432,7 @@ def test_headway_band_counts_only_close_gaps() -> None:
     # b drives 3 m behind a on the same lane: both are in the long zone at once,
     # but the band (offset 0, half 2 m) admits a conflict only at gaps below 2 m
     long_zone = ConflictZone("a", "b", (2.0, 18.0), (2.0, 18.0))
-    banded = _with_band(long_zone, _band(0.0, 2.0))
+    banded = dataclasses.replace(long_zone, band=Band(0.0, 2.0))
     plan = Plan("hand", "hand", "solved", {"a": cruise(0.0), "b": cruise(1.5)})
     quiet = Scenario((robot("a", 0.0), robot("b", 0.0, 1.5)))
     assert simulate(quiet, plan, samples=200, seed=0, zones={("a", "b"): [long_zone]}).pairs[0].peak_freq == 1.0
@@ -452,31 +452,6 @@ def test_headway_band_counts_only_close_gaps() -> None:
     ref = float(ndtr((2.0 + 3.0) / sd) - ndtr((-2.0 + 3.0) / sd))
     c_lo, c_hi = wilson(int(row.zones[0].counts[k]), rep.samples, 0.999)
     assert abs(t8 - 8.0) < 0.05 and c_lo <= ref <= c_hi
-
-
-def _band(offset: float, half: float) -> Any:
-    from pvtplan import model
-
-    if hasattr(model, "Band"):
-        return model.Band(offset, half)
-    return _StandInBand(offset, half)
-
-
-@dataclasses.dataclass(frozen=True)
-class _StandInBand:
-    offset: float
-    half: float
-
-
-@dataclasses.dataclass(frozen=True)
-class _BandZone(ConflictZone):
-    band: Any = None
-
-
-def _with_band(zone: ConflictZone, band: Any) -> ConflictZone:
-    if any(f.name == "band" for f in dataclasses.fields(ConflictZone)):
-        return dataclasses.replace(zone, band=band)  # type: ignore[call-arg]
-    return _BandZone(zone.a, zone.b, zone.zone_a, zone.zone_b, zone.where, band)
 
 
 # --------------------------------------------------------------------------- plans that once crashed or took minutes

@@ -21,6 +21,7 @@ from scipy.stats import norm
 
 from pvtplan.errors import InvalidInput
 from pvtplan.model import (
+    Band,
     ConflictZone,
     KnownObstacle,
     Limits,
@@ -481,8 +482,8 @@ def test_headway_band_bounds_the_pair_probability() -> None:
     # a following zone: b drives 3 m behind a on the same lane; the zone holds
     # both for a long stretch, but the band (offset 0, half 2 m) says they touch
     # only when |p_b - p_a| < 2, which a 3 m gap never is without noise
-    band = _band(0.0, 2.0)
-    zone = _with_band(ConflictZone("a", "b", (2.0, 18.0), (2.0, 18.0)), band)
+    band = Band(0.0, 2.0)
+    zone = ConflictZone("a", "b", (2.0, 18.0), (2.0, 18.0), band=band)
     zones = {("a", "b"): [zone]}
     sc = Scenario((robot("a"), robot("b", t0=1.5)))
     plan = solved(a=go(0.0), b=go(1.5))
@@ -501,31 +502,6 @@ def test_headway_band_bounds_the_pair_probability() -> None:
     ref = float(np.max(np.minimum(prod, gap)))
     assert rep.pairs[0].peak == pytest.approx(ref, rel=1e-5)
     assert rep.pairs[0].peak < float(np.max(prod)) * 0.5
-
-
-def _band(offset: float, half: float) -> Any:
-    from pvtplan import model
-
-    if hasattr(model, "Band"):
-        return model.Band(offset, half)
-    return _StandInBand(offset, half)
-
-
-@dataclasses.dataclass(frozen=True)
-class _StandInBand:
-    offset: float
-    half: float
-
-
-@dataclasses.dataclass(frozen=True)
-class _BandZone(ConflictZone):
-    band: Any = None
-
-
-def _with_band(zone: ConflictZone, band: Any) -> ConflictZone:
-    if any(f.name == "band" for f in dataclasses.fields(ConflictZone)):
-        return dataclasses.replace(zone, band=band)  # type: ignore[call-arg]
-    return _BandZone(zone.a, zone.b, zone.zone_a, zone.zone_b, zone.where, band)
 
 
 # --------------------------------------------------------------------------- bookkeeping

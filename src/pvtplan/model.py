@@ -70,6 +70,18 @@ def _finite(name: str, value: float) -> float:
     return value
 
 
+def interior_point(lo: float, hi: float) -> float:
+    """A finite point of [lo, hi] whose ends may be infinite: the middle of a
+    bounded interval, 1 inside a half-bounded one's finite end, 0 on the line."""
+    if math.isfinite(lo) and math.isfinite(hi):
+        return 0.5 * (lo + hi)
+    if math.isfinite(lo):
+        return lo + 1.0
+    if math.isfinite(hi):
+        return hi - 1.0
+    return 0.0
+
+
 def as_interval(name: str, value: float | Sequence[float]) -> Interval:
     """A number ``v`` becomes ``(v, v)``; a pair must satisfy lo <= hi.
     Anything else (not a number, not a pair of numbers) is InvalidInput."""

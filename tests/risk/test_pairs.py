@@ -97,10 +97,12 @@ def test_pair_peak_of_random_trajectories_is_the_dense_maximum(tr_i: Trajectory,
     pk = risk.pair_peak(tr_i, si, zi, tr_j, sj, zj, model_i=mi, model_j=mj)
     dense = dense_product(tr_i, si, zi, tr_j, sj, zj, mi, mj)
     assert dense <= pk.p + max(1e-12, 1e-5 * pk.p)
-    # and the peak is a value the pair has at its time
-    at = float(ref_prob(tr_i, si, zi, np.array([pk.t]), mi, risk.DET_TOL)[0]
-               * ref_prob(tr_j, sj, zj, np.array([pk.t]), mj, risk.DET_TOL)[0])
-    assert pk.p <= at * (1 + 1e-9) + 1e-12 or si == 0.0
+    # and the peak is a value the pair has at its time, or right beside it: a
+    # supremum the pair approaches without reaching (a robot with sigma ~ 0 at
+    # its zone's edge is inside with probability 1/2 there, 1 just after)
+    ts = pk.t + np.array([-1e-9, 0.0, 1e-9])
+    at = float(np.max(ref_prob(tr_i, si, zi, ts, mi, risk.DET_TOL) * ref_prob(tr_j, sj, zj, ts, mj, risk.DET_TOL)))
+    assert pk.p <= at * (1 + 1e-6) + 1e-12 or si == 0.0
 
 
 def test_parked_robots_peak_right_after_both_arrive_and_stay_constant() -> None:

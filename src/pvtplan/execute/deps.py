@@ -41,7 +41,7 @@ import numpy as np
 
 from ..errors import InvalidInput
 from ..geometry import scenario_zones
-from ..model import ConflictZone, Plan, Robot, Scenario, Trajectory
+from ..model import ConflictZone, Plan, Robot, Scenario, Trajectory, interior_point
 from ..tolerances import DET_TOL
 
 __all__ = ["BASE_MARGIN", "Dependency", "DependencyGraph", "Kind", "Track", "default_margin", "dependency_graph",
@@ -323,32 +323,12 @@ class _Order:
     overlap: bool
 
 
-def _band_of(zone: ConflictZone, rid: str) -> tuple[float, float] | None:
-    """(offset, half) of the zone's band seen from ``rid``: contact only when
-    |p_rid - p_other - offset| < half; None for a zone without a band."""
-    band = getattr(zone, "band", None)
-    if band is None:
-        return None
-    offset, half = float(band.offset), float(band.half)
-    return (offset, half) if rid == zone.b else (-offset, half)
-
-
-def _sample_time(lo: float, hi: float) -> float:
-    if math.isfinite(lo) and math.isfinite(hi):
-        return 0.5 * (lo + hi)
-    if math.isfinite(lo):
-        return lo + 1.0
-    if math.isfinite(hi):
-        return hi - 1.0
-    return 0.0
-
-
 def _decide(k: int, zone: ConflictZone, ta: Track, tb: Track, warnings: list[str]) -> _Order | None:
     oa = ta.occupancy(*zone.zone_a)
     ob = tb.occupancy(*zone.zone_b)
     if oa is None or ob is None:
         return None
-    band = _band_of(zone, zone.b)
+    band = zone.band_for(zone.b)
     kind: Kind = "crossing" if band is None else "band"
     a, b = zone.a, zone.b
     if oa[1] <= ob[0] + TIME_EPS:
@@ -357,12 +337,11 @@ def _decide(k: int, zone: ConflictZone, ta: Track, tb: Track, warnings: list[str
         return _Order(k, b, a, kind, oa[0], ob[1], False)
     lo, hi = max(oa[0], ob[0]), min(oa[1], ob[1])
     if band is not None:
-        offset, half = band  # seen from b
-        t = _sample_time(lo, hi)
-        rel = tb.position(t) - ta.position(t) - offset
-        if rel <= -half + DET_TOL:
+        t = interior_point(lo, hi)
+        rel = tb.position(t) - ta.position(t) - band.offset  # seen from b
+        if rel <= -band.half + DET_TOL:
             return _Order(k, a, b, kind, ob[0], oa[1], False)
-        if rel >= half - DET_TOL:
+        if rel >= band.half - DET_TOL:
             return _Order(k, b, a, kind, oa[0], ob[1], False)
     first, second = (a, b) if oa[0] <= ob[0] else (b, a)
     warnings.append(f"zone {k} ({a!r}/{b!r}): the plan has both robots inside it from t={lo:.3f} s; "
@@ -374,10 +353,10 @@ def _decide(k: int, zone: ConflictZone, ta: Track, tb: Track, warnings: list[str
 def _headway_kept(order: _Order, zone: ConflictZone, tracks: Mapping[str, Track], samples: int = 400) -> bool:
     """Whether the plan keeps the follower behind the leader's headway limit
     whenever the follower is inside its zone and the leader has not left."""
-    band = _band_of(zone, order.follower)
+    band = zone.band_for(order.follower)
     if band is None:
         return True
-    offset, half = band
+    offset, half = band.offset, band.half
     f, lead = tracks[order.follower], tracks[order.leader]
     a_f = zone.zone_of(order.follower)[0]
     n_l = lead.release_position(zone.zone_of(order.leader)[1])
@@ -470,11 +449,11 @@ def dependency_graph(
             warnings.append(f"zone {o.zone} ({z.a!r}/{z.b!r}): the plan does not keep {o.follower!r} "
                             f"behind {o.leader!r}'s headway while both are in the zone")
         entry = z.zone_of(o.follower)[0]
-        band = _band_of(z, o.follower) if o.kind == "band" else None
+        band = z.band_for(o.follower) if o.kind == "band" else None
         deps.append(Dependency(
             zone=o.zone, follower=o.follower, leader=o.leader, kind=o.kind, entry=entry,
             stop=entry - margins[o.follower], release=n, t_entry=o.t_entry, t_release=o.t_release,
-            offset=band[0] if band else 0.0, half=band[1] if band else 0.0, overlap=o.overlap,
+            offset=band.offset if band else 0.0, half=band.half if band else 0.0, overlap=o.overlap,
         ))
     for w in warnings:
         log.warning("%s", w)
@@ -502,9 +481,9 @@ def explicit_graph(
     for k, leader in orders:
         z = zones[k]
         follower = z.other(leader)
-        band = _band_of(z, follower)
+        band = z.band_for(follower)
         entry = z.zone_of(follower)[0]
         deps.append(Dependency(k, follower, leader, "crossing" if band is None else "band", entry,
                                entry - margins[follower], z.zone_of(leader)[1], math.nan, math.nan,
-                               band[0] if band else 0.0, band[1] if band else 0.0))
+                               band.offset if band else 0.0, band.half if band else 0.0))
     return DependencyGraph(scenario.ids, tuple(zones), tuple(deps), margins)

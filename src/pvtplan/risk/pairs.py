@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidInput
-from ..model import Interval, Trajectory
+from ..model import Interval, Trajectory, interior_point
 from ..tolerances import DET_TOL
 from ._arrays import Array, quiet, rep
 from .bnb import _INITIAL_PIECES, _dense_partition, _maximise
@@ -240,16 +240,6 @@ class _Product:
         return _quadratic_upper(t1, t2, g[0], g[1], curv)
 
 
-def _finite_point(lo: float, hi: float) -> float:
-    if math.isfinite(lo) and math.isfinite(hi):
-        return 0.5 * (lo + hi)
-    if math.isfinite(lo):
-        return lo + 1.0
-    if math.isfinite(hi):
-        return hi - 1.0
-    return 0.0
-
-
 def _peak_of(term: _Product, atol: float, rtol: float, level: float | None = None) -> Peak | None:
     """Supremum over all t of a zone's conflict probability (term).
 
@@ -265,7 +255,7 @@ def _peak_of(term: _Product, atol: float, rtol: float, level: float | None = Non
         return none
     if not term.noisy:
         if lo < hi:
-            return Peak(_finite_point(lo, hi), 1.0)
+            return Peak(interior_point(lo, hi), 1.0)
         # one instant: the end of one robot's existence is the start of another's
         p_at = float(term.value_at(np.array([lo]))[0])
         return Peak(lo, p_at) if p_at > (level or 0.0) else none
@@ -276,9 +266,9 @@ def _peak_of(term: _Product, atol: float, rtol: float, level: float | None = Non
     def best_over(r_lo: float, r_hi: float, floor: float | None) -> tuple[float, float]:
         ts: list[float] = []
         if r_lo < core_lo:
-            ts.append(_finite_point(r_lo, min(r_hi, core_lo)))
+            ts.append(interior_point(r_lo, min(r_hi, core_lo)))
         if r_hi > core_hi:
-            ts.append(_finite_point(max(r_lo, core_hi), r_hi))
+            ts.append(interior_point(max(r_lo, core_hi), r_hi))
         c_lo, c_hi = max(r_lo, core_lo), min(r_hi, core_hi)
         if c_lo == c_hi:
             ts.append(c_lo)
@@ -313,9 +303,9 @@ def _peak_of(term: _Product, atol: float, rtol: float, level: float | None = Non
         s_lo, s_hi = region(ell)
         c_lo, c_hi = max(s_lo, core_lo), min(s_hi, core_hi)
         if s_lo <= s_hi:
-            ts = [_finite_point(s_lo, min(s_hi, core_lo))] if s_lo < core_lo else []
+            ts = [interior_point(s_lo, min(s_hi, core_lo))] if s_lo < core_lo else []
             if s_hi > core_hi:
-                ts.append(_finite_point(max(s_lo, core_hi), s_hi))
+                ts.append(interior_point(max(s_lo, core_hi), s_hi))
             samples = np.concatenate((np.linspace(c_lo, c_hi, _INITIAL_PIECES + 1) if c_lo <= c_hi else np.zeros(0),
                                       np.array(ts)))
             p_s = float(np.max(term.value_at(samples))) if samples.size else 0.0
