@@ -700,3 +700,23 @@ def test_library_warnings_become_one_plain_line(monkeypatch: pytest.MonkeyPatch,
         root.propagate = True
     err = capsys.readouterr().err
     assert err == "pvtplan: warning: search stopped at 60 levels\n"
+
+
+# ---------------------------------------------------------------- per-instant is not whole-run
+
+
+def test_verify_and_simulate_say_when_per_instant_does_not_bound_the_run(tmp_path: Path) -> None:
+    """The 4 x 4 grid at sigma 0.5 holds every pair below p_eps = 0.01 at every
+    instant, yet a conflict at some time of the run is far likelier than 0.01:
+    both commands say ok and say what ok does not cover; at sigma 0 they do not."""
+    for sigma, noted in (("0.5", True), ("0", False)):
+        scenario, plan = tmp_path / f"g{sigma}.yaml", tmp_path / f"g{sigma}.plan.json"
+        assert invoke("scenario", "grid", "--n", "4", "--sigma", sigma, "-o", scenario).exit_code == 0
+        assert invoke("plan", scenario, "-m", "pcbs", "-q", "-o", plan).exit_code == 0
+        verified = invoke("verify", scenario, plan)
+        assert verified.exit_code == 0, verified.output
+        assert ("bounds each pair at each instant, not the run" in flat(verified.output)) is noted
+        simulated = invoke("simulate", scenario, plan, "--samples", "4000")
+        assert simulated.exit_code == 0, simulated.output
+        assert "ok: every pair's per-instant frequency is within p_eps 0.01" in flat(simulated.output)
+        assert ("per-instant mode does not bound the run" in flat(simulated.output)) is noted

@@ -282,3 +282,7 @@ def _print_whole_run(report: VerifyReport, sc: Scenario) -> None:
         out.print(table)
     budget = f" (p_fleet {g(sc.safety.fleet_budget)})" if sc.safety.whole_run else ""
     out.print(f"fleet whole-run bound: P(any conflict in the run) <= {num(report.fleet_whole_run)}{budget}")
+    if not sc.safety.whole_run and report.fleet_whole_run > sc.safety.p_eps:
+        out.print(f"[yellow]note[/]: p_eps {g(sc.safety.p_eps)} bounds each pair at each instant, not the run: "
+                  f"the certified bound on a conflict at some time during it is {num(report.fleet_whole_run)}; "
+                  "to bound the whole run, plan with --mode whole-run --p-fleet P", soft_wrap=True)

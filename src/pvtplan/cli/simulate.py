@@ -68,4 +68,11 @@ def simulate_cmd(
     if report.run_exceeds:
         out.print("[red]simulated whole-run frequency exceeds p_fleet[/]")
         raise typer.Exit(EXIT_FAILED)
-    out.print("[green]ok[/]: within the bound")
+    if report.p_fleet is not None:
+        out.print(f"[green]ok[/]: the whole-run frequency is within p_fleet {num(report.p_fleet)}")
+        return
+    out.print(f"[green]ok[/]: every pair's per-instant frequency is within p_eps {num(report.p_eps)}")
+    if report.fleet_run_ci[0] > report.p_eps:
+        out.print(f"[yellow]note[/]: per-instant mode does not bound the run: some conflict happened during "
+                  f"{num(100 * report.fleet_run_freq)}% of the runs; plan with --mode whole-run --p-fleet P "
+                  "to bound that", soft_wrap=True)
