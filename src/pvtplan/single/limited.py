@@ -320,6 +320,12 @@ def _solve(c: _Coef, T: FArr, u_lo: FArr, u_hi: FArr) -> FArr:
     return np.where(better & np.isfinite(u2), u2, u)
 
 
+def _meet(p0: float, x0: float, p1: float, x1: float, A: float, B: float) -> float:
+    """Where braking from (p0, x0), x = x0 - 2B (p - p0), meets accelerating into
+    (p1, x1), x = x1 - 2A (p1 - p): the kink of the lowest curve between them."""
+    return (x0 - x1 + 2.0 * B * p0 + 2.0 * A * p1) / (2.0 * (A + B))
+
+
 # --------------------------------------------------------------------------
 # the extreme curves of a propagation
 
@@ -630,7 +636,10 @@ class Limited:
         hP = xP - 2.0 * A * (Pc - pc[:, None])
         uP = u_of_h(hP)
         qP = pc[:, None] + (wU[:, None] ** 2 - uP * uP) / (2.0 * B)
-        valid = inside & (uP >= u_min[:, None]) & (uP <= wU[:, None]) & (qP <= Pc)
+        # a line through (P, G(P)) that would need u^2 < 0 belongs to no member of
+        # the family (u_of_h clips it to 0, whose line lies higher): not a candidate
+        real = hP + (A / B) * wU[:, None] ** 2 >= 0.0
+        valid = inside & real & (uP >= u_min[:, None]) & (uP <= wU[:, None]) & (qP <= Pc)
         tP = (wU[:, None] - uP) / B + 2.0 * (Pc - qP) / (uP + np.sqrt(xP)) + (G.t_at(p1)[:, None] - G.t_at(Pc))
         tP = np.where(valid, tP, np.inf)
         uP = np.where(valid, uP, np.inf)
@@ -735,7 +744,7 @@ class Limited:
             hx[1] = hx[-2] = float(xm[0])
         # lowest curve: max(brake from v0, accelerate into w, 0)
         lp = [p0, p0 + v0 * v0 / (2.0 * B), p1 - w * w / (2.0 * A), p1]
-        meet = (w * w - v0 * v0 + 2.0 * B * p0 + 2.0 * A * p1) / (2.0 * (A + B))
+        meet = _meet(p0, v0 * v0, p1, w * w, A, B)
         touches = lp[1] <= lp[2]
         if not touches:
             lp = [p0, meet, p1]
@@ -812,7 +821,7 @@ class Limited:
         t_min = float(self.highest(np.array([p0]), np.array([v0 * v0]), np.array([p1]), np.array([x1]))[0][0])
         if p0 + v0 * v0 / (2.0 * B) <= p1 - x1 / (2.0 * A):
             return t_min, math.inf, True
-        meet = (x1 - v0 * v0 + 2.0 * B * p0 + 2.0 * A * p1) / (2.0 * (A + B))
+        meet = _meet(p0, v0 * v0, p1, x1, A, B)
         vm = math.sqrt(max(v0 * v0 - 2.0 * B * (meet - p0), 0.0))
         t_max = 2.0 * (meet - p0) / (v0 + vm) if meet > p0 else 0.0
         t_max += 2.0 * (p1 - meet) / (vm + w) if p1 > meet else 0.0
