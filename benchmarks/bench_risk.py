@@ -28,8 +28,8 @@ per pair); then, per sigma, the whole-run planning of grid(N) (p_fleet 0.01;
 the default adaptive split and the even split) by prior and P-CBS against the
 per-instant planning of the same scenario (p_eps 0.01) in the same process,
 as a ratio of CPU time (time.process_time: the machine is shared, and wall
-time counts the other processes; target ratio at most 2). check_s is the
-wall time of the plan's last step, verify's independent whole-run evaluation
+time counts the other processes; target ratio at most 2). check_cpu_s is the
+CPU time of the plan's last step, verify's independent whole-run evaluation
 of the plan kept (coordinate.wholerun.verified_fleet_bound).
 """
 
@@ -173,7 +173,7 @@ def _whole_run(n: int, sigmas: list[float], repeat: int) -> bool:
     print(f"# whole-run planning (p_fleet 0.01) against per-instant planning (p_eps 0.01), grid({n}) = {2 * n} robots, "
           "CPU s (time.process_time), same process")
     print(f"{'sigma':>5} {'method':>6} {'split':>8} {'inst_cpu_s':>10} {'inst_mk':>8} {'run_cpu_s':>9} {'run_mk':>8} "
-          f"{'rounds':>6} {'check_s':>7} {'ratio':>6} {'target':>6} {'ok':>3}")
+          f"{'rounds':>6} {'check_cpu_s':>11} {'ratio':>6} {'target':>6} {'ok':>3}")
     for sigma in sigmas:
         base = _scenario(n, sigma, 0.01, False)
         for method in ("prior", "pcbs"):
@@ -193,7 +193,7 @@ def _whole_run(n: int, sigmas: list[float], repeat: int) -> bool:
                 mk_i = f"{inst.makespan:8.2f}" if inst.makespan is not None else f"{inst.status:>8}"
                 mk_r = f"{run.makespan:8.2f}" if run.makespan is not None else f"{run.status:>8}"
                 print(f"{sigma:>5} {method:>6} {split:>8} {t_inst:>10.3f} {mk_i} {t_run:>9.3f} {mk_r} "
-                      f"{len(run.stats.get('whole_run_rounds', [])):>6} {run.stats.get('whole_run_check_s', 0.0):>7.3f} {ratio:>6.1f} {WHOLE_RUN_RATIO:>6.1f} "
+                      f"{len(run.stats.get('whole_run_rounds', [])):>6} {run.stats.get('whole_run_check_cpu_s', 0.0):>11.3f} {ratio:>6.1f} {WHOLE_RUN_RATIO:>6.1f} "
                       f"{'yes' if ok else 'NO':>3}", flush=True)
     return ok_all
 

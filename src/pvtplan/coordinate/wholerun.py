@@ -316,7 +316,7 @@ def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | Non
     # apart from the planner's certificates); the shortest round that does
     checked: float | None = None
     refused: list[str] = []
-    t_check = time.perf_counter()
+    t_check, cpu_check = time.perf_counter(), time.process_time()
     if kept:
         kept.sort(key=lambda c: c[0].makespan or math.inf)  # stable: the earliest round among equals
         best = None
@@ -329,7 +329,7 @@ def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | Non
         if refused:
             log.warning("whole-run %s: %d round(s) within p_fleet by the planner's bound but not by verify's "
                         "(%s > %g)", method, len(refused), ", ".join(refused), p_fleet)
-    t_check = time.perf_counter() - t_check
+    t_check, cpu_check = time.perf_counter() - t_check, time.process_time() - cpu_check
     if best is not None:
         chosen, domain, bounds = best
         stats = {**chosen.stats, "whole_run_fleet_bound": min(1.0, sum(bounds.values())),
@@ -345,6 +345,7 @@ def plan_whole_run(scenario: Scenario, method: str, planner: SinglePlanner | Non
             chosen = dataclasses.replace(chosen, status="infeasible", trajectories={}, reason=reason)
             stats["failed_phase"] = "check"
     stats["whole_run_rounds"] = history
-    stats["whole_run_check_s"] = t_check
+    stats["whole_run_check_s"] = t_check  # wall, and CPU of this process
+    stats["whole_run_check_cpu_s"] = cpu_check
     log.debug("whole-run %s: %d round(s), %.3f s", method, len(history), time.perf_counter() - t_begin)
     return dataclasses.replace(chosen, compute_time_s=time.perf_counter() - t_begin, stats=stats, settings=record)
