@@ -4,7 +4,9 @@ Run by hand from the repository root:
 
     .venv/bin/python benchmarks/hunt_single.py                       # 2-lane and 1-lane, seeds 0-3, pbs
     .venv/bin/python benchmarks/hunt_single.py --seeds 0-7 --lanes 2 --methods pbs,pcbs --time-limit 30
+    .venv/bin/python benchmarks/hunt_single.py --park --methods auto --seeds 0-2   # robots that park
     .venv/bin/python benchmarks/hunt_single.py --replay results/hunt_single   # re-plan the stored calls
+    .venv/bin/python benchmarks/hunt_single.py --replay DIR --plain   # ... and each without its speed limits
 
 Plans ``pvtplan.layouts.warehouse`` fleets with ``pvtplan.coordinate.plan``,
 giving the search a planner that calls :func:`pvtplan.single.plan_motion`
@@ -18,7 +20,16 @@ and records every call that is a wrong answer of an exact planner:
 Each such call is pickled (length, limits, boxes, v_start, v_goal, t_start,
 horizon, at_goal, at_start, speed_limits) under ``--out`` with the error, and
 the counts per fleet are printed. ``--replay DIR`` plans every pickled call
-again and prints what it gives now (for the counts after a fix).
+again and prints what it gives now (for the counts after a fix); with
+``--plain`` also without its speed limits (the plain planner on the same boxes).
+Each fleet's search runs until ``--time-limit`` (30 s): bound the hunt by
+seeds x lanes x methods. The calls kept are those of the search as it went
+with the planner at hand; after a fix, hunt again (the search takes other
+paths) as well as replaying.
+
+Found this way (December 2026; the regressions are tests/test_single_regressions.py):
+a candidate of the lowest motion needing u^2 < 0, and the lowest curve's kink
+with v0^2 and w^2 swapped, both in pvtplan.single.limited.
 """
 
 from __future__ import annotations
@@ -126,28 +137,41 @@ def hunt(ns: argparse.Namespace) -> None:
     print(f"total wrong answers: {total or 'none'}")
 
 
+def _replay_one(args: dict[str, Any], verbose: bool) -> str:
+    """What plan_motion makes of the stored call ``args`` now: ok, infeasible or the failure's kind."""
+    a = dict(args)
+    try:
+        traj = plan_motion(a.pop("length"), a.pop("limits"), a.pop("boxes"), a.pop("v_start"),
+                           a.pop("v_goal"), a.pop("t_start"), a.pop("horizon"), **a)
+    except Infeasible:
+        return "infeasible"
+    except RuntimeError:
+        if verbose:
+            traceback.print_exc()
+        return "runtime"
+    bad = _check(args, traj)
+    return "ok" if bad is None else bad.split(":")[0]
+
+
 def replay(ns: argparse.Namespace) -> None:
     files = sorted(Path(ns.replay).glob("*.pkl"))
     counts: dict[str, int] = {}
+    plain: dict[str, int] = {}
     for path in files:
         with open(path, "rb") as f:
             rec = pickle.load(f)
-        a = dict(rec["args"])
-        try:
-            traj = plan_motion(a.pop("length"), a.pop("limits"), a.pop("boxes"), a.pop("v_start"),
-                               a.pop("v_goal"), a.pop("t_start"), a.pop("horizon"), **a)
-            bad = _check(rec["args"], traj)
-            kind = "ok" if bad is None else bad.split(":")[0]
-        except Infeasible:
-            kind = "infeasible"
-        except RuntimeError:
-            kind = "runtime"
-            if ns.verbose:
-                traceback.print_exc()
+        kind = _replay_one(rec["args"], ns.verbose)
         counts[kind] = counts.get(kind, 0) + 1
+        if ns.plain:
+            # the same boxes without the speed limits: the plain planner's code path
+            other = _replay_one({**rec["args"], "speed_limits": ()}, ns.verbose)
+            plain[other] = plain.get(other, 0) + 1
+            kind += f", without speed limits {other}"
         if ns.verbose:
             print(f"{path.name}: {kind}")
     print(f"{len(files)} stored calls now: {counts}")
+    if ns.plain:
+        print(f"the same without speed limits: {plain}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -160,6 +184,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--park", action="store_true", help="robots present at their start and parked at their goal")
     ap.add_argument("--out", default="results/hunt_single")
     ap.add_argument("--replay", default=None)
+    ap.add_argument("--plain", action="store_true", help="--replay: also plan each call without its speed limits")
     ap.add_argument("--verbose", action="store_true")
     ns = ap.parse_args(argv)
     if ns.replay:

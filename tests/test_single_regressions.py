@@ -211,3 +211,25 @@ def test_rebuild_pieces_cover_every_duration_between_the_extremes(seed: int) -> 
                 assert _below_ceiling(prof, p0, phases), where
     assert checked > 30
 
+
+@pytest.mark.parametrize("seed", range(6))
+def test_propagations_from_rest_over_a_few_ulps_are_finite(seed: int) -> None:
+    """From rest to a corner a few ulps further on (stacked boxes of a robot that
+    stands still differ by rounding) both extremes are finite and take dT; a
+    phase between two rests once took 2 dp / 0 = inf (dt = inf after a stop)."""
+    rng = np.random.default_rng(200 + seed)
+    for _ in range(6):
+        _, prof = _random_profiles(rng)
+        n = 120
+        corners = np.concatenate([prof.G.gp[prof.G.gp < 29.0], rng.uniform(0.0, 29.0, 4)])
+        p_c = float(rng.choice(corners))
+        dP = rng.integers(0, 5, n) * math.ulp(p_c)
+        dT = rng.uniform(0.01, 5.0, n)
+        lo = np.where(rng.random(n) < 0.7, 0.0, rng.uniform(0.0, prof.v_cap(p_c), n))
+        ok, slowest, fastest = prof.extremes(lo, lo.copy(), p_c, dT, dP)
+        for e in (slowest, fastest):
+            durs = e.durations[ok]
+            assert np.isfinite(durs).all(), f"{prof.G.lo}, p_c={p_c}: {durs[~np.isfinite(durs).all(axis=1)][0]}"
+            assert np.allclose(durs.sum(axis=1), dT[ok], rtol=1e-9, atol=1e-9)
+        done, _, dur, _ = prof.goal(p_c, np.zeros(n), np.zeros(n), 0.0, 0.0, p_c + float(dP.max()))
+        assert np.isfinite(dur[done]).all()

@@ -116,10 +116,13 @@ def _with_last(row: FArr, last: FArr) -> FArr:
     return out
 
 
-def _nan0(x: FArr) -> FArr:
-    """x with NaN (0 / 0 at a degenerate piece of zero length) as 0; np.nan_to_num
-    costs ten times more (it looks up float limits on every call)."""
-    out: FArr = np.where(x == x, x, 0.0)
+def _phase_time(dp: FArr, va: FArr, vb: FArr) -> FArr:
+    """Time of a phase of constant acceleration over dp from speed va to vb,
+    2 dp / (va + vb); 0 when both are 0: such a phase (full acceleration or
+    braking, between two rests) has no length, and a dp of a few ulps left by
+    rounding would give an infinite duration (a motion with dt = inf after a stop)."""
+    s = va + vb
+    out: FArr = np.where(s > 0.0, 2.0 * dp / np.where(s > 0.0, s, 1.0), 0.0)
     return out
 
 
@@ -371,8 +374,7 @@ class Limited:
         xm = np.where(tri, x0 + 2.0 * A * (apex - p0), gm)
         xr = np.where(tri, xm, gr)
         v0, v1, vm, vr = np.sqrt(x0), np.sqrt(x1), np.sqrt(np.maximum(xm, 0.0)), np.sqrt(np.maximum(xr, 0.0))
-        t = 2.0 * (pm - p0) / (v0 + vm) + (tr - tm) + 2.0 * (p1 - pr) / (vr + v1)
-        t = _nan0(t)
+        t = _phase_time(pm - p0, v0, vm) + (tr - tm) + _phase_time(p1 - pr, vr, v1)
         return t, pm, pr, xm
 
     def free_time(self, p_c: FArr, u: FArr, p1: FArr, t1: FArr | None = None) -> FArr:
@@ -387,8 +389,7 @@ class Limited:
         if t1 is None:
             t1 = G.t_at(p1)
         vm = np.sqrt(np.where(cross, gm, x0 + 2.0 * A * (pmc - p_c)))
-        t = 2.0 * (pmc - p_c) / (u + vm)
-        out: FArr = _nan0(t) + np.where(cross, t1 - tm, 0.0)
+        out: FArr = _phase_time(pmc - p_c, u, vm) + np.where(cross, t1 - tm, 0.0)
         return out
 
     # -- the VIP -------------------------------------------------------------
@@ -599,9 +600,8 @@ class Limited:
         vm = np.sqrt(np.maximum(xm, 0.0))
         xr = np.where(pm == pr, xm, G.x_at(pr))
         vr = np.sqrt(np.maximum(xr, 0.0))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            d_up = _nan0(2.0 * (pm - pc) / (wL + vm))
-            d_down = _nan0(2.0 * (p1 - pr) / (vr + u))
+        d_up = _phase_time(pm - pc, wL, vm)
+        d_down = _phase_time(p1 - pr, vr, u)
         dG = G.durations(pm, pr)
         used = d_up + dG.sum(axis=1) + d_down
         wait = np.where(rest, np.maximum(T - used, 0.0), 0.0)
@@ -681,8 +681,7 @@ class Limited:
         pm = np.minimum(G.rise_cross(h, pc, q), p1)
         xm = np.minimum(h + 2.0 * A * (pm - pc), G.x_at(pm))
         vm = np.sqrt(np.maximum(xm, 0.0))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            d_line = _nan0(2.0 * (pm - q) / (u + vm))
+        d_line = _phase_time(pm - q, u, vm)
         d_brake = np.maximum(wU - u, 0.0) / B
         dG = G.durations(pm, p1)
         wait = np.where(stop, np.maximum(T - d_brake - d_line - dG.sum(axis=1), 0.0), 0.0)
@@ -718,9 +717,8 @@ class Limited:
         vm = np.sqrt(np.maximum(xm, 0.0))
         xr = np.where(pm == pr, xm, G.x_at(pr))
         vr = np.sqrt(np.maximum(xr, 0.0))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            d_up = _nan0(2.0 * (pm - pc) / (w + vm))
-            d_down = _nan0(2.0 * (p1 - pr) / (vr + v1))
+        d_up = _phase_time(pm - pc, w, vm)
+        d_down = _phase_time(p1 - pr, vr, v1)
         dG = G.durations(pm, pr)
         return ok, w, np.concatenate([d_up[:, None], dG, d_down[:, None]], axis=1), v1
 
