@@ -1039,9 +1039,15 @@ def follower_box(tr_i: Trajectory, sigma_i: float, zone_i: Interval, zone_j: Int
     f_entry = x.entry(s_entry) if s_entry.size else np.zeros(0)
     # -- before: past b_j + w' by t_lo -------------------------------------------
     best_before = (-math.inf, -math.inf, 0.0, 1.0)  # (value, t_lo, w', certificate)
+    # margins past b_j: multiples of j's drift when i leaves, and on the
+    # distance clock of its drift at b_j and at its goal (the fall-back bound
+    # below runs the clock to the goal; a zone j starts in has no drift at a_j)
+    scales = [s_ref]
+    if distance:
+        scales += [sigma_j * math.sqrt(max(min(b_j, length_j), 0.0)), sigma_j * math.sqrt(max(length_j, 0.0))]
+    margins = sorted({k * sc for sc in scales if sc > 0.0 for k in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)}) or [0.0]
     if s_entry.size:
-        for k in ((1.0, 2.0, 3.0, 4.0, 5.0, 6.0) if s_ref > 0 else (0.0,)):
-            wb = k * s_ref
+        for wb in margins:
             if sigma_j == 0.0 or (leaves and b_j + wb >= length_j):
                 back = 0.0  # past the zone without drift, or gone
             else:
