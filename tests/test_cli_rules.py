@@ -143,3 +143,13 @@ def test_python_warnings_become_one_plain_line_each(tmp_path: Path, monkeypatch:
         "pvtplan: warning: RuntimeWarning: overflow encountered in exp",
         "pvtplan: warning: UserWarning: something odd",
     ]
+
+
+def test_output_to_a_log_is_not_cut_at_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
+    from pvtplan.cli import base
+
+    monkeypatch.delenv("COLUMNS", raising=False)
+    out = base.console()
+    assert out.width == base.LOG_WIDTH  # pytest's stdout is not a terminal
+    monkeypatch.setenv("COLUMNS", "100")
+    assert base.console().width == 100

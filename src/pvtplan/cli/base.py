@@ -207,10 +207,18 @@ def _root(
     """Time-optimal, risk-bounded motion planning for robot fleets on fixed paths."""
 
 
+#: Columns of output that is not a terminal (a log, a pipe): wide enough that
+#: no table is cut; COLUMNS, when set, wins.
+LOG_WIDTH = 160
+
+
 def console(stderr: bool = False) -> Console:
     from rich.console import Console
 
-    return Console(highlight=False, stderr=stderr)
+    stream = sys.stderr if stderr else sys.stdout
+    tty = hasattr(stream, "isatty") and stream.isatty()
+    width = None if tty or os.environ.get("COLUMNS") else LOG_WIDTH
+    return Console(highlight=False, stderr=stderr, width=width)
 
 
 def fail(message: str, code: int) -> typer.Exit:
