@@ -263,6 +263,29 @@ def test_another_single_robot_planner() -> None:
         assert "this planner never finds a motion" in bad.reason
 
 
+def test_a_motion_whose_segments_do_not_join_never_reaches_a_plan(caplog: pytest.LogCaptureFixture) -> None:
+    """A planner bug seen once (time running back 0.26 s between two segments)
+    is caught where the domain receives the motion: the search treats it as no
+    motion, says so, and every plan it calls solved passes verify."""
+    from pvtplan.model import Segment, Trajectory
+    from pvtplan.verify import verify_plan
+
+    def broken_when_constrained(length, limits, obstacles=(), **kwargs):  # type: ignore[no-untyped-def]
+        traj = plan_motion(length, limits, list(obstacles), **kwargs)
+        if not obstacles or len(traj.segments) < 2:
+            return traj
+        last = traj.segments[-1]
+        moved = Segment(last.t - 0.26, last.p, last.v, last.a, last.dt)
+        return Trajectory((*traj.segments[:-1], moved))
+
+    sc = grid(3, sigma=0.3)
+    for method in ("prior", "pcbs", "pbs", "auto"):
+        caplog.clear()
+        got = plan(sc, method, planner=broken_when_constrained, time_limit=20)
+        assert got.status != "solved" or verify_plan(sc, got).ok, method
+        assert any("do not join" in r.getMessage() for r in caplog.records), method
+
+
 def test_another_conflict_model() -> None:
     """domain= replaces the scenario's RiskDomain, here by one built with the
     paper's zones: the plan is the one of the scenario that asks for them."""

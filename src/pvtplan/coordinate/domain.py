@@ -110,6 +110,22 @@ def free_duration(robot: Robot) -> float | None:
         return None
 
 
+
+#: How far apart (s, m, m/s) two segments of a planned motion may join: well
+#: above the planner's rounding, half of what verify accepts (its tol, 1e-6).
+JOIN_TOL = 5e-7
+
+
+def _broken_join(traj: Trajectory) -> int | None:
+    """The first segment k of ``traj`` whose end does not meet segment k + 1's
+    start (time, position, speed), or None."""
+    segs = traj.segments
+    for k in range(len(segs) - 1):
+        g, h = segs[k], segs[k + 1]
+        if abs(h.t - g.t_end) > JOIN_TOL or abs(h.p - g.p_end) > JOIN_TOL or abs(h.v - g.v_end) > JOIN_TOL:
+            return k
+    return None
+
 class RiskDomain:
     """pvtplan's domain: Gaussian drift, conflict zones from geometry, cover boxes.
 
@@ -210,6 +226,14 @@ class RiskDomain:
             log.warning("the single-robot planner returned a motion with non-finite segments for robot %r "
                         "(%d constraints); treated as no motion", rid, len(constraints))
             raise Infeasible("the single-robot planner returned a motion with non-finite segments")
+        broken = _broken_join(traj)
+        if broken is not None:
+            # likewise a motion whose segments do not join (seen once: time ran
+            # back 0.26 s at a speed zone's end in whole-run mode); verify would reject the plan
+            log.warning("the single-robot planner returned a motion whose segments %d and %d do not join for "
+                        "robot %r (%d constraints); treated as no motion", broken, broken + 1, rid, len(constraints))
+            raise Infeasible(f"the single-robot planner returned a motion whose segments {broken} and "
+                             f"{broken + 1} do not join")
         return traj
 
     # -- pairs ----------------------------------------------------------------
