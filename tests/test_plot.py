@@ -114,6 +114,27 @@ def test_one_rectangle_per_box_given() -> None:
     assert drawn.boxes["r2"] == (Box(3.0, 9.0, 30.0, 40.0, kind="robot", source="r1"),)
 
 
+def test_many_sources_are_named_on_their_regions_not_in_a_legend() -> None:
+    from pvtplan.plot.planes import LEGEND_SOURCES
+
+    def induced(count: int) -> dict[str, Regions]:
+        # count sources, each with a small and a large box; the name goes on the large one
+        boxes = []
+        for k in range(count):
+            boxes.append(Box(1.0 + 2 * k, 1.5 + 2 * k, 5.0, 6.0, kind="robot", source=f"s{k}"))
+            boxes.append(Box(1.0 + 2 * k, 2.5 + 2 * k, 30.0, 40.0, kind="robot", source=f"s{k}"))
+        return {"r1": Regions(induced=tuple(boxes)), "r2": Regions()}
+
+    many = plot_plan(SCENARIO, PLAN, induced(LEGEND_SOURCES + 1)).axes["r1"]
+    texts = {t.get_text(): t.get_position() for t in many.texts}
+    assert set(texts) == {f"s{k}" for k in range(LEGEND_SOURCES + 1)}
+    assert texts["s0"] == pytest.approx((1.75, 35.0))  # the centre of its larger box
+    assert not any(label.startswith("induced by") for label in legend_labels(many))
+    assert "plan" in legend_labels(many)
+    few = plot_plan(SCENARIO, PLAN, induced(LEGEND_SOURCES)).axes["r1"]
+    assert not few.texts and sum(label.startswith("induced by") for label in legend_labels(few)) == LEGEND_SOURCES
+
+
 def test_a_box_in_two_roles_is_drawn_once() -> None:
     # an induced box equal to a cover, and a cover equal to its obstacle (a noiseless robot's)
     regions = {"r1": Regions(covers=(OBSTACLE,), induced=(Box(5.0, 12.0, 20.0, 23.0, kind="robot", source="r2"),))}

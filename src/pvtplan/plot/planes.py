@@ -92,6 +92,15 @@ def _rect(ax: Axes, b: Box, drawn: list[Box], **style: Any) -> None:
     drawn.append(c)
 
 
+#: Above this many robots inducing regions in one plane, their names are
+#: written on the regions rather than listed in a legend.
+LEGEND_SOURCES = 6
+
+
+def _area(b: Box) -> float:
+    return (b.t_hi - b.t_lo) * (b.p_hi - b.p_lo)
+
+
 def _source_palette(n: int) -> list[Any]:
     """``n`` colours for the sources of induced regions, never grey (grey is
     for known obstacles): tab10 without its grey, or tab20 without its greys."""
@@ -138,12 +147,27 @@ def _panel(
     # equal to a cover as the cover, a noiseless robot's cover as its obstacle
     cover_keys = {_box_key(b) for b in regions.covers}
     obstacle_keys = {_box_key(b) for b in obstacles}
+    largest: dict[str, Box] = {}  # per source robot, its largest box as drawn (where its name goes)
     for b in regions.induced:
         if b.empty or _box_key(b) in cover_keys:
             continue
         colour = colours.get(b.source, "tab:blue")
         label = f"induced by {b.source}" if b.kind == "robot" and b.source else f"region ({b.kind})"
+        before = len(drawn)
         _rect(ax, b, drawn, facecolor=colour, edgecolor=colour, alpha=0.3, lw=1.0, label=label)
+        if b.kind == "robot" and b.source and len(drawn) > before:
+            cut = drawn[-1]
+            old = largest.get(b.source)
+            if old is None or _area(cut) > _area(old):
+                largest[b.source] = cut
+    # many sources: colours repeat and a legend would hide the plane, so each
+    # source's name is written on its largest region instead
+    named = len(largest) > LEGEND_SOURCES
+    if named:
+        for source, b in largest.items():
+            ax.text(0.5 * (b.t_lo + b.t_hi), 0.5 * (b.p_lo + b.p_hi), source, fontsize=6, ha="center",
+                    va="center", zorder=6, color="black",
+                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.6, "pad": 0.5})
     for b in obstacles:
         _rect(ax, b, drawn, facecolor="0.8", edgecolor="0.35", hatch="///", lw=0.8, label="known obstacle")
     for b in regions.covers:
@@ -165,7 +189,7 @@ def _panel(
     ax.set_ylabel("path position (m)", fontsize=8)
     ax.tick_params(labelsize=7)
     handles, labels = ax.get_legend_handles_labels()
-    unique = dict(zip(labels, handles))
+    unique = {label: h for label, h in zip(labels, handles) if not (named and label.startswith("induced by "))}
     if unique:
         ax.legend(list(unique.values()), list(unique.keys()), fontsize=6, loc="best")
     return drawn
