@@ -106,3 +106,10 @@ def test_a_short_run_prints_nothing_on_stderr(tmp_path: Path) -> None:
                          timeout=60)
     assert got.returncode == 0 and got.stderr == ""
     assert "optimality: lower bound" in got.stdout  # one robot alone: nothing can be shorter
+
+
+def test_whole_run_mode_shows_progress_too(grid10: Path, tmp_path: Path) -> None:
+    loud = subprocess.run([PVTPLAN, "plan", grid10, "-o", tmp_path / "w.json", "--time-limit", "5", "--mode",
+                           "whole-run", "--p-fleet", "0.05"], capture_output=True, text=True, timeout=60)
+    assert loud.returncode in (0, 1), loud.stdout + loud.stderr
+    assert "planning: " in loud.stderr and "Traceback" not in loud.stderr

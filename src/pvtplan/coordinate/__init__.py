@@ -272,7 +272,8 @@ def plan(
         options = dataclasses.replace(options, progress=progress)
     if domain is None and scenario.safety.whole_run:
         # the budget split over the pairs, calibrated over a few plans with split adaptive (coordinate/wholerun.py)
-        return plan_whole_run(scenario, method, planner, deadline, settings, node_limit=node_limit, order=order)
+        return plan_whole_run(scenario, method, planner, deadline, settings, node_limit=node_limit, order=order,
+                              progress=progress)
     try:
         searched, n_zones = _domain(scenario, domain, planner, deadline)
     except ZonesDeadline as exc:
