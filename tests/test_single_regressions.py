@@ -64,8 +64,10 @@ def _plan_and_cross_check(length: float, boxes: list[Quad], zones: tuple[tuple[f
 
 def test_lowest_motion_candidate_needing_negative_u_squared() -> None:
     # 2-lane warehouse, seed 1, PBS: a robot that waits for one neighbour at
-    # p = 1.5 m, crosses behind another and before a third; the lowest motion
-    # from (9.4 s, 2.9 m) to (14.3 s, 11.8 m) lasted 0.46 s too long
+    # p = 1.5 m, then passes behind two others; the lowest motion from
+    # (9.4 s, 2.9 m) to (14.5 s, 11.8 m) lasted 0.36 s too long, and the
+    # trajectory jumped back in time there, "arriving" at 16.57 s, before the
+    # true optimum (16.87 s; the MILP: 16.9 s)
     _plan_and_cross_check(
         18.0,
         [(8.9, 9.4, 2.9, 12.0), (13.4, 14.3, 10.3, 17.3), (14.3, 14.5, 11.8, 17.3), (0.0, 7.7, 1.5, 5.3)],
@@ -76,8 +78,9 @@ def test_lowest_motion_candidate_needing_negative_u_squared() -> None:
 
 def test_rebuild_kink_of_lowest_curve() -> None:
     # 2-lane warehouse, seed 0, PBS (a 64 m path, its far speed limit moved
-    # in): the rebuild needed 2.378 m/s at (5.14 s, 6.73 m), inside the
-    # interval reached from (4.5 s, 5.6 m), and found no piece
+    # in): the rebuild needed 2.37 m/s at (5.14 s, 6.73 m), inside the
+    # interval reached from (4.5 s, 5.6 m), took a start speed of 1.93 m/s
+    # there by the wrong T_max, and found no piece (RuntimeError)
     _plan_and_cross_check(
         25.0,
         [(4.7, 8.33, 16.2, 22.5), (4.5, 5.1, -2.0, 5.6), (5.14, 5.9, -2.0, 6.73)],
