@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from pvtplan.cli.plan import PROGRESS_AFTER_S, PlanMethod, ProgressLine, progress_text
+from pvtplan.cli.plan import (OPTIMALITY_WORDS, PROGRESS_AFTER_S, STOPPED_WORDS, PlanMethod, ProgressLine,
+                              progress_text)
 from pvtplan.coordinate import COORDINATORS
 from pvtplan.coordinate.search import Progress
 from pvtplan.io import load_plan
@@ -94,9 +95,9 @@ def test_a_long_run_shows_progress_and_quiet_does_not(grid10: Path, tmp_path: Pa
     assert plan.method == "auto" and plan.status == "solved"  # a valid plan, the default method
     text = " ".join(loud.stdout.split())
     if plan.stats["optimal"]:
-        assert f"optimality: {plan.stats['optimality']}" in text
+        assert f"optimality: {OPTIMALITY_WORDS[plan.stats['optimality']]}" in text
     else:
-        assert f"optimality: not proven ({plan.stats['stopped']})" in text
+        assert f"optimality: not proven ({STOPPED_WORDS.get(plan.stats['stopped'], plan.stats['stopped'])})" in text
 
 
 def test_a_short_run_prints_nothing_on_stderr(tmp_path: Path) -> None:
@@ -105,7 +106,7 @@ def test_a_short_run_prints_nothing_on_stderr(tmp_path: Path) -> None:
     got = subprocess.run([PVTPLAN, "plan", path, "-o", tmp_path / "p.json"], capture_output=True, text=True,
                          timeout=60)
     assert got.returncode == 0 and got.stderr == ""
-    assert "optimality: lower bound" in got.stdout  # one robot alone: nothing can be shorter
+    assert "optimality: proven optimal (the cost of every robot planned alone" in " ".join(got.stdout.split())
 
 
 def test_whole_run_mode_shows_progress_too(grid10: Path, tmp_path: Path) -> None:

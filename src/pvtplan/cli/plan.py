@@ -205,9 +205,7 @@ def plan_cmd(
     out.print(plan_summary(result))
     optimality = result.stats.get("optimality")
     if result.solved and isinstance(optimality, str):
-        stopped = result.stats.get("stopped")
-        why = f" ({stopped})" if optimality == "not proven" and stopped else ""
-        out.print(f"optimality: {escape(optimality)}{escape(why)}")
+        out.print(f"optimality: {escape(optimality_text(optimality, result.stats.get('stopped')))}", soft_wrap=True)
     bound = result.stats.get("whole_run_fleet_bound")
     if sc.safety.whole_run and isinstance(bound, float):
         out.print(f"whole-run bound {g(bound)} of p_fleet {g(sc.safety.fleet_budget)} "
@@ -215,6 +213,28 @@ def plan_cmd(
     out.print(f"wrote {escape(str(target))}")
     if not result.solved:
         raise typer.Exit(EXIT_FAILED)
+
+
+#: What the search's optimality verdicts and reasons for stopping mean, in words.
+OPTIMALITY_WORDS = {
+    "lower bound": "proven optimal (the cost of every robot planned alone: no plan is shorter)",
+    "pcbs": "proven optimal by P-CBS (its search finished; makespan-optimal within its branching)",
+}
+STOPPED_WORDS = {
+    "stall": "the improvement stopped finding better plans",
+    "time limit": "the time limit ended the improvement",
+    "no neighbourhood": "no robots left to re-plan",
+}
+
+
+def optimality_text(optimality: str, stopped: object) -> str:
+    """The plan summary's optimality line: the verdict in words and, when not
+    proven, why the search stopped."""
+    if optimality in OPTIMALITY_WORDS:
+        return OPTIMALITY_WORDS[optimality]
+    if optimality == "not proven" and isinstance(stopped, str) and stopped:
+        return f"not proven ({STOPPED_WORDS.get(stopped, stopped)})"
+    return optimality
 
 
 @app.command("verify")
