@@ -230,17 +230,31 @@ def _time_entry(track: Track, a: float, lo: float, s: FloatArray) -> FloatArray:
     idx = np.flatnonzero(late)
     anchors = [(start, -1)] + [(float(s[k]), int(k)) for n, k in enumerate(idx) if n % _SPLIT_EVERY == 0]
     # candidates per anchor: the line through (tau_k, beta_k) at the least chord slope back to the anchor
+    # (all anchors in one call: each (anchor, time) is its own element)
     cand = np.full((len(anchors), s.size), np.inf)
-    for row, (tc, _k) in enumerate(anchors):
-        after = late & (s > tc)
-        if after.any():
-            m = _chord_min(track, np.full(int(after.sum()), tc), s[after], s[after]) / sig
-            cand[row, after] = _line_cross(beta[after], m, th[after])
-    value = {-1: f0}
-    for k in idx:
-        fk = min(1.0, min(value.get(kk, math.inf) + cand[row, k] for row, (_tc, kk) in enumerate(anchors)))
+    rows, cols = np.nonzero(late[None, :] & (s[None, :] > np.array([tc for tc, _k in anchors])[:, None]))
+    if rows.size:
+        tcs = np.array([anchors[r][0] for r in rows])
+        m = _chord_min(track, tcs, s[cols], s[cols]) / sig
+        cand[rows, cols] = _line_cross(beta[cols], m, th[cols])
+    return _recurse(out, idx, anchors, cand, f0)
+
+
+def _recurse(out: FloatArray, order: ArrayLike, anchors: list[tuple[float, int]], cand: FloatArray,
+             start: float) -> FloatArray:
+    """The split recursion: in ``order``, each point's value is the least over
+    the anchors of the anchor's value (``start`` for the first, index -1)
+    plus the point's candidate from it, capped at 1; an anchor not reached
+    yet counts as infinite."""
+    vals = np.full(len(anchors), math.inf)
+    vals[0] = start
+    row_of = {kk: row for row, (_tc, kk) in enumerate(anchors) if kk >= 0}
+    for k in np.asarray(order, dtype=int):
+        fk = min(1.0, float(np.min(vals + cand[:, k])))
         out[k] = fk
-        value[int(k)] = fk
+        row = row_of.get(int(k))
+        if row is not None:
+            vals[row] = fk
     return out
 
 
@@ -287,21 +301,16 @@ def _time_exit(track: Track, b: float, s: FloatArray, end_short: float) -> Float
     idx = np.flatnonzero(late)
     anchors = [(t1, -1)] + [(float(s[k]), int(k)) for n, k in enumerate(idx[::-1]) if n % _SPLIT_EVERY == 0]
     cand = np.full((len(anchors), s.size), np.inf)
-    for row, (tc, _k) in enumerate(anchors):
-        before = late & (s < tc)
-        if before.any():
-            sb = s[before]
-            # the crossings in [s, t_c]: a line through the start rising at the
-            # least forward chord slope (infinite horizon), or the reflection up to t_c
-            m = _chord_min(track, sb, np.full(sb.size, tc), sb) / sig
-            cand[row, before] = np.minimum(_line_after(delta[before], m, th[before]),
-                                           _reflection(delta[before], np.full(sb.size, tc - t0)))
-    value = {-1: 0.0}  # after the arrival nothing more (the crossing at t1 itself is in the window)
-    for k in idx[::-1]:
-        gk = min(1.0, min(value.get(kk, math.inf) + cand[row, k] for row, (_tc, kk) in enumerate(anchors)))
-        out[k] = gk
-        value[int(k)] = gk
-    return out
+    rows, cols = np.nonzero(late[None, :] & (s[None, :] < np.array([tc for tc, _k in anchors])[:, None]))
+    if rows.size:
+        tcs = np.array([anchors[r][0] for r in rows])
+        sb = s[cols]
+        # the crossings in [s, t_c]: a line through the start rising at the
+        # least forward chord slope (infinite horizon), or the reflection up to t_c
+        m = _chord_min(track, sb, tcs, sb) / sig
+        cand[rows, cols] = np.minimum(_line_after(delta[cols], m, th[cols]), _reflection(delta[cols], tcs - t0))
+    # after the arrival nothing more (the crossing at t1 itself is in the window)
+    return _recurse(out, idx[::-1], anchors, cand, 0.0)
 
 
 # --------------------------------------------------------------------------- one zone
