@@ -31,7 +31,7 @@ from .contract import Conflict, Counters, Domain
 from .domain import RiskDomain, SinglePlanner, free_duration
 from .prioritized import check_order, default_order
 from .registry import COORDINATORS, Method, register
-from .search import Progress, SearchOptions, SearchResult, SearchStats
+from .search import Progress, SearchOptions, SearchResult, SearchStats, describe
 from .wholerun import WholeRunDomain, plan_whole_run
 
 log = logging.getLogger(__name__)
@@ -138,15 +138,6 @@ def _final_check(domain: Domain[Any, Trajectory], method: Method,
     return stats, remaining
 
 
-def _where(c: Conflict) -> str:
-    z = c.where
-    if isinstance(z, ConflictZone):
-        za, zb = z.zone_of(c.a), z.zone_of(c.b)
-        return (f"their zone [{za[0]:.6g}, {za[1]:.6g}] m on {c.a!r}'s path and [{zb[0]:.6g}, {zb[1]:.6g}] m "
-                f"on {c.b!r}'s (near ({z.where[0]:.6g}, {z.where[1]:.6g}))")
-    return "their conflict" if z is None else f"{z}"
-
-
 def _refusal(domain: Domain[Any, Trajectory], method: Method, result: SearchResult[Trajectory],
              remaining: Sequence[Conflict]) -> str | None:
     """Why a solved plan is not solved after all: a pair left above p_eps by a
@@ -161,7 +152,7 @@ def _refusal(domain: Domain[Any, Trajectory], method: Method, result: SearchResu
     p_eps = getattr(domain, "p_eps", None)
     bound = f"p_eps = {p_eps:g}" if isinstance(p_eps, float) else "p_eps"
     more = f" ({len(remaining)} pairs and zones in all)" if len(remaining) > 1 else ""
-    return (f"the search ended with robots {worst.a!r} and {worst.b!r} above {bound} at {_where(worst)}: "
+    return (f"the search ended with robots {worst.a!r} and {worst.b!r} above {bound} at {describe(worst)}: "
             f"peak {worst.peak:.6g} at t = {worst.t:.6g} s{more}; the plan is refused, since its cover should "
             "have kept every pair below the bound")
 
