@@ -19,9 +19,10 @@ tradeoff: on grid(n, sigma), the makespan in whole-run mode for p_fleet in
 1e-3 .. 1e-1, and the makespan in per-instant mode for p_eps on a log grid,
 each plan's whole-run frequency simulated; per-instant mode "tuned to the
 same measured risk" is read off by interpolating its makespan at the
-p_eps whose measured frequency equals each p_fleet (the largest p_eps whose
-frequency's upper 95% end is below it, for the safe reading). CSV:
-results/wholerun/tradeoff.csv; figure: results/wholerun/tradeoff.png.
+p_eps whose measured frequency equals each p_fleet (interpolated in log
+frequency between the two levels that bracket it). CSV:
+results/wholerun/tradeoff-n{n}-s{sigma}.csv; figure (figure command):
+the same name .png, and the table as markdown, .md.
 
 Rows are written as they finish (atomic rewrite of the whole file), so an
 interrupted run keeps what it has.
@@ -83,7 +84,7 @@ def _cases(sigmas: list[float], ns: list[int], randoms: int) -> Iterable[tuple[s
 def validate(args: argparse.Namespace) -> int:
     out = Path(args.out) / "validate.csv"
     rows: list[dict[str, Any]] = []
-    ns = [int(x) for x in args.n.split(",")]
+    ns = [] if args.n == "none" else [int(x) for x in args.n.split(",")]
     sigmas = [float(x) for x in args.sigmas.split(",")]
     methods = args.methods.split(",")
     for case, sc in _cases(sigmas, ns, args.randoms):
@@ -144,16 +145,49 @@ def tradeoff(args: argparse.Namespace) -> int:
 
 def matched(rows: list[dict[str, str]], method: str, p_fleet: float) -> float | None:
     """Per-instant mode tuned to a measured whole-run risk of p_fleet: the
-    makespan interpolated (in log p_eps) where the measured frequency
-    crosses p_fleet, from the solved per-instant rows of ``method``."""
+    makespan interpolated (in log frequency) between the two per-instant
+    levels whose measured whole-run frequencies bracket p_fleet, from the
+    solved per-instant rows of ``method`` (None when none bracket it)."""
+    got = matched_level(rows, method, p_fleet)
+    return None if got is None else got[1]
+
+
+def matched_level(rows: list[dict[str, str]], method: str, p_fleet: float) -> tuple[float, float] | None:
+    """(p_eps, makespan) of :func:`matched`, p_eps interpolated alike (in log)."""
     pts = sorted((float(r["level"]), float(r["mc_freq"]), float(r["makespan"])) for r in rows
                  if r["method"] == method and r["mode"] == "per-instant" and r["status"] == "solved")
     for (l0, f0, m0), (l1, f1, m1) in zip(pts, pts[1:]):
         if f0 <= p_fleet <= f1 and f1 > f0:
             w = (math.log(max(p_fleet, 1e-300)) - math.log(max(f0, 1e-300))) / (
                 math.log(max(f1, 1e-300)) - math.log(max(f0, 1e-300))) if f0 > 0 else (p_fleet / f1)
-            return m0 + min(max(w, 0.0), 1.0) * (m1 - m0)
+            w = min(max(w, 0.0), 1.0)
+            return math.exp(math.log(l0) + w * (math.log(l1) - math.log(l0))), m0 + w * (m1 - m0)
     return None
+
+
+def table(rows: list[dict[str, str]]) -> str:
+    """The trade-off as a markdown table: per method and p_fleet, the
+    whole-run plan (makespan, certified bound, simulated frequency with its
+    95% interval) beside per-instant mode at the same measured risk (its
+    p_eps and makespan) and the difference."""
+    out = ["| method | p_fleet | whole-run makespan (s) | certified bound | simulated P(any conflict) [95% CI] "
+           "| per-instant p_eps at that measured risk | its makespan (s) | whole-run minus per-instant (s) |",
+           "|---|---|---|---|---|---|---|---|"]
+    for method in ("prior", "pcbs"):
+        w = sorted((r for r in rows if r["method"] == method and r["mode"] == "whole-run"),
+                   key=lambda r: float(r["level"]))
+        for r in w:
+            level = float(r["level"])
+            if r["status"] != "solved":
+                out.append(f"| {method} | {level:g} | {r['status']} | | | | | |")
+                continue
+            mk = float(r["makespan"])
+            sim = f"{float(r['mc_freq']):.4g} [{float(r['mc_ci_lo']):.3g}, {float(r['mc_ci_hi']):.3g}]"
+            m = matched_level(rows, method, level)
+            per = ("not bracketed", "", "") if m is None else (f"{m[0]:.2g}", f"{m[1]:.2f}", f"{mk - m[1]:+.2f}")
+            out.append(f"| {method} | {level:g} | {mk:.2f} | {float(r['bound']):.3g} | {sim} | {per[0]} | {per[1]} "
+                       f"| {per[2]} |")
+    return "\n".join(out) + "\n"
 
 
 def figure(args: argparse.Namespace) -> int:
@@ -186,6 +220,10 @@ def figure(args: argparse.Namespace) -> int:
         save_figure(fig, path.with_suffix(".png"))
         plt.close(fig)
         print(f"wrote {path.with_suffix('.png')}")
+        text = table(rows)
+        atomic_write_text(path.with_suffix(".md"), text)
+        print(text, end="")
+        print(f"wrote {path.with_suffix('.md')}")
     return 0
 
 
@@ -197,7 +235,7 @@ def main() -> int:
     ap.add_argument("--dt", type=float, default=0.05, help="simulation grid step, s (the bridge correction covers "
                                                             "what happens between steps)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--n", default="2,4,6")
+    ap.add_argument("--n", default="2,4,6", help="grid sizes (validate: 'none' for the examples and random only)")
     ap.add_argument("--sigma", type=float, default=0.5)
     ap.add_argument("--sigmas", default="0.1,0.3,0.5,0.7,0.9")
     ap.add_argument("--methods", default="prior,pcbs")
