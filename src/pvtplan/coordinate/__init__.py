@@ -26,7 +26,7 @@ from typing import Any, Callable, Sequence
 
 from ..errors import InvalidInput
 from ..geometry import ZonesDeadline, scenario_zones
-from ..model import COVERS, ZONE_MODELS, ConflictZone, Plan, Scenario, Trajectory
+from ..model import COVERS, ZONE_MODELS, Plan, Scenario, Trajectory
 from .contract import Conflict, Counters, Domain
 from .domain import RiskDomain, SinglePlanner, free_duration
 from .prioritized import check_order, default_order
