@@ -323,7 +323,7 @@ def test_a_new_method_is_one_registration() -> None:
         assert got.method == "reversed" and got.status == "solved"
         assert got.makespan == pytest.approx(_yield_order_reference("v", "h", sc)[0], abs=1e-6)
         assert "order" not in got.settings and "node_limit" not in got.settings
-        with pytest.raises(InvalidInput, match="order applies to method 'prior' only"):
+        with pytest.raises(InvalidInput, match=r"order \(--order\) applies to method 'prior' only \(--method prior\)"):
             plan(sc, "reversed", order=["h", "v"])
     finally:
         del registry.COORDINATORS["reversed"]

@@ -87,7 +87,8 @@ def _settings(scenario: Scenario, method: Method, time_limit: float | None, node
         raise InvalidInput(f"node_limit must be >= 1, got {node_limit}")
     if order is not None and "order" not in method.reads:
         users = [m.name for m in COORDINATORS.values() if "order" in m.reads]
-        raise InvalidInput(f"order applies to method {' or '.join(map(repr, users))} only")
+        raise InvalidInput(f"order (--order) applies to method {' or '.join(map(repr, users))} only (--method "
+                           f"{' or '.join(users)}), not to {method.name!r}")
     settings: dict[str, Any] = {
         "p_eps": scenario.safety.p_eps,
         "cover": scenario.safety.cover,
