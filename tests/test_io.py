@@ -120,7 +120,7 @@ BAD_CASES: list[tuple[str, Callable[[dict[str, Any]], None], tuple[str, ...]]] =
     ("id-not-string", _both(_rename(0, 7), _set("robots", 0, "v_max", value="x")), ("robots[0]", "id must be a string")),
     ("no-robots", _set("robots", value=[]), ("robots must not be empty",)),
     ("v_start-triple", _set("robots", 0, "v_start", value=[0, 1, 2]), ("robot 'r1'", "v_start", "[lo, hi]")),
-    ("v_start-above-v_max", _set("robots", 0, "v_start", value=5), ("robot 'r1': v_start must lie in",)),
+    ("v_start-above-v_max", _set("robots", 0, "v_start", value=5), ("robot 'r1': v_start must lie in", "got 5")),
     ("v_goal-reversed", _set("robots", 0, "v_goal", value=[2, 1]), ("robot 'r1': v_goal must have lo <= hi",)),
     ("horizon-negative", _set("horizon", value=-5), ("horizon must be > 0",)),
     ("robots-not-list", _set("robots", value={"id": "r1"}), ("robots must be a list",)),

@@ -82,6 +82,11 @@ def interior_point(lo: float, hi: float) -> float:
     return 0.0
 
 
+def _as_given(v: Interval) -> str:
+    """An interval as a scenario gives it: one number for (x, x), else [lo, hi]."""
+    return f"{v[0]:g}" if v[0] == v[1] else f"[{v[0]:g}, {v[1]:g}]"
+
+
 def as_interval(name: str, value: float | Sequence[float]) -> Interval:
     """A number ``v`` becomes ``(v, v)``; a pair must satisfy lo <= hi.
     Anything else (not a number, not a pair of numbers) is InvalidInput."""
@@ -362,13 +367,13 @@ class Robot:
         lo, hi = self.v_start
         if lo < lim.v_min or hi > lim.v_max:
             raise InvalidInput(
-                f"{who}: v_start must lie in [v_min, v_max] = [{lim.v_min}, {lim.v_max}], got {self.v_start}"
+                f"{who}: v_start must lie in [v_min, v_max] = [{lim.v_min}, {lim.v_max}], got {_as_given(self.v_start)}"
             )
         if self.v_goal is not None:
             glo, ghi = self.v_goal
             if ghi < lim.v_min or glo > lim.v_max:
                 raise InvalidInput(
-                    f"{who}: v_goal {self.v_goal} does not meet [v_min, v_max] = [{lim.v_min}, {lim.v_max}]"
+                    f"{who}: v_goal {_as_given(self.v_goal)} does not meet [v_min, v_max] = [{lim.v_min}, {lim.v_max}]"
                 )
         self._check_presence(who)
         self._check_speed_limits(who)
