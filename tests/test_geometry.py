@@ -609,7 +609,7 @@ def test_polygon_interval_at_a_corner_covers_the_turn() -> None:
     [
         ([(0, 0), (1, 0)], "at least 3 points, got 2"),
         ([(0, 0), (1, 0), (0, 0)], "at least 3 points, got 2"),
-        ([(0, 0), (2, 2), (2, 0), (0, 2)], "not a simple polygon: Self-intersection"),
+        ([(0, 0), (2, 2), (2, 0), (0, 2)], r"not a simple polygon: self-intersection at \(1, 1\)"),
         ([(0, 0), (1, 1), (3, 3)], "no area"),
     ],
 )

@@ -166,7 +166,7 @@ BAD_CASES: list[tuple[str, Callable[[dict[str, Any]], None], tuple[str, ...]]] =
     ("polygon-two-points", _set("obstacles", 0, value={"polygon": [[0, 0], [1, 1]], "t": [0, 5]}),
      ("obstacles[0]", "polygon needs at least 3 points, got 2")),
     ("polygon-self-intersecting", _set("obstacles", 0, value={"polygon": [[0, 0], [4, 4], [4, 0], [0, 4]], "t": [0, 5]}),
-     ("obstacles[0]", "polygon is not a simple polygon", "Self-intersection")),
+     ("obstacles[0]", "polygon is not a simple polygon", "self-intersection at (")),
     ("polygon-on-a-line", _set("obstacles", 0, value={"polygon": [[0, 0], [1, 1], [2, 2]], "t": [0, 5]}),
      ("obstacles[0]", "polygon has no area")),
     ("polygon-and-robot", _set("obstacles", 0, "polygon", value=[[0, 0], [1, 0], [1, 1]]),

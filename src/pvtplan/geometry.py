@@ -700,6 +700,20 @@ def turns(path: Path) -> list[tuple[float, float]]:
     return out
 
 
+def _validity_text(why: str) -> str:
+    """shapely's 'Self-intersection[15 0]' as 'self-intersection at (15, 0)'."""
+    import re
+
+    m = re.fullmatch(r"\s*([^\[]+?)\s*\[\s*(\S+)\s+(\S+)\s*\]\s*", why)
+    if m is None:
+        return why
+    name, x, y = m.groups()
+    try:
+        return f"{name[0].lower() + name[1:]} at ({float(x):g}, {float(y):g})"
+    except ValueError:
+        return why
+
+
 def floor_polygon(points: Sequence[Sequence[float]]) -> Any:
     """The shapely Polygon of a world obstacle's outline (m, the floor's frame).
 
@@ -716,7 +730,7 @@ def floor_polygon(points: Sequence[Sequence[float]]) -> Any:
         raise InvalidInput("polygon has no area (its points lie on one line)")
     poly = Polygon(pts)
     if not poly.is_valid:
-        raise InvalidInput(f"polygon is not a simple polygon: {explain_validity(poly)}")
+        raise InvalidInput(f"polygon is not a simple polygon: {_validity_text(explain_validity(poly))}")
     return poly
 
 
