@@ -90,6 +90,8 @@ def test_a_pair_found_stuck_by_the_search_is_named_with_its_zone(tmp_path: Path)
     text = " ".join(got.stdout.split())
     assert "robots 'a' and 'b' cannot be served together by any priority between them" in text
     assert "m on 'a''s path" in text and "not a proof" in text
+    # and why, for each order, from the single-robot planner
+    assert "('b' after 'a': " in text and "; 'a' after 'b': " in text
     plan = load_plan(out)
     assert plan.stats["failed_phase"] == "search" and plan.stats["hopeless_pair"] == ["a", "b"]
 

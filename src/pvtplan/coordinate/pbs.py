@@ -174,7 +174,8 @@ class _Search(Generic[C, T]):
         self.key = conflict_order(domain)
         self.place = {rid: k for k, rid in enumerate(domain.ids)}
         self.tick = Ticker(options, "pbs")
-        self.tested: dict[tuple[str, str], bool] = {}
+        # pair -> why each order fails with the two alone (None: one order works)
+        self.tested: dict[tuple[str, str], list[str] | None] = {}
         self.activity: dict[tuple[str, str], float] = {}
         self.increment = 1.0
         # Ma et al. make both children; beyond a small fleet the robots below
@@ -219,15 +220,16 @@ class _Search(Generic[C, T]):
             if child is None:
                 stats.dead_ends += 1
                 self._bump(conflict)
-                if self._hopeless(conflict):
+                why = self._hopeless(conflict)
+                if why is not None:
                     a, b = conflict.a, conflict.b
                     stats.hopeless_pair = [a, b]
                     return SearchResult(
                         "infeasible",
                         reason=f"robots {a!r} and {b!r} cannot be served together by any priority between them: "
                         f"planned alone, the two of them, each order leaves the second without a motion past the "
-                        f"first at {describe(conflict)}; PBS, prior and pcbs all plan robots around the other's "
-                        "whole motion, so this is strong evidence, not a proof",
+                        f"first at {describe(conflict)} ({'; '.join(why)}); PBS, prior and pcbs all plan robots "
+                        "around the other's whole motion, so this is strong evidence, not a proof",
                         stats=stats, failed="search",
                     )
                 since += 1
@@ -257,21 +259,24 @@ class _Search(Generic[C, T]):
         self.activity[pair] = self.activity.get(pair, 0.0) + self.increment
         self.increment *= 1.05
 
-    def _hopeless(self, c: Conflict) -> bool:
-        """Whether the pair of ``c``, alone, has no order: each robot planned
-        alone, the other cannot avoid it (tested once per pair)."""
+    def _hopeless(self, c: Conflict) -> list[str] | None:
+        """Why the pair of ``c``, alone, has no order: for each order, the
+        single-robot planner's reason why the second robot cannot avoid the
+        first planned alone; None when one order works (tested once per pair)."""
         pair = (c.a, c.b)
         if pair not in self.tested:
             domain = self.domain
-            stuck = True
+            reasons: list[str] | None = []
             for hi, lo in (pair, pair[::-1]):
                 try:
                     domain.plan_single(lo, domain.constraint(lo, hi, domain.plan_single(hi, ())))
-                except Infeasible:
+                except Infeasible as exc:
+                    assert reasons is not None
+                    reasons.append(f"{lo!r} after {hi!r}: {exc.reason}")
                     continue
-                stuck = False
+                reasons = None
                 break
-            self.tested[pair] = stuck
+            self.tested[pair] = reasons
         return self.tested[pair]
 
     def _limit(self, phase: str, reason: str) -> SearchResult[T]:
