@@ -53,28 +53,37 @@ def test_lns_repairs_a_poor_toy_plan_to_the_optimum() -> None:
 
 
 def test_accepted_plans_are_valid_and_better_each_time(monkeypatch: pytest.MonkeyPatch) -> None:
-    sc = grid(6, sigma=0.3)  # PBS's plan: makespan 29.27 s; LNS finds 26.78 s
+    sc = grid(6, sigma=0.3)  # PBS's plan: makespan 29.27 s; LNS finds 26.42 s
     domain = RiskDomain(sc, scenario_zones(sc))
     costs = []
-    original = lns_module._Repair._try
 
-    def watched(self, group, cost):  # type: ignore[no-untyped-def]
-        new = original(self, group, cost)
-        now = self.domain.cost(self.solution)
-        if new is None:
-            assert now == cost  # a rejected neighbourhood leaves the plan as it was
-        else:
-            assert now == new and better(new, cost)
-            assert self.domain.conflicts(self.solution) == []  # a full re-check of every pair
-            costs.append(new)
-        return new
+    def watch(name: str) -> None:
+        original = getattr(lns_module._Repair, name)
 
-    monkeypatch.setattr(lns_module._Repair, "_try", watched)
-    got = lns(domain, SearchOptions(deadline=time.perf_counter() + 20.0, seed=0))
+        def watched(self, group, cost):  # type: ignore[no-untyped-def]
+            new = original(self, group, cost)
+            now = self.domain.cost(self.solution)
+            if new is None:
+                assert now == cost  # a rejected neighbourhood leaves the plan as it was
+            else:
+                assert now == new and better(new, cost)
+                assert self.domain.conflicts(self.solution) == []  # a full re-check of every pair
+                costs.append(new)
+            return new
+
+        monkeypatch.setattr(lns_module._Repair, name, watched)
+
+    watch("_try")  # prioritized re-planning of the neighbourhood
+    watch("_try_pbs")  # PBS among its robots
+    # no deadline: the run ends by itself when it stalls, the same run on any machine
+    got = lns(domain, SearchOptions(seed=0))
     assert got.status == "solved" and costs
+    assert isinstance(got.stats, LnsStats) and got.stats.stopped == "stall"
+    assert len(costs) == got.stats.improvements
     assert all(better(b, a) for a, b in zip(costs, costs[1:]))
-    assert isinstance(got.stats, LnsStats) and got.stats.first_makespan is not None
+    assert got.stats.first_makespan is not None
     assert better(costs[-1], (got.stats.first_makespan, got.stats.first_sum or 0.0))
+    assert domain.cost(got.trajectories) == costs[-1]
 
 
 def test_the_best_plan_is_returned_at_the_deadline() -> None:
