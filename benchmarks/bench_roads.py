@@ -321,8 +321,8 @@ def section_grid(args: argparse.Namespace) -> None:
             row = min(good, key=lambda r: r["time_s"]) if good else rows[0]
             print(_line(row) + f"  [sigma {sigma}, {zones} zones, best of {args.repeat}]", flush=True)
             if n == 6 and method == "pcbs" and "error" not in row:
-                print(f"{'':>6} paper's code {PAPER_PCBS_12} s -> ratio {row['time_s'] / PAPER_PCBS_12:.2f} "
-                      "(target <= 0.20)")
+                print(f"{'':>6} paper's code {PAPER_PCBS_12} s (not re-run) -> ratio {row['time_s'] / PAPER_PCBS_12:.2f} "
+                      f"wall, {row['cpu_s'] / PAPER_PCBS_12:.2f} CPU (target <= 0.20)")
 
 
 def section_version(args: argparse.Namespace) -> None:
