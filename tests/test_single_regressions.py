@@ -236,3 +236,6 @@ def test_propagations_from_rest_over_a_few_ulps_are_finite(seed: int) -> None:
             assert np.allclose(durs.sum(axis=1), dT[ok], rtol=1e-9, atol=1e-9)
         done, _, dur, _ = prof.goal(p_c, np.zeros(n), np.zeros(n), 0.0, 0.0, p_c + float(dP.max()))
         assert np.isfinite(dur[done]).all()
+        for k in range(1, 5):
+            built = prof.piece(p_c, 0.0, p_c + k * math.ulp(p_c), 0.0, 1.0)
+            assert built is not None and all(math.isfinite(d) for d in built[1]) and sum(built[1]) == pytest.approx(1.0)

@@ -730,7 +730,9 @@ class Limited:
         durations; None when (v0, w) cannot be joined in time T."""
         A, B = self.dyn.A, self.dyn.B
         D = p1 - p0
-        if D <= 0.0:
+        # from rest to rest over a few ulps (rounding): a wait, where both extreme
+        # curves would be 0 and the phases 2 dp / 0 = inf
+        if D <= 0.0 or (v0 == 0.0 and w == 0.0 and D <= 8.0 * math.ulp(p1)):
             return ([0.0], [T]) if v0 <= POS_TOL and w <= POS_TOL else None
         t_hi, pm, pr, xm = self.highest(np.array([p0]), np.array([v0 * v0]), np.array([p1]), np.array([w * w]))
         # breakpoints of the highest curve
