@@ -181,6 +181,10 @@ def test_execution_figures_draw_into_given_axes_or_new_figures(files: tuple[Path
     ax1, ax2 = fig.subplots(2, 1)
     assert plot_makespans(reps, ax1) is fig and plot_waiting(reps[1], ax2) is fig
     assert len(ax1.get_lines()) >= 3  # two curves and the plan's line
+    curves = [ln for ln in ax1.get_lines() if len(ln.get_xdata()) > 2]
+    assert len(curves) == 2  # told apart by width and dash even where they coincide
+    assert curves[0].get_linewidth() > curves[1].get_linewidth()
+    assert curves[0].get_linestyle() != curves[1].get_linestyle()
     both = plot_execution(reps)
     assert len(both.axes) >= 2 and both is not fig
     alone = plot_execution(reps[:1])  # no supervisor: the makespans only

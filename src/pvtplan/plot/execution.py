@@ -27,6 +27,9 @@ def _label(report: ExecutionReport) -> str:
     return "supervisor" if report.supervisor else "timetable only"
 
 
+_DASHES = ("-", "--", ":", "-.")
+
+
 def plot_makespans(reports: Sequence[ExecutionReport], ax: Axes | None = None) -> Figure:
     """The distribution of the executed makespan of each report (the fraction
     of runs finished by each time), the plan's makespan as a dashed line, each
@@ -44,7 +47,9 @@ def plot_makespans(reports: Sequence[ExecutionReport], ax: Axes | None = None) -
         if ms.size:
             hi = max(hi, float(ms[-1]))
             frac = np.arange(1, ms.size + 1) / rep.runs
-            ax.step(np.r_[plan, ms], np.r_[0.0, frac], where="post", color=colour, lw=1.6,
+            # wider lines first, each its own dash: equal distributions stay visible
+            ax.step(np.r_[plan, ms], np.r_[0.0, frac], where="post", color=colour,
+                    lw=max(2.6 - 0.7 * k, 1.0), ls=_DASHES[k % len(_DASHES)],
                     label=f"{_label(rep)}: median {np.median(ms):.1f} s, "
                           f"collisions in {rep.n_collisions} of {rep.runs} runs")
             for q, style in ((0.5, "o"), (0.95, "^")):
