@@ -31,6 +31,20 @@ robots:
 
 
 
+# MovingAI-like agents (present at the start, parked for ever, distance
+# clock) that park just past the stretch they share: whoever parks first,
+# the other cannot drive past it
+PARK_PAST = """\
+version: 1
+name: park-past
+defaults: {sigma: 0.1, at_start: present, at_goal: stay, noise: distance}
+safety: {p_eps: 0.01}
+robots:
+  - {id: a, path: [[52.5, 55], [55, 52.5], [55, 47.5], [50, 42.5], [50, 35]]}
+  - {id: b, path: [[65, 45], [52.5, 45], [50, 42.5], [50, 37.5], [47.5, 37.5]]}
+"""
+
+
 def _later(t_start: float) -> str:
     """FACING with b appearing at ``t_start``: not hopeless before the search (a may be gone by then)."""
     return FACING.replace("[[10, 0], [-10, 0]]}", f"[[10, 0], [-10, 0]], t_start: {t_start}}}")
@@ -74,6 +88,16 @@ def test_plan_names_the_pair_and_the_stretch_and_exits_1(tmp_path: Path, method:
     plan = load_plan(out)
     assert plan.status == "infeasible" and plan.stats["failed_phase"] == "root"
     assert "low_level_calls" not in plan.stats  # refused before any search
+
+
+def test_plan_names_a_pair_that_cannot_pass_each_other_parked(tmp_path: Path) -> None:
+    got, out = _plan(tmp_path, PARK_PAST)
+    assert got.returncode == 1, got.stdout + got.stderr
+    text = " ".join(got.stdout.split())
+    assert "robots 'a' and 'b' cannot be served: both park at their goals for ever and neither can pass" in text
+    assert "whatever the plan" in text and "m on 'a''s path" in text
+    plan = load_plan(out)
+    assert plan.stats["failed_phase"] == "root" and "low_level_calls" not in plan.stats
 
 
 def test_a_pair_that_can_take_turns_is_not_refused(tmp_path: Path) -> None:

@@ -62,20 +62,26 @@ def test_two_robots_parking_just_past_a_shared_stretch_are_named() -> None:
     # clock): both drive down x = 50; b turns off at y = 37.5 and parks 2.5 m
     # to the west, a parks 2.5 m further south. Whoever parks first, the
     # other still has to drive past it close enough for p_eps; the layout
-    # rules (both start / both park in one zone) do not see it
+    # rules (both start / both park in one zone) do not see it. plan()
+    # refuses it before searching (coordinate.hopeless: neither can pass the
+    # other); PBS, given it, finds the same on its own
     a = Robot("a", ((52.5, 55.0), (55.0, 52.5), (55.0, 47.5), (50.0, 42.5), (50.0, 35.0)), sigma=0.1)
     b = Robot("b", ((65.0, 45.0), (52.5, 45.0), (50.0, 42.5), (50.0, 37.5), (47.5, 37.5)), sigma=0.1)
     sc = Scenario(robots=(a, b), safety=Safety(p_eps=0.01), name="park-past")
-    got = plan(sc, "pbs")
-    assert got.status == "infeasible" and got.stats["hopeless_pair"] == ["a", "b"]
-    assert "'a' and 'b' cannot be served together" in got.reason and "near (" in got.reason
-    # the same, checked directly: each order leaves the second without a motion
     domain = RiskDomain(sc, scenario_zones(sc))
+    got = pbs(domain, SearchOptions())
+    assert got.status == "infeasible" and got.failed == "search"
+    assert isinstance(got.stats, PbsStats) and got.stats.hopeless_pair == ["a", "b"]
+    assert "'a' and 'b' cannot be served together" in got.reason and "near (" in got.reason
+    assert "'b' after 'a': " in got.reason and "; 'a' after 'b': " in got.reason  # why, for each order
+    # the same, checked directly: each order leaves the second without a motion
     for hi, lo in (("a", "b"), ("b", "a")):
         with pytest.raises(Infeasible):
             domain.plan_single(lo, domain.constraint(lo, hi, domain.plan_single(hi, ())))
-    assert plan(sc, "auto").reason == got.reason  # auto does not hand it to P-CBS
-    assert plan(sc, "pcbs").status == "infeasible"
+    for method in ("pbs", "auto", "pcbs"):
+        refused = plan(sc, method)
+        assert refused.status == "infeasible" and refused.stats["failed_phase"] == "root"
+        assert "neither can pass the other" in refused.reason
 
 
 def test_a_walled_in_agent_fails_at_the_root() -> None:

@@ -396,7 +396,8 @@ class RiskDomain:
         starts, or one appearing while the other still waits) inside their
         intervals of one zone and, for a following zone, inside its headway
         band (docs/model.md, section 4); or both park in one zone for ever
-        with a drift the plan does not decide. Empty when none does."""
+        with a drift the plan does not decide; or both park for ever and
+        neither can drive past the other once it is parked. Empty when none does."""
         from .hopeless import unservable
 
         zones = {pair: self._zones[pair] for pair in self.pairs}
