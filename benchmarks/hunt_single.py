@@ -5,6 +5,7 @@ Run by hand from the repository root:
     .venv/bin/python benchmarks/hunt_single.py                       # 2-lane and 1-lane, seeds 0-3, pbs
     .venv/bin/python benchmarks/hunt_single.py --seeds 0-7 --lanes 2 --methods pbs,pcbs --time-limit 30
     .venv/bin/python benchmarks/hunt_single.py --park --methods auto --seeds 0-2   # robots that park
+    .venv/bin/python benchmarks/hunt_single.py --whole-run --lanes 2 --seeds 0-1   # safety mode whole-run
     .venv/bin/python benchmarks/hunt_single.py --replay results/hunt_single   # re-plan the stored calls
     .venv/bin/python benchmarks/hunt_single.py --replay DIR --plain   # ... and each without its speed limits
 
@@ -35,6 +36,7 @@ with v0^2 and w^2 swapped, both in pvtplan.single.limited.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import pickle
 import sys
@@ -126,11 +128,15 @@ def hunt(ns: argparse.Namespace) -> None:
             for seed in _seeds(ns.seeds):
                 sc = warehouse(aisles=10, cross=6, spacing=8, lanes=lanes, robots=ns.robots, seed=seed,
                                park=ns.park)
-                rec = Recorder(out, f"{lanes}lane{'park' if ns.park else ''}-{method}-s{seed}")
+                if ns.whole_run:
+                    sc = dataclasses.replace(sc, safety=dataclasses.replace(sc.safety, mode="whole-run"))
+                mode = ("park" if ns.park else "") + ("wholerun" if ns.whole_run else "")
+                rec = Recorder(out, f"{lanes}lane{mode}-{method}-s{seed}")
                 t0 = time.perf_counter()
                 res = plan(sc, method, planner=rec, time_limit=ns.time_limit)
                 el = time.perf_counter() - t0
-                print(f"lanes={lanes}{' park' if ns.park else ''} {method} seed={seed}: {res.status} in {el:.1f} s, "
+                print(f"lanes={lanes}{' park' if ns.park else ''}{' whole-run' if ns.whole_run else ''} "
+                      f"{method} seed={seed}: {res.status} in {el:.1f} s, "
                       f"{rec.calls} single calls ({rec.seconds:.1f} s), wrong: {rec.counts or 'none'}", flush=True)
                 for k, v in rec.counts.items():
                     total[k] = total.get(k, 0) + v
@@ -182,6 +188,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--robots", type=int, default=100)
     ap.add_argument("--time-limit", type=float, default=30.0)
     ap.add_argument("--park", action="store_true", help="robots present at their start and parked at their goal")
+    ap.add_argument("--whole-run", action="store_true", help="safety mode whole-run (the default budget)")
     ap.add_argument("--out", default="results/hunt_single")
     ap.add_argument("--replay", default=None)
     ap.add_argument("--plain", action="store_true", help="--replay: also plan each call without its speed limits")
