@@ -338,7 +338,7 @@ def test_settings_and_phases_recorded() -> None:
     assert "failed_phase" not in pr.stats
     cb = plan(sc, "pcbs", node_limit=7)
     assert cb.settings["node_limit"] == 7 and "order" not in cb.settings
-    with pytest.raises(InvalidInput, match="order applies"):
+    with pytest.raises(InvalidInput, match=r"order \(--order\) applies"):
         plan(sc, "pcbs", order=["h", "v"])
 
 
