@@ -133,7 +133,8 @@ class Domain(Protocol[C, T]):
 
     def conflicts(self, solution: Mapping[str, T]) -> list[Conflict]: ...
 
-    def conflicts_of(self, rid: str, solution: Mapping[str, T]) -> list[Conflict]: ...
+    # conflicts_of(rid, solution) is optional (see above): not a member, so a
+    # domain without it is still a Domain; search.conflicts_of finds it
 
     def constraint(self, rid: str, other: str, other_traj: T) -> tuple[C, ...]: ...
 
