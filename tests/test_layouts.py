@@ -115,6 +115,26 @@ def test_warehouse_robots_start_and_end_apart_and_are_routed(lanes: int) -> None
             assert side == pytest.approx(off)
 
 
+def _turns_back(robot: Robot) -> bool:
+    """Whether the path reverses within a few metres (a U-turn into the other lane at a node)."""
+    pts = robot.path
+    for (ax, ay), (bx, by), (cx, cy), (dx, dy) in zip(pts, pts[1:], pts[2:], pts[3:]):
+        u, w = (bx - ax, by - ay), (dx - cx, dy - cy)
+        nu, nw = math.hypot(*u), math.hypot(*w)
+        if math.hypot(cx - bx, cy - by) < 2.0 and (u[0] * w[0] + u[1] * w[1]) < -0.99 * nu * nw:
+            return True
+    return False
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_warehouse_routes_do_not_turn_back(seed: int) -> None:
+    """A robot drawn on the lane away from its route was sent to the next node
+    and back along the other lane (23 of 100 robots on seed 0), sharing its
+    whole aisle with that lane's robots: it is drawn again instead."""
+    sc = warehouse(robots=100, seed=seed)
+    assert not [r.id for r in sc.robots if _turns_back(r)]
+
+
 def test_warehouse_is_reproducible_by_seed() -> None:
     a = warehouse(4, 3, 8.0, 2, robots=8, seed=11)
     b = warehouse(4, 3, 8.0, 2, robots=8, seed=11)

@@ -10,7 +10,7 @@ Spots: robots start and end at intersections and midpoints. On two-lane
 aisles a midpoint has a spot on each lane (a station on each side, the robot
 leaving or arriving in that lane's direction: it takes the lane its shortest
 route leaves or arrives by when that spot is free, else it turns back at the
-next node); an intersection has one spot whatever the lanes. Spots are kept only if the footprints of robots standing
+next node, and is then drawn again, see below); an intersection has one spot whatever the lanes. Spots are kept only if the footprints of robots standing
 at them are at least ``clearance`` apart (a robot at an intersection, whose
 heading the route decides, counts as the disc its footprint may turn in): on
 one lane that is centre distance >= length + clearance. Each robot gets its
@@ -20,8 +20,11 @@ between them (:meth:`pvtplan.roadmap.Roadmap.shortest_route`). Of a pair that
 no plan could separate (:mod:`.blocking`: both starting in one conflict zone,
 e.g. head-on on one lane; or, parked, both at their goal in one, or one
 standing in the other's way from its start to its goal) one robot is drawn
-again. Generating fails (naming ``robots``) only when that does not succeed
-within 100 rounds.
+again, and so is a robot whose route turns back at a node (a U-turn into
+the other lane: its conflict zone with that lane's robots covers its whole
+path, with a headway band many metres wide), in the same rounds. Generating
+fails (naming ``robots``) only when a hopeless pair remains after 100 rounds;
+a route that still turns back then is kept.
 
 Presence: in a warehouse robots come from and go to stations beside the
 aisles, so by default a robot is ``absent`` before its start and ``leave`` s
@@ -291,10 +294,15 @@ def warehouse(
             if other is not None and other not in goals:
                 goals[k] = other
 
+    turns_back: set[int] = set()
+
     def robot(k: int) -> Robot:
         align(k)
         start, goal = spots[starts[k]], spots[goals[k]]
         route = roadmap.shortest_route(start.node, goal.node, leave_to=start.leave_to, arrive_from=goal.arrive_from)
+        turns_back.discard(k)
+        if any(route[i] == route[i + 2] for i in range(len(route) - 2)):
+            turns_back.add(k)
         rp = roadmap.route_path(route)
         return Robot(f"r{k + 1:0{digits}d}", rp.path, length=length, width=width, limits=lim, sigma=sigma,
                      speed_limits=rp.speed_limits, **presence)
@@ -303,16 +311,20 @@ def warehouse(
     changed = set(range(count))
     for _ in range(_MAX_REDRAWS):
         stuck = {b.drop for b in blocked_pairs(fleet, changed, zones, p_eps)}
-        if not stuck:
+        # a route that turns back at a node (its lane spot was taken) shares its
+        # whole aisle with the other lane's robots, with headway bands many
+        # metres wide: drawn again too while the rounds last (never a failure)
+        redraw = stuck | turns_back
+        if not redraw:
             break
         redrawn = False
-        for k in sorted(stuck):
+        for k in sorted(redraw):
             if _redraw(rng, spots, starts, goals, k):
                 fleet[k] = robot(k)
                 redrawn = True
         if not redrawn:
             break
-        changed = stuck  # the robots drawn again, and those that could not be, are checked again
+        changed = redraw  # the robots drawn again, and those that could not be, are checked again
     else:
         stuck = {b.drop for b in blocked_pairs(fleet, changed, zones, p_eps)}
     if stuck:
