@@ -35,7 +35,7 @@ def test_two_robots_facing_each_other_are_named_with_their_stretch() -> None:
     assert found[0].zone == z and z.zone_a[0] < 0.0 < z.zone_a[1] and z.zone_b[0] < 0.0 < z.zone_b[1]
     text = found[0].message()
     assert "'a' and 'b' cannot be served" in text and "t = 0 s" in text
-    assert f"[{z.zone_a[0]:.6g}, {z.zone_a[1]:.6g}] m on 'a'" in text and "whatever the plan" in text
+    assert f"[{z.zone_a[0]:.6g}, {z.zone_a[1]:.6g}] m on the path of 'a'" in text and "whatever the plan" in text
 
 
 @pytest.mark.parametrize("presence,t_b,hopeless", [

@@ -82,8 +82,8 @@ def test_plan_names_the_pair_and_the_stretch_and_exits_1(tmp_path: Path, method:
     # the stretch: both intervals of their zone, as the scenario's zones give them
     sc = load_scenario(tmp_path / "s.yaml")
     (zone,) = scenario_zones(sc)[("a", "b")]
-    assert f"[{zone.zone_a[0]:.6g}, {zone.zone_a[1]:.6g}] m on 'a'" in text
-    assert f"[{zone.zone_b[0]:.6g}, {zone.zone_b[1]:.6g}] m on 'b'" in text
+    assert f"[{zone.zone_a[0]:.6g}, {zone.zone_a[1]:.6g}] m on the path of 'a'" in text
+    assert f"[{zone.zone_b[0]:.6g}, {zone.zone_b[1]:.6g}] m on that of 'b'" in text
     assert "Traceback" not in got.stderr
     plan = load_plan(out)
     assert plan.status == "infeasible" and plan.stats["failed_phase"] == "root"
@@ -95,7 +95,7 @@ def test_plan_names_a_pair_that_cannot_pass_each_other_parked(tmp_path: Path) ->
     assert got.returncode == 1, got.stdout + got.stderr
     text = " ".join(got.stdout.split())
     assert "robots 'a' and 'b' cannot be served: both park at their goals for ever and neither can pass" in text
-    assert "whatever the plan" in text and "m on 'a''s path" in text
+    assert "whatever the plan" in text and "m on the path of 'a'" in text
     plan = load_plan(out)
     assert plan.stats["failed_phase"] == "root" and "low_level_calls" not in plan.stats
 
@@ -113,7 +113,7 @@ def test_a_pair_found_stuck_by_the_search_is_named_with_its_zone(tmp_path: Path)
     assert got.returncode == 1, got.stdout + got.stderr
     text = " ".join(got.stdout.split())
     assert "robots 'a' and 'b' cannot be served together by any priority between them" in text
-    assert "m on 'a''s path" in text and "not a proof" in text
+    assert "m on the path of 'a'" in text and "not a proof" in text
     # and why, for each order, from the single-robot planner
     assert "('b' after 'a': " in text and "; 'a' after 'b': " in text
     plan = load_plan(out)

@@ -67,8 +67,8 @@ class Unservable:
         kind = (f"the headway band (footprints touching closer than {z.band.half:.6g} m) of their shared stretch"
                 if z.band is not None else "their conflict zone")
         return (f"robots {self.a!r} and {self.b!r} cannot be served: {self.why} {kind} "
-                f"[{za[0]:.6g}, {za[1]:.6g}] m on {self.a!r}'s path and [{zb[0]:.6g}, {zb[1]:.6g}] m on "
-                f"{self.b!r}'s (near ({z.where[0] + 0.0:.6g}, {z.where[1] + 0.0:.6g})), whatever the plan")
+                f"[{za[0]:.6g}, {za[1]:.6g}] m on the path of {self.a!r} and [{zb[0]:.6g}, {zb[1]:.6g}] m on "
+                f"that of {self.b!r} (near ({z.where[0] + 0.0:.6g}, {z.where[1] + 0.0:.6g})), whatever the plan")
 
 
 def _inside(zone: Interval, p: float) -> bool:

@@ -152,8 +152,8 @@ def describe(c: Conflict) -> str:
     z = c.where
     if isinstance(z, ConflictZone):
         za, zb = z.zone_of(c.a), z.zone_of(c.b)
-        return (f"their zone [{za[0]:.6g}, {za[1]:.6g}] m on {c.a!r}'s path and [{zb[0]:.6g}, {zb[1]:.6g}] m "
-                f"on {c.b!r}'s (near ({z.where[0] + 0.0:.6g}, {z.where[1] + 0.0:.6g}))")
+        return (f"their zone [{za[0]:.6g}, {za[1]:.6g}] m on the path of {c.a!r} and [{zb[0]:.6g}, {zb[1]:.6g}] m "
+                f"on that of {c.b!r} (near ({z.where[0] + 0.0:.6g}, {z.where[1] + 0.0:.6g}))")
     return "their conflict" if z is None else f"{z}"
 
 

@@ -447,7 +447,7 @@ def dependency_graph(
             )
         if o.kind == "band" and not o.overlap and not _headway_kept(o, z, tracks):
             warnings.append(f"zone {o.zone} ({z.a!r}/{z.b!r}): the plan does not keep {o.follower!r} "
-                            f"behind {o.leader!r}'s headway while both are in the zone")
+                            f"behind the headway of {o.leader!r} while both are in the zone")
         entry = z.zone_of(o.follower)[0]
         band = z.band_for(o.follower) if o.kind == "band" else None
         deps.append(Dependency(
