@@ -5,6 +5,7 @@ Run by hand:
   .venv/bin/python benchmarks/wholerun_study.py validate [--samples 50000] [--out results/wholerun]
   .venv/bin/python benchmarks/wholerun_study.py tradeoff [--n 4] [--sigma 0.5] [--samples 20000]
   .venv/bin/python benchmarks/wholerun_study.py figure [--out results/wholerun]
+  .venv/bin/python benchmarks/wholerun_study.py summary [--out results/wholerun]
 
 validate: every plan made in whole-run mode (p_fleet 0.01) on the paper's
 grid (n = 2, 4, 6; sigma from --sigmas), the examples and random angled
@@ -227,9 +228,41 @@ def figure(args: argparse.Namespace) -> int:
     return 0
 
 
+def summary(args: argparse.Namespace) -> int:
+    """Every validate.csv under --out as one markdown table (a row per case
+    and method) and a count per method, written to validate.md there."""
+    rows: list[dict[str, str]] = []
+    for path in sorted(Path(args.out).rglob("validate.csv")):
+        rows.extend(csv.DictReader(path.open()))
+    out = ["| case | method | robots | status | makespan (s) | bound | verify's bound | simulated [95% CI] "
+           "| conflicts | below p_fleet | bound / simulated |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["status"] != "solved":
+            out.append(f"| {r['case']} | {r['method']} | {r['robots']} | {r['status']} | | | | | | | |")
+            continue
+        ratio = f"{float(r['bound_over_mc']):.2f}" if r["bound_over_mc"] else "not measurable"
+        out.append(f"| {r['case']} | {r['method']} | {r['robots']} | solved | {float(r['makespan']):.2f} "
+                   f"| {float(r['bound']):.3g} | {float(r['verify_bound']):.3g} | {float(r['mc_freq']):.3g} "
+                   f"[{float(r['mc_ci_lo']):.3g}, {float(r['mc_ci_hi']):.3g}] | {r['mc_conflicts']} "
+                   f"| {'yes' if r['below_p_fleet'] == 'True' else 'NO'} | {ratio} |")
+    out.append("")
+    for method in sorted({r["method"] for r in rows}):
+        rs = [r for r in rows if r["method"] == method]
+        sol = [r for r in rs if r["status"] == "solved"]
+        ratios = [float(r["bound_over_mc"]) for r in sol if r["bound_over_mc"]]
+        span = f"{min(ratios):.2f}-{max(ratios):.2f}" if ratios else "-"
+        out.append(f"- {method}: {len(rs)} cases, {len(sol)} solved, verify ok {sum(r['verify_ok'] == 'True' for r in sol)}, "
+                   f"simulated below p_fleet at 95% {sum(r['below_p_fleet'] == 'True' for r in sol)}, measurable "
+                   f"{len(ratios)} (bound / simulated {span}, above 3: {sum(x > 3 for x in ratios)})")
+    text = "\n".join(out) + "\n"
+    atomic_write_text(Path(args.out) / "validate.md", text)
+    print(text, end="")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("what", choices=("validate", "tradeoff", "figure"))
+    ap.add_argument("what", choices=("validate", "tradeoff", "figure", "summary"))
     ap.add_argument("--out", default="results/wholerun")
     ap.add_argument("--samples", type=int, default=50000)
     ap.add_argument("--dt", type=float, default=0.05, help="simulation grid step, s (the bridge correction covers "
@@ -247,6 +280,8 @@ def main() -> int:
         return validate(args)
     if args.what == "tradeoff":
         return tradeoff(args)
+    if args.what == "summary":
+        return summary(args)
     return figure(args)
 
 
