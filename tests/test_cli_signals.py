@@ -126,6 +126,50 @@ def test_plan_and_simulate_stop_on_a_signal(tmp_path: Path, command: str, sig: i
     assert not (tmp_path / "out.json").exists()
 
 
+# an anytime search (LNS) has reported a valid plan, then the user stops it
+BEST_SO_FAR = """
+import pvtplan.coordinate as target
+from pvtplan.coordinate.search import Progress
+real = target.plan
+def slow(scenario, method, **kw):
+    target.plan = real  # whole-run mode plans its rounds through coordinate.plan
+    got = real(scenario, "pcbs")
+    kw["progress"](Progress("lns", "improving", 3.0, 5, None, (got.makespan, got.sum_of_arrival_times), 0,
+                            dict(got.trajectories)))
+    pathlib.Path("started").touch()
+    time.sleep(120)
+target.plan = slow
+"""
+
+
+@pytest.mark.parametrize("sig, group, code", [(signal.SIGINT, True, 130), (signal.SIGTERM, False, 143)],
+                         ids=["ctrl-c", "sigterm"])
+@pytest.mark.parametrize("mode", ["per-instant", "whole-run"])
+def test_a_stopped_plan_keeps_the_best_valid_plan_found(tmp_path: Path, sig: int, group: bool, code: int,
+                                                        mode: str) -> None:
+    (tmp_path / "s.yaml").write_text(CROSS)
+    argv = ["plan", "s.yaml", "-o", "out.json", "--mode", mode] + (["--p-fleet", "0.05"] if mode == "whole-run" else [])
+    proc = start(BEST_SO_FAR, argv, tmp_path)
+    wait_for(lambda: (tmp_path / "started").exists() or proc.poll() is not None, 60, "the slow step")
+    rc, err, took = stop(proc, sig, group)
+    assert rc == code, err
+    assert took < 2.0
+    assert_no_traceback(err)
+    last = err.strip().splitlines()[-1]
+    if mode == "whole-run":  # a round is held to p_fleet only at its end: nothing is kept
+        assert last == "pvtplan: interrupted; nothing written", err
+        assert not (tmp_path / "out.json").exists()
+        return
+    assert last.startswith("pvtplan: interrupted; wrote the best valid plan found so far to out.json"), err
+    from pvtplan.io import load_plan
+
+    kept = load_plan(tmp_path / "out.json")
+    assert kept.solved and kept.stats["interrupted"] and kept.stats["optimal"] is False
+    assert kept.stats["stopped"] == f"interrupted ({signal.Signals(sig).name})"
+    checked = runner.invoke(app, ["verify", str(tmp_path / "s.yaml"), str(tmp_path / "out.json")])
+    assert checked.exit_code == 0, checked.output
+
+
 # ---------------------------------------------------------------- bench: stop at once, keep the rows, no orphans
 
 # instances with sigma 0.1 run for real; the others would take two minutes

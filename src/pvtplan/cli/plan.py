@@ -6,7 +6,7 @@ import dataclasses
 import time
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Mapping
 
 import typer
 
@@ -87,6 +87,34 @@ class ProgressLine:
         if self.live is not None:
             self.live.stop()
             self.live = None
+
+
+class BestSoFar:
+    """The progress callback of ``pvtplan plan``: keeps the best valid plan a
+    coordinator has reported (LNS does), so that a run stopped by Ctrl-C or
+    SIGTERM still writes it, and passes every report on to the display."""
+
+    def __init__(self, show: ProgressLine | None) -> None:
+        self.show = show
+        self.solution: Mapping[str, Any] | None = None
+
+    def __call__(self, p: Progress) -> None:
+        if p.solution is not None:
+            self.solution = p.solution
+        if self.show is not None:
+            self.show(p)
+
+
+def interrupted_plan(sc: Scenario, method: str, solution: Mapping[str, Any], elapsed: float,
+                     settings: Mapping[str, Any], why: str) -> Plan:
+    """The best valid plan found before an interrupt, as a plan file holds it:
+    solved (every accepted LNS plan has no conflict left), not proven optimal."""
+    from ..model import Plan
+
+    trajectories = {rid: solution[rid] for rid in sc.ids if rid in solution}
+    stats = {"optimal": False, "optimality": "not proven", "stopped": why, "interrupted": True}
+    return Plan(scenario=sc.name, method=method, status="solved", trajectories=trajectories,
+                compute_time_s=elapsed, stats=stats, settings=dict(settings))
 
 
 class ModeChoice(str, Enum):
@@ -189,12 +217,26 @@ def plan_cmd(
         watchdog.arm(run.began + limit + GRACE_S, f"the time limit of {g(limit)} s ran out while planning")
         limits: dict[str, Any] = {} if node_limit is None else {"node_limit": node_limit}
         shown = None if quiet else ProgressLine(run.began, console(stderr=True))
-        if shown is not None:
-            limits["progress"] = shown
+        keeper = BestSoFar(shown)
+        limits["progress"] = keeper
         try:
             result = coordinate.plan(sc, method.value, order=parse_order(order),
                                      cover=cover.value if cover else None, zones=zones.value if zones else None,
                                      time_limit=limit, deadline=run.began + limit, **limits)
+        except KeyboardInterrupt as exc:
+            # an anytime search stopped by the user: its best valid plan is not lost
+            # (whole-run rounds are checked against p_fleet only at their end: not kept)
+            if keeper.solution is not None and not sc.safety.whole_run:
+                why = f"interrupted ({exc.args[0] if exc.args else 'SIGINT'})"
+                settings = {"p_eps": sc.safety.p_eps, "cover": cover.value if cover else sc.safety.cover,
+                            "zones": zones.value if zones else sc.safety.zones, "time_limit_s": limit,
+                            "node_limit": node_limit}
+                save_plan(interrupted_plan(sc, method.value, keeper.solution, time.perf_counter() - run.began,
+                                           settings, why), target)
+                base.wrote(target)
+                run.kept = (f"wrote the best valid plan found so far to {target} (not proven optimal; "
+                            f"pvtplan verify checks it)")
+            raise
         finally:
             if shown is not None:
                 shown.close()

@@ -178,7 +178,7 @@ class _Repair(Generic[C, T]):
             if since >= self.stall:
                 stats.stopped = "stall"
                 break
-            self.tick("improving", stats.iterations, self.bound[0], cost, 0)
+            self.tick("improving", stats.iterations, self.bound[0], cost, 0, solution=lambda: dict(self.solution))
             arm = self.rng.choices(range(len(self.arms)), weights=self.weights)[0]
             kind, size, how = self.arms[arm]
             group = self._neighbourhood(kind, size)
@@ -199,7 +199,8 @@ class _Repair(Generic[C, T]):
             self.weights[arm] = (1 - _REACTION) * self.weights[arm] + _REACTION * max(reward, 0.05)
         if stats.optimal is None:
             stats.optimal = False
-        self.tick("improving", stats.iterations, self.bound[0], cost, 0, force=True)
+        self.tick("improving", stats.iterations, self.bound[0], cost, 0, solution=lambda: dict(self.solution),
+                  force=True)
         return SearchResult("solved", self.solution, stats=stats, residual=self.residual)
 
     # -- neighbourhoods ------------------------------------------------------

@@ -67,6 +67,9 @@ class Progress:
     best: (makespan, sum of arrival times) of the best valid plan found so
         far, s (None: none yet).
     conflicts: conflicts left in the node being worked on (None: not known).
+    solution: the trajectories of that best valid plan (robot id -> trajectory),
+        when the coordinator offers them (LNS does), for a caller that keeps
+        the best so far should the run be stopped; None otherwise.
     """
 
     method: str
@@ -76,6 +79,7 @@ class Progress:
     bound: float | None = None
     best: tuple[float, float] | None = None
     conflicts: int | None = None
+    solution: Mapping[str, Any] | None = None
 
 
 class Ticker:
@@ -90,14 +94,17 @@ class Ticker:
 
     def __call__(self, phase: str, nodes: int = 0, bound: float | None = None,
                  best: tuple[float, float] | None = None, conflicts: int | None = None, *,
-                 force: bool = False) -> None:
+                 solution: Callable[[], Mapping[str, Any]] | None = None, force: bool = False) -> None:
+        """Report (rate-limited unless ``force``); ``solution`` is called only
+        when a report is made: the best valid plan's trajectories, a copy."""
         if self.callback is None:
             return
         now = time.perf_counter()
         if not force and now < self._next:
             return
         self._next = now + PROGRESS_EVERY_S
-        self.callback(Progress(self.method, phase, now - self.began, nodes, bound, best, conflicts))
+        self.callback(Progress(self.method, phase, now - self.began, nodes, bound, best, conflicts,
+                               solution() if solution is not None else None))
 
 
 @dataclass
