@@ -51,8 +51,8 @@ from typing import Generic, Hashable, TypeVar
 from ..errors import Infeasible
 from ..tolerances import COST_TOL
 from .contract import Conflict, Domain
-from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, conflicts_of, merge_conflicts,
-                     plan_roots)
+from .search import (SearchOptions, SearchResult, SearchStats, Ticker, TreeStats, conflict_order, conflicts_of,
+                     merge_conflicts, plan_roots)
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
@@ -62,18 +62,13 @@ _MOD = 1 << 64
 
 
 @dataclass
-class CbsStats(SearchStats):
+class CbsStats(TreeStats):
     """P-CBS statistics (residual_conflicts only once solved; pruned_by_incumbent
     only when an incumbent was given)."""
 
-    nodes_expanded: int = 0
-    nodes_generated: int = 1
-    children_infeasible: int = 0
     children_duplicate: int = 0
     conflicts_found: int = 0
-    max_depth: int = 0
     bypasses: int = 0
-    residual_conflicts: int | None = None
     pruned_by_incumbent: int | None = None
 
 

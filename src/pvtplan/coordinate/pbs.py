@@ -35,26 +35,21 @@ from typing import Generic, Hashable, Mapping, Sequence, TypeVar
 
 from ..errors import Infeasible
 from .contract import Conflict, Domain
-from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, conflicts_of, describe,
-                     fresh_conflicts, merge_conflicts, neighbours, plan_roots)
+from .search import (SearchOptions, SearchResult, SearchStats, Ticker, TreeStats, conflict_order, conflicts_of,
+                     describe, fresh_conflicts, merge_conflicts, neighbours, plan_roots)
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
 
 
 @dataclass
-class PbsStats(SearchStats):
+class PbsStats(TreeStats):
     """PBS statistics (priority_pairs and residual_conflicts only once solved;
     hopeless_pair when the search ended on a pair that has no order even alone)."""
 
-    nodes_expanded: int = 0
-    nodes_generated: int = 1
-    children_infeasible: int = 0
     dead_ends: int = 0
     replans: int = 0
-    max_depth: int = 0
     priority_pairs: int | None = None
-    residual_conflicts: int | None = None
     hopeless_pair: list[str] | None = None
     restarts: int = 0
 

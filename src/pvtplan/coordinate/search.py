@@ -124,6 +124,17 @@ class SearchStats:
 
 
 @dataclass
+class TreeStats(SearchStats):
+    """What every tree search counts (P-CBS, PBS); residual_conflicts only once solved."""
+
+    nodes_expanded: int = 0
+    nodes_generated: int = 1
+    children_infeasible: int = 0
+    max_depth: int = 0
+    residual_conflicts: int | None = None
+
+
+@dataclass
 class SearchResult(Generic[T]):
     """The outcome of one coordinator run.
 
