@@ -31,7 +31,7 @@ from .cbs import pcbs
 from .contract import Conflict, Domain
 from .lns import LnsStats, better, improve
 from .pbs import pbs
-from .search import SearchOptions, SearchResult, SearchStats
+from .search import ImprovingStats, SearchOptions, SearchResult
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
@@ -41,20 +41,13 @@ SMALL_FLEET = 24
 
 
 @dataclass
-class AutoStats(SearchStats):
+class AutoStats(ImprovingStats):
     """What ``auto`` did: which method found the first plan and which improved
     it, the costs along the way, and each phase's own statistics."""
 
-    first_method: str = ""
-    time_first_s: float = 0.0
-    first_makespan: float | None = None
-    first_sum: float | None = None
-    lower_bound_makespan: float | None = None
-    lower_bound_sum: float | None = None
     improved_by: list[str] = field(default_factory=list)
     optimal: bool = False
     optimality: str = "not proven"
-    stopped: str = ""
     nodes_expanded: int = 0
     phases: dict[str, dict[str, Any]] = field(default_factory=dict)
 

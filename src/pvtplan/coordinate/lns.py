@@ -39,7 +39,7 @@ from ..errors import Infeasible
 from ..tolerances import COST_TOL
 from .contract import Conflict, Domain
 from .pbs import PbsStats, above, pbs, repair
-from .search import (SearchOptions, SearchResult, SearchStats, Ticker, conflict_order, fresh_conflicts,
+from .search import (ImprovingStats, SearchOptions, SearchResult, Ticker, conflict_order, fresh_conflicts,
                      merge_conflicts, neighbours, plan_roots)
 
 log = logging.getLogger(__name__)
@@ -72,22 +72,15 @@ def better(a: tuple[float, float], b: tuple[float, float], tol: float = COST_TOL
 
 
 @dataclass
-class LnsStats(SearchStats):
+class LnsStats(ImprovingStats):
     """LNS statistics. ``first_*``: the plan the repair started from;
     ``stopped``: time limit | stall | lower bound | no neighbourhood;
     ``optimal``: True when the cost reached the lower bound of every robot alone."""
 
-    first_method: str = ""
-    time_first_s: float = 0.0
-    first_makespan: float | None = None
-    first_sum: float | None = None
-    lower_bound_makespan: float | None = None
-    lower_bound_sum: float | None = None
     iterations: int = 0
     improvements: int = 0
     replans: int = 0
     failed_repairs: int = 0
-    stopped: str = ""
     optimal: bool | None = None
 
 

@@ -135,6 +135,21 @@ class TreeStats(SearchStats):
 
 
 @dataclass
+class ImprovingStats(SearchStats):
+    """What a search that improves a first plan records (auto, LNS): where the
+    first plan came from and its cost, the lower bound of every robot alone,
+    and why the improvement stopped."""
+
+    first_method: str = ""
+    time_first_s: float = 0.0
+    first_makespan: float | None = None
+    first_sum: float | None = None
+    lower_bound_makespan: float | None = None
+    lower_bound_sum: float | None = None
+    stopped: str = ""
+
+
+@dataclass
 class SearchResult(Generic[T]):
     """The outcome of one coordinator run.
 
