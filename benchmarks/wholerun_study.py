@@ -71,12 +71,12 @@ def whole_run(sc: Scenario, p_fleet: float = P_FLEET) -> Scenario:
     return dataclasses.replace(sc, safety=dataclasses.replace(sc.safety, mode="whole-run", p_fleet=p_fleet))
 
 
-def _cases(sigmas: list[float], ns: list[int], randoms: int) -> Iterable[tuple[str, Scenario]]:
+def _cases(sigmas: list[float], ns: list[int], randoms: int, examples: bool = True) -> Iterable[tuple[str, Scenario]]:
     for n in ns:
         for s in sigmas:
             yield f"grid{n}-s{s:g}", grid(n, sigma=s, p_eps=0.01, zones="paper")
-    examples = Path(__file__).resolve().parents[1] / "examples"
-    for path in sorted(examples.glob("*.yaml")):
+    folder = Path(__file__).resolve().parents[1] / "examples"
+    for path in sorted(folder.glob("*.yaml")) if examples else []:
         yield path.stem, load_scenario(path)
     for k in range(randoms):
         yield f"random6-{k}", random_crossings(6, seed=100 + k, sigmas=(0.1, 0.3))
@@ -88,7 +88,7 @@ def validate(args: argparse.Namespace) -> int:
     ns = [] if args.n == "none" else [int(x) for x in args.n.split(",")]
     sigmas = [float(x) for x in args.sigmas.split(",")]
     methods = args.methods.split(",")
-    for case, sc in _cases(sigmas, ns, args.randoms):
+    for case, sc in _cases(sigmas, ns, args.randoms, not args.no_examples):
         if args.only and args.only not in case:
             continue
         for method in methods:
@@ -274,6 +274,7 @@ def main() -> int:
     ap.add_argument("--methods", default="prior,pcbs")
     ap.add_argument("--randoms", type=int, default=3)
     ap.add_argument("--only", default="", help="only cases whose name contains this")
+    ap.add_argument("--no-examples", action="store_true", help="validate: leave out the examples")
     ap.add_argument("--time-limit", type=float, default=120.0)
     args = ap.parse_args()
     if args.what == "validate":
