@@ -203,3 +203,19 @@ def test_cli_plan_reads_the_mode_from_the_file(tmp_path: Path) -> None:
     res = invoke("verify", path, out)
     assert res.exit_code == 0, res.output
     assert _bound_of(res.output) <= 0.005
+
+
+def test_cli_a_budget_above_p_eps_is_verified_and_simulated(tmp_path: Path) -> None:
+    # p_fleet 0.3 > p_eps 0.01: per-instant peaks above p_eps are reported, and neither verify
+    # nor simulate holds the plan to p_eps (it was made for p_fleet)
+    path = tmp_path / "grid.yaml"
+    save_scenario(grid(2, sigma=0.5, p_eps=0.01, zones="paper"), path)
+    out = tmp_path / "p.json"
+    res = invoke("plan", path, "-o", out, "-m", "pcbs", "--mode", "whole-run", "--p-fleet", "0.3", "-q")
+    assert res.exit_code == 0, res.output + res.stderr
+    res = invoke("verify", path, out)
+    assert res.exit_code == 0, res.output
+    assert 0.01 < _bound_of(res.output) <= 0.3
+    res = invoke("simulate", path, out, "--samples", "5000")
+    assert res.exit_code == 0, res.output
+    assert "p_fleet 0.3" in " ".join(res.output.split())
