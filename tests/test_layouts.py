@@ -146,7 +146,7 @@ def test_warehouse_is_reproducible_by_seed() -> None:
 def test_warehouse_presence_noise_and_parking() -> None:
     sc = warehouse(4, 3, 8.0, 2, robots=5, seed=0)
     for r in sc.robots:
-        assert (r.at_start, r.at_goal, r.noise, r.sigma) == ("absent", "leave", "distance", 0.1)
+        assert (r.at_start, r.at_goal, r.noise, r.sigma) == ("station", "leave", "distance", 0.1)
     assert sc.safety.p_eps == 0.01
     parked = warehouse(4, 3, 8.0, 2, robots=5, seed=0, park=True)
     assert all((r.at_start, r.at_goal) == ("present", "stay") for r in parked.robots)
@@ -550,7 +550,8 @@ def test_planning_the_examples_ends_with_a_status(name: str, tmp_path: Path) -> 
 @pytest.mark.parametrize(("lanes", "park"), [(1, False), (1, True), (2, False)])
 def test_no_two_robots_stand_in_one_zone(lanes: int, park: bool) -> None:
     """The generator draws again any robot that would stand in one conflict zone
-    with another at the start (or, parked, at the goal): checked here with the
+    with another at the start (robots on the floor: parked ones) or, parked,
+    at the goal: checked here with the
     geometry over a crowded layout and several seeds."""
     for seed in range(3):
         sc = warehouse(4, 4, 8.0, lanes, robots=20, seed=seed, park=park)
@@ -558,7 +559,9 @@ def test_no_two_robots_stand_in_one_zone(lanes: int, park: bool) -> None:
         for (a, b), pair in zones.items():
             ra, rb = sc.robot(a), sc.robot(b)
             for z in pair:
-                assert not (z.zone_a[0] + 1e-6 < 0 < z.zone_a[1] - 1e-6
+                # robots at stations wait off the aisle: two may start by one zone
+                both_on_floor = "station" not in (ra.at_start, rb.at_start)
+                assert not (both_on_floor and z.zone_a[0] + 1e-6 < 0 < z.zone_a[1] - 1e-6
                             and z.zone_b[0] + 1e-6 < 0 < z.zone_b[1] - 1e-6), (seed, a, b)
                 if park:
                     la, lb = ra.path_length, rb.path_length

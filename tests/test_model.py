@@ -181,7 +181,7 @@ def test_goal_speed_follows_presence() -> None:
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(at_start="here"), "robot 'r': at_start must be one of ('present', 'absent'), got 'here'"),
+        (dict(at_start="here"), "robot 'r': at_start must be one of ('present', 'absent', 'station'), got 'here'"),
         (dict(at_goal="park"), "robot 'r': at_goal must be one of ('stay', 'leave'), got 'park'"),
         (dict(noise="odometry"), "robot 'r': noise must be one of ('time', 'distance'), got 'odometry'"),
         (dict(v_goal=(1.0, 2.0)), "robot 'r': v_goal must be 0 with at_goal 'stay'"),

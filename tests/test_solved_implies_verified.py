@@ -55,7 +55,7 @@ def fleets(draw: st.DrawFn, with_speed_limits: bool = False) -> Scenario:
         fields: dict[str, Any] = {
             "sigma": draw(st.one_of(st.just(0.0), st.floats(0.02, 0.3)), label="sigma"),
             "t_start": t_start,
-            "at_start": draw(st.sampled_from(["present", "absent"])),
+            "at_start": draw(st.sampled_from(["present", "absent", "station"])),
             "at_goal": draw(st.sampled_from(["stay", "leave"])),
             "noise": draw(st.sampled_from(["time", "distance"])),
             "turn_speed": None,

@@ -234,7 +234,7 @@ def test_a_robot_that_stays_must_arrive_at_rest() -> None:
 def test_start_and_horizon_are_checked() -> None:
     rep = check(Scenario((robot("s1", t0=1.0),), horizon=5.0), solved(s1=go(0.0)))
     assert rep.kinds == {"start", "horizon"}
-    assert "robot 's1': starts at t=0.00 s, not at its t_start 1.00 s" in rep.of_kind("start")[0].message
+    assert "robot 's1': starts at t=0.00 s, before its t_start 1.00 s" in rep.of_kind("start")[0].message
     # the horizon is written like the arrival (two decimals) since both are times
     assert "robot 's1': arrives at t=10.50 s, after the horizon 5.00 s" == rep.of_kind("horizon")[0].message
     moving = robot("s2", v_start=(1.0, 1.0))

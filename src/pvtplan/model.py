@@ -35,10 +35,10 @@ BUDGET_SPLITS: tuple[str, ...] = ("even", "adaptive")
 #: The fleet's whole-run budget when ``mode: whole-run`` leaves ``p_fleet`` out.
 P_FLEET = 0.01
 
-AtStart = Literal["present", "absent"]
+AtStart = Literal["present", "absent", "station"]
 AtGoal = Literal["stay", "leave"]
 NoiseClock = Literal["time", "distance"]
-AT_START: tuple[str, ...] = ("present", "absent")
+AT_START: tuple[str, ...] = ("present", "absent", "station")
 AT_GOAL: tuple[str, ...] = ("stay", "leave")
 NOISE_CLOCKS: tuple[str, ...] = ("time", "distance")
 
@@ -308,8 +308,11 @@ class Robot:
         motion on the noise clock tau (m/sqrt(s) for ``time``, sqrt(m) for
         ``distance``).
     t_start: start time, s.
-    at_start: ``present`` (default: it stands at p = 0 before t_start) or
-        ``absent`` (it does not exist before t_start).
+    at_start: ``present`` (default: it stands at p = 0 before t_start),
+        ``absent`` (it does not exist before t_start) or ``station`` (it waits
+        off its path, at a station beside p = 0, from t_start until it
+        departs, at rest, at a time the planner chooses; it exists from its
+        departure on; needs v_start 0).
     at_goal: ``stay`` (default: it brakes to rest at its goal and stands there
         forever; its goal speed is 0) or ``leave`` (it is gone after arriving).
     noise: the noise clock tau: ``distance`` (default: the distance travelled)
@@ -382,6 +385,9 @@ class Robot:
         for name, allowed in (("at_start", AT_START), ("at_goal", AT_GOAL), ("noise", NOISE_CLOCKS)):
             if getattr(self, name) not in allowed:
                 raise InvalidInput(f"{who}: {name} must be one of {allowed}, got {shown(getattr(self, name))}")
+        if self.at_start == "station" and self.v_start != (0.0, 0.0):
+            raise InvalidInput(f"{who}: at_start 'station' needs v_start 0 (it departs from rest at its station), "
+                               f"got {_as_given(self.v_start)}")
         if self.at_goal == "stay":
             if self.limits.v_min > 0:
                 raise InvalidInput(

@@ -90,7 +90,10 @@ def _in_band(z: ConflictZone, a: Robot, pa: float, pb: float, spread: float) -> 
 
 
 def _sure_at_start(r: Robot) -> tuple[float, float]:
-    """The times at which ``r`` surely stands at p = 0 (it cannot have moved)."""
+    """The times at which ``r`` surely stands at p = 0 (it cannot have moved);
+    none for a robot at its station (it waits off its path)."""
+    if r.at_start == "station":
+        return (math.inf, -math.inf)
     return (-math.inf if r.at_start == "present" else r.t_start, r.t_start)
 
 

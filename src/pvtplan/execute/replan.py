@@ -265,6 +265,9 @@ def _shift_limits(robot: Robot, s: float) -> tuple[SpeedLimit, ...]:
 
 
 def _cut_robot(robot: Robot, s: float, v: float, t: float) -> Robot:
+    if robot.at_start == "station" and s <= _STATE_TOL and v == 0.0:
+        # still waiting at its station: it departs when the new plan says
+        return dataclasses.replace(robot, t_start=t)
     return dataclasses.replace(
         robot, path=_cut_path(robot, s), v_start=(v, v), t_start=t, at_start="present",
         speed_limits=_shift_limits(robot, s), turn_speed=None,

@@ -169,7 +169,7 @@ class RobotFieldsIn(_Strict):
     v_goal: IntervalIn | None = None
     sigma: Num | None = None
     t_start: Num | None = None
-    at_start: Literal["present", "absent"] | None = None
+    at_start: Literal["present", "absent", "station"] | None = None
     at_goal: Literal["stay", "leave"] | None = None
     noise: Literal["time", "distance"] | None = None
     speed_limits: list[SpeedLimitIn] | None = None

@@ -4,7 +4,8 @@ Layout generators use this to draw a robot again (warehouse) or to skip an
 agent (MovingAI). With every robot starting at t = 0 (docs/model.md,
 sections 2-4), a pair (a, b) is hopeless when, in one conflict zone:
 
-- **both start inside it**: both exist at t = 0 standing in it (for a
+- **both start inside it**: both exist at t = 0 standing in it (neither waits
+  at a station, `at_start: station`; for a
   following zone with a headway band: and their footprints touch there);
 - **both park in it**: both ``stay`` at their goals, and the chance that both
   lie in it, with the drift they carry for ever, exceeds ``p_eps`` (with a
@@ -100,7 +101,8 @@ def _verdict(a: Robot, b: Robot, z: ConflictZone, p_eps: float) -> tuple[str, st
     """('a' | 'b', why) for the robot of a hopeless pair that should go, or None."""
     la, lb = a.path_length, b.path_length
     za, zb = z.zone_a, z.zone_b
-    if _inside(za, 0.0) and _inside(zb, 0.0) and _band_touches(z, 0.0, 0.0):
+    if ("station" not in (a.at_start, b.at_start) and _inside(za, 0.0) and _inside(zb, 0.0)
+            and _band_touches(z, 0.0, 0.0)):
         return "b", f"{a.id} and {b.id} both start inside one conflict zone"
     if a.at_goal == "stay" and b.at_goal == "stay" and _both_parked(a, b, z) > p_eps:
         return "b", f"{a.id} and {b.id} both park in one conflict zone"

@@ -27,8 +27,9 @@ fails (naming ``robots``) only when a hopeless pair remains after 100 rounds;
 a route that still turns back then is kept.
 
 Presence: in a warehouse robots come from and go to stations beside the
-aisles, so by default a robot is ``absent`` before its start and ``leave`` s
-at its goal: a robot parked on an aisle would block it for ever. ``park=True``
+aisles, so by default a robot waits at its ``station`` (off the aisle, from
+t = 0 until it departs, when the planner decides) and ``leave`` s at its
+goal: a robot parked on an aisle would block it for ever. ``park=True``
 makes them ``present`` at their start and ``stay`` at their goal instead
 (docs/model.md, section 2).
 
@@ -271,7 +272,7 @@ def warehouse(
     starts = [int(k) for k in rng.choice(len(spots), size=count, replace=False)]
     goals = _draw_goals(rng, spots, starts)
     presence: dict[str, Any] = {"at_start": "present", "at_goal": "stay"} if park else {
-        "at_start": "absent", "at_goal": "leave"}
+        "at_start": "station", "at_goal": "leave"}
     lim = limits if limits is not None else Limits()
     digits = len(str(count))
 

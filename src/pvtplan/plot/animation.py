@@ -76,7 +76,7 @@ def _mover(robot: Robot, traj: Trajectory | None, times: np.ndarray[Any, Any]) -
         model_p = traj.position(times)
         before, after = times < traj.t_start, times > traj.arrival_time
         parked = before | after
-        exists = ~((before & (robot.at_start == "absent")) | (after & (robot.at_goal == "leave")))
+        exists = ~((before & (robot.at_start != "present")) | (after & (robot.at_goal == "leave")))
         if robot.noise == "time":
             tau = np.clip(times, traj.t_start, traj.arrival_time) - traj.t_start
         else:

@@ -140,7 +140,9 @@ def plan_motion(
         there forever, so it may arrive only once no box covers p = length any more.
     at_start: ``absent`` (default): the robot does not exist before t_start;
         ``present``: it stands at p = 0 before t_start, so a box covering p = 0
-        before t_start makes the problem infeasible.
+        before t_start makes the problem infeasible; ``station``: it waits off
+        its path from t_start until it departs (at rest: v_start 0), so no box
+        holds it at p = 0, and the motion returned starts at its departure.
     speed_limits: v <= v_max on path stretches, as SpeedLimit or (p_lo, p_hi, v_max)
         (m, m, m/s), sorted and disjoint (touching allowed), each v_max in
         (v_min, limits.v_max]; needs v_min = 0.
@@ -151,6 +153,54 @@ def plan_motion(
     (with a reason) when no motion exists, InvalidInput for bad arguments.
     """
     spec = check_args(length, limits, v_start, v_goal, t_start, horizon, at_goal, at_start, speed_limits)
+    if spec.at_start == "station":
+        if spec.vs != (0.0, 0.0):
+            raise InvalidInput(f"at_start 'station' needs v_start 0 (it departs from rest), got {v_start!r}")
+        # waiting at its station the robot is off its path: no box holds it at
+        # p = 0; the motion returned starts when it departs
+        return departure(_within(_plan(limits, [_off_start(b) for b in obstacles], spec._replace(at_start="absent")),
+                                 limits))
+    return _within(_plan(limits, obstacles, spec), limits)
+
+
+def _within(traj: Trajectory, limits: Limits) -> Trajectory:
+    """``traj`` with accelerations a few ulps outside [a_min, a_max] (rounding
+    in the profiles' closed forms) set to the bound; positions and speeds move
+    by far less than any tolerance (0.5 da dt^2 with da ~ 1e-17)."""
+    lo, hi = limits.a_min, limits.a_max
+    slack = 16.0 * math.ulp(max(abs(lo), abs(hi)))
+    if all(lo <= g.a <= hi for g in traj.segments):
+        return traj
+    segs = []
+    for g in traj.segments:
+        a = g.a
+        if lo - slack <= a < lo:
+            a = lo
+        elif hi < a <= hi + slack:
+            a = hi
+        segs.append(g if a == g.a else Segment(g.t, g.p, g.v, a, g.dt))
+    return Trajectory(tuple(segs))
+
+
+def _off_start(b: Box) -> Box:
+    """``b`` as a robot waiting at its station sees it: positions from p = 0 on
+    (the open box no longer holds p = 0 itself; a box wholly behind the start is empty)."""
+    if not isinstance(b, Box) or b.p_lo >= 0.0:
+        return b  # a bad item is refused by the planner's own checks
+    return Box(b.t_lo, b.t_hi, 0.0, max(b.p_hi, 0.0), kind=b.kind, source=b.source)
+
+
+def departure(traj: Trajectory) -> Trajectory:
+    """``traj`` without its first segments of standing still at p = 0 (a robot
+    at its station departs at the end of them; it is not on its path before)."""
+    segs = traj.segments
+    k = 0
+    while k < len(segs) - 1 and segs[k].p == 0.0 and segs[k].v == 0.0 and segs[k].a == 0.0:
+        k += 1
+    return traj if k == 0 else Trajectory(segs[k:])
+
+
+def _plan(limits: Limits, obstacles: Iterable[Box], spec: Spec) -> Trajectory:
     dyn = Dyn.of(limits)
     bx, t_park = _relevant_boxes(obstacles, spec)
     if spec.speed_limits:

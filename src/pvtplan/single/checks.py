@@ -21,7 +21,7 @@ from ..model import Box, Limits, SpeedLimit, as_interval
 from ..tolerances import POS_TOL
 
 AtGoal = Literal["stay", "leave"]
-AtStart = Literal["present", "absent"]
+AtStart = Literal["present", "absent", "station"]
 
 
 @dataclass(frozen=True)
@@ -164,8 +164,8 @@ def check_args(
             raise InvalidInput("horizon must not be NaN")
     if at_goal != "leave" and at_goal != "stay":
         raise InvalidInput(f"at_goal must be 'stay' or 'leave', got {at_goal!r}")
-    if at_start != "absent" and at_start != "present":
-        raise InvalidInput(f"at_start must be 'present' or 'absent', got {at_start!r}")
+    if at_start not in ("absent", "present", "station"):
+        raise InvalidInput(f"at_start must be 'present', 'absent' or 'station', got {at_start!r}")
     v_min, v_max = limits.v_min, limits.v_max
     tol = POS_TOL * max(1.0, v_max)
     lo, hi = _snap(as_interval("v_start", v_start))

@@ -115,7 +115,7 @@ class Track:
 
     def exists(self, t: FloatArray) -> BoolArray:
         out = np.ones(np.shape(t), dtype=bool)
-        if self.robot.at_start == "absent":
+        if self.robot.at_start != "present":  # absent, or at its station until it departs
             out &= t >= self.traj.t_start
         if self.robot.at_goal == "leave":
             out &= t <= self.traj.arrival_time

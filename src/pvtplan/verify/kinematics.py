@@ -110,11 +110,14 @@ def _joints(robot: Robot, segs: Sequence[Segment], tol: float) -> list[Violation
 def _start(robot: Robot, first: Segment, tol: float) -> list[Violation]:
     who, rid = _who(robot), (robot.id,)
     out: list[Violation] = []
-    if abs(first.t - robot.t_start) > tol:
+    # a robot at its station departs at t_start or later (docs/model.md, section 2)
+    late_ok = robot.at_start == "station"
+    if first.t < robot.t_start - tol or (not late_ok and first.t > robot.t_start + tol):
         got, want = whens(first.t, robot.t_start)
+        where = "before" if first.t < robot.t_start else "not at"
         out.append(
             Violation(
-                "start", rid, f"{who}: starts at t={got} s, not at its t_start {want} s",
+                "start", rid, f"{who}: starts at t={got} s, {where} its t_start {want} s",
                 value=first.t, t=first.t, limit=robot.t_start,
             )
         )
