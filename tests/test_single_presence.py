@@ -254,3 +254,19 @@ def test_stay_against_the_milp() -> None:
         if traj is not None:
             assert not violations(traj, length, LIM, boxes, v_goal=(0.0, 0.0), at_goal="stay")
 
+
+
+def test_accelerations_a_few_ulps_outside_the_limits_are_set_to_them() -> None:
+    """A property run found a segment at a = -0.013335214321633242 under
+    a_min = -0.01333521432163324 (2e-18 past it, rounding in a closed form):
+    such accelerations are set to the bound; anything farther is left as it is."""
+    from pvtplan.model import Segment
+    from pvtplan.single import _within
+
+    lim = Limits(v_min=0.0, v_max=1.0, a_min=-0.01333521432163324, a_max=1.0)
+    tiny = Trajectory((Segment(0.0, 0.0, 0.5, -0.013335214321633242, 2.0),
+                       Segment(2.0, 0.9733, 0.4733, 1.0 + 2e-16, 0.1)))
+    fixed = _within(tiny, lim)
+    assert [g.a for g in fixed.segments] == [lim.a_min, lim.a_max]
+    far = Trajectory((Segment(0.0, 0.0, 0.5, lim.a_min - 1e-9, 2.0),))
+    assert _within(far, lim) is far

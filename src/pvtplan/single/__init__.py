@@ -179,6 +179,8 @@ def _within(traj: Trajectory, limits: Limits) -> Trajectory:
         elif hi < a <= hi + slack:
             a = hi
         segs.append(g if a == g.a else Segment(g.t, g.p, g.v, a, g.dt))
+    if all(new is old for new, old in zip(segs, traj.segments)):
+        return traj  # outside by more than rounding: a planner error the checks downstream report
     return Trajectory(tuple(segs))
 
 
