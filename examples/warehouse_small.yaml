@@ -11,7 +11,7 @@ defaults:
   v_goal: null
   sigma: 0.1
   t_start: 0.0
-  at_start: absent
+  at_start: station
   at_goal: leave
   noise: distance
   speed_limits: []

@@ -521,7 +521,8 @@ def test_warehouse_example_is_the_generator_output() -> None:
     made = warehouse(4, 3, 8.0, 2, robots=8, seed=0)
     assert sc.name == made.name
     assert [r.path for r in sc.robots] == [r.path for r in made.robots]
-    assert [(r.at_start, r.at_goal) for r in sc.robots] == [("absent", "leave")] * 8
+    assert [(r.at_start, r.at_goal) for r in sc.robots] == [(r.at_start, r.at_goal) for r in made.robots]
+    assert {r.at_start for r in sc.robots} == {"station"}
     assert sc.roadmap == made.roadmap
 
 
