@@ -229,22 +229,32 @@ def figure(args: argparse.Namespace) -> int:
 
 
 def summary(args: argparse.Namespace) -> int:
-    """Every validate.csv under --out as one markdown table (a row per case
-    and method) and a count per method, written to validate.md there."""
-    rows: list[dict[str, str]] = []
-    for path in sorted(Path(args.out).rglob("validate.csv")):
-        rows.extend(csv.DictReader(path.open()))
+    """The validate.csv files under --out as one markdown table (a row per
+    case and method) and a count per method, written to validate.md there.
+    A (case, method) in several files is taken from the one in a subfolder
+    (a later run of part of the cases) before the one in --out itself; the
+    table names each row's file."""
+    root = Path(args.out)
+    paths = sorted(root.rglob("validate.csv"), key=lambda p: (p.parent == root, str(p)))
+    chosen: dict[tuple[str, str], dict[str, str]] = {}
+    for path in paths:
+        for r in csv.DictReader(path.open()):
+            chosen.setdefault((r["case"], r["method"]), {**r, "file": str(path.relative_to(root))})
+    order = [(r["case"], r["method"]) for r in csv.DictReader((root / "validate.csv").open())] \
+        if (root / "validate.csv").exists() else []
+    keys = order + sorted(k for k in chosen if k not in set(order))
+    rows = [chosen[k] for k in keys if k in chosen]
     out = ["| case | method | robots | status | makespan (s) | bound | verify's bound | simulated [95% CI] "
-           "| conflicts | below p_fleet | bound / simulated |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "| conflicts | below p_fleet | bound / simulated | file |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["status"] != "solved":
-            out.append(f"| {r['case']} | {r['method']} | {r['robots']} | {r['status']} | | | | | | | |")
+            out.append(f"| {r['case']} | {r['method']} | {r['robots']} | {r['status']} | | | | | | | | {r['file']} |")
             continue
         ratio = f"{float(r['bound_over_mc']):.2f}" if r["bound_over_mc"] else "not measurable"
         out.append(f"| {r['case']} | {r['method']} | {r['robots']} | solved | {float(r['makespan']):.2f} "
                    f"| {float(r['bound']):.3g} | {float(r['verify_bound']):.3g} | {float(r['mc_freq']):.3g} "
                    f"[{float(r['mc_ci_lo']):.3g}, {float(r['mc_ci_hi']):.3g}] | {r['mc_conflicts']} "
-                   f"| {'yes' if r['below_p_fleet'] == 'True' else 'NO'} | {ratio} |")
+                   f"| {'yes' if r['below_p_fleet'] == 'True' else 'NO'} | {ratio} | {r['file']} |")
     out.append("")
     for method in sorted({r["method"] for r in rows}):
         rs = [r for r in rows if r["method"] == method]
