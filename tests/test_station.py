@@ -32,8 +32,9 @@ def test_a_box_over_the_start_holds_a_station_robot_back_instead_of_failing() ->
         plan_motion(30.0, LIM, [box])  # absent: it appears at p = 0 at t = 0, inside
     traj = plan_motion(30.0, LIM, [box], at_start="station")
     # the brute-force answer: depart when the box ends, then drive freely
-    assert traj.t_start == pytest.approx(5.0, abs=1e-9)
-    assert traj.arrival_time == pytest.approx(5.0 + free_arrival(30.0), abs=1e-9)
+    # (DEPART_GAP after it: not at the instant the box ends)
+    assert 5.0 < traj.t_start <= 5.0 + 2e-6
+    assert traj.arrival_time == pytest.approx(5.0 + free_arrival(30.0), abs=2e-6)
     first = traj.segments[0]
     assert first.p == 0.0 and first.v == 0.0 and first.a > 0.0  # it starts by driving off
 
@@ -134,3 +135,27 @@ def test_warehouse_robots_wait_at_stations() -> None:
     assert got.solved and verify_plan(sc, got).ok
     assert all(got.trajectories[r.id].t_start >= r.t_start - 1e-9 for r in sc.robots)
     assert math.isfinite(got.makespan or math.nan)
+
+
+def test_departing_where_another_robot_leaves_the_floor_waits_past_that_instant() -> None:
+    """Found on a 50-robot one-lane warehouse: r47 drives to r07's start and
+    leaves the floor there at its arrival; r07 departed at that very instant,
+    both existing then at one point (verify: conflict probability 1). Now it
+    departs just after, and plan and verify agree."""
+    data = {
+        "version": 1, "name": "hand-over",
+        "defaults": {"sigma": 0.1, "at_start": "station", "at_goal": "leave"},
+        "robots": [
+            {"id": "r07", "path": [[8, 16], [24, 16], [24, 12]]},
+            {"id": "r47", "path": [[12, 16], [8, 16]]},
+        ],
+    }
+    sc = scenario_from_dict(data)
+    for method in ("prior", "pcbs", "pbs"):
+        got = plan(sc, method, order=["r47", "r07"]) if method == "prior" else plan(sc, method)
+        assert got.solved, got.reason
+        report = verify_plan(sc, got)
+        assert report.ok, (method, report.violations)
+        first, second = sorted(got.trajectories.values(), key=lambda tr: tr.t_start)
+        if second.t_start > 0.0:  # one waits at its station for the other
+            assert second.t_start > first.arrival_time or second.t_start > first.t_start

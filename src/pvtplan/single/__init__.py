@@ -184,12 +184,22 @@ def _within(traj: Trajectory, limits: Limits) -> Trajectory:
     return Trajectory(tuple(segs))
 
 
+#: A robot at its station departs into a box over its start this long after
+#: the box ends, s: not at the very instant (when another robot leaves the
+#: floor inside the zone at its arrival, both exist at that instant: the
+#: model's existence intervals are closed, docs/model.md section 2).
+DEPART_GAP = 1e-6
+
+
 def _off_start(b: Box) -> Box:
     """``b`` as a robot waiting at its station sees it: positions from p = 0 on
-    (the open box no longer holds p = 0 itself; a box wholly behind the start is empty)."""
+    (the open box no longer holds p = 0 itself; a box wholly behind the start
+    is empty), and, when it covers the start, until DEPART_GAP after its end."""
     if not isinstance(b, Box) or b.p_lo >= 0.0:
         return b  # a bad item is refused by the planner's own checks
-    return Box(b.t_lo, b.t_hi, 0.0, max(b.p_hi, 0.0), kind=b.kind, source=b.source)
+    covers = b.p_hi > POS_TOL and b.p_lo < -POS_TOL
+    return Box(b.t_lo, b.t_hi + DEPART_GAP if covers else b.t_hi, 0.0, max(b.p_hi, 0.0), kind=b.kind,
+               source=b.source)
 
 
 def departure(traj: Trajectory) -> Trajectory:
