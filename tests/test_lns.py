@@ -174,3 +174,26 @@ def test_auto_passes_on_failures() -> None:
     assert got.status == "infeasible" and got.failed == "root" and "even alone" in got.reason
     late = auto_module.auto(junction(), SearchOptions(deadline=time.perf_counter() - 1.0))
     assert late.status == "limit" and late.failed == "time" and late.trajectories == {}
+
+
+def test_auto_falls_back_to_prioritized_planning_on_a_large_fleet(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On more than SMALL_FLEET robots PBS gets PBS_SHARE of the time; without
+    a plan by then, prioritized planning (longest robot alone first) gives the
+    first one, and LNS improves it: 100 warehouse robots had no plan in 30 s."""
+    from pvtplan.layouts import warehouse
+
+    sc = warehouse(robots=auto_module.SMALL_FLEET + 6, seed=0)
+    shares: list[float] = []
+    real_pbs = auto_module.pbs
+
+    def pbs_out_of_time(domain, options):  # type: ignore[no-untyped-def]
+        shares.append(options.remaining())
+        got = real_pbs(domain, options)
+        return SearchResult("limit", reason="PBS ran out of its share", stats=got.stats, failed="time")
+
+    monkeypatch.setattr(auto_module, "pbs", pbs_out_of_time)
+    got = plan(sc, "auto", time_limit=20)
+    assert got.solved and got.stats["first_method"] == "prior", got.reason
+    assert shares and shares[0] <= auto_module.PBS_SHARE * 20 + 0.5
+    assert "prior" in got.stats["phases"]
+    assert verify_plan(sc, got).ok

@@ -1,7 +1,9 @@
 """``auto``: a valid plan fast, then better ones until the time runs out.
 
 1. **First plan**: priority-based search (:mod:`.pbs`), which is fast on
-   large fleets. When PBS exhausts its orders without a plan, P-CBS
+   large fleets; on a fleet of more than :data:`SMALL_FLEET` robots it gets
+   :data:`PBS_SHARE` of the time, and prioritized planning (longest robot
+   alone first) the rest when PBS has no plan by then. When PBS exhausts its orders without a plan, P-CBS
    (:mod:`.cbs`) gets the remaining time instead (not when PBS stopped at a
    pair that has no order even alone: P-CBS would meet it too); when both
    fail, so does ``auto``, with their reasons.
@@ -31,6 +33,7 @@ from .cbs import pcbs
 from .contract import Conflict, Domain
 from .lns import LnsStats, better, improve
 from .pbs import pbs
+from .prioritized import prioritized
 from .search import ImprovingStats, SearchOptions, SearchResult
 
 C = TypeVar("C", bound=Hashable)
@@ -112,15 +115,51 @@ def _improve(domain: Domain[C, T], options: SearchOptions, stats: AutoStats, bes
     return best, residual, cost
 
 
+#: On a fleet larger than SMALL_FLEET, the share of the time PBS gets for the
+#: first plan before prioritized planning takes over (see _prioritized_first).
+PBS_SHARE = 0.3
+
+
+def _prioritized_first(domain: Domain[C, T], options: SearchOptions, stats: AutoStats,
+                       failed: SearchResult[T]) -> SearchResult[T]:
+    """Prioritized planning, longest robot alone first, when PBS found no first
+    plan in its share of the time: on a large fleet of robots that wait at
+    stations and leave at their goals it always succeeds (the last robot can
+    wait until all before it are gone), where PBS's lazy orders can run into
+    dead end after dead end. Returns its plan with its priorities, or PBS's
+    failure when it fails too."""
+    alone = {rid: domain.cost({rid: domain.plan_single(rid, ())})[1] for rid in domain.ids}
+    order = tuple(sorted(domain.ids, key=lambda rid: (-alone[rid], rid)))
+    got = prioritized(domain, dataclasses.replace(options, order=order))
+    stats.phases["prior"] = got.stats.as_dict()
+    if got.status != "solved":
+        if got.failed == "time" or failed.failed != "time" or options.past_deadline():
+            return got if got.failed == "time" else failed
+        # this order fails: PBS gets the rest of the time after all
+        again = pbs(domain, options)
+        stats.phases["pbs"] = again.stats.as_dict()
+        stats.nodes_expanded += _nodes(again)
+        return again
+    stats.first_method = "prior"
+    above = {rid: frozenset(order[:k]) for k, rid in enumerate(order)}
+    return dataclasses.replace(got, priorities=above)
+
+
 def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
     """PBS (or P-CBS) for a first plan, then LNS (and P-CBS on small fleets)
     until ``options.deadline``. Reads ``deadline``, ``node_limit`` (each tree
     search's), ``progress`` and ``seed``."""
     t0 = time.perf_counter()
     stats = AutoStats()
-    first = pbs(domain, options)
+    big = len(domain.ids) > SMALL_FLEET
+    share = options if not big or options.deadline is None else dataclasses.replace(
+        options, deadline=time.perf_counter() + PBS_SHARE * options.remaining())
+    first = pbs(domain, share)
     stats.phases["pbs"] = first.stats.as_dict()
     stats.nodes_expanded += _nodes(first)
+    if big and first.status != "solved" and first.failed in ("time", "nodes", "search") \
+            and getattr(first.stats, "hopeless_pair", None) is None and not options.past_deadline():
+        first = _prioritized_first(domain, options, stats, first)
     if first.status != "solved" and first.failed == "search" and getattr(first.stats, "hopeless_pair", None) is None:
         # PBS's orders all fail; P-CBS branches otherwise and may still succeed
         # (not for a pair that has no order even alone: P-CBS's constraints are PBS's)
@@ -138,7 +177,7 @@ def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
         return SearchResult("solved", second.trajectories, stats=stats, residual=second.residual)
     if first.status != "solved":
         return dataclasses.replace(first, stats=stats)
-    stats.first_method = "pbs"
+    stats.first_method = stats.first_method or "pbs"
     stats.time_root_s = first.stats.time_root_s
     stats.time_first_s = time.perf_counter() - t0
     best, residual = dict(first.trajectories), list(first.residual)
