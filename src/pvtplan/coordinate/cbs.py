@@ -51,8 +51,8 @@ from typing import Generic, Hashable, TypeVar
 from ..errors import Infeasible
 from ..tolerances import COST_TOL
 from .contract import Conflict, Domain
-from .search import (SearchOptions, SearchResult, SearchStats, Ticker, TreeStats, conflict_order, conflicts_of,
-                     merge_conflicts, plan_roots)
+from .search import (SearchOptions, SearchResult, Ticker, TreeStats, conflict_order, conflicts_of, merge_conflicts,
+                     roots_or_failure)
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
@@ -159,15 +159,12 @@ def pcbs(domain: Domain[C, T], options: SearchOptions, /, *, bypass: bool = True
     ``search`` with ``stats.pruned_by_incumbent`` set: within its tree,
     nothing beats the incumbent.
     """
-    t0 = time.perf_counter()
-    try:
-        roots = plan_roots(domain)
-    except Infeasible as exc:
-        # no tree was built: no tree statistics either
-        return SearchResult("infeasible", reason=exc.reason, stats=SearchStats(time.perf_counter() - t0),
-                            failed="root")
+    roots, failed, took = roots_or_failure(domain)
+    if roots is None:  # no tree was built: no tree statistics either
+        assert failed is not None
+        return failed
     t1 = time.perf_counter()
-    stats = CbsStats(time_root_s=t1 - t0)
+    stats = CbsStats(time_root_s=took)
     result = _Search(domain, roots, options, bypass, stats, incumbent).run()
     stats.time_search_s = time.perf_counter() - t1
     return result

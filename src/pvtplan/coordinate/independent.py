@@ -9,9 +9,8 @@ from __future__ import annotations
 import time
 from typing import Hashable, TypeVar
 
-from ..errors import Infeasible
 from .contract import Domain
-from .search import SearchOptions, SearchResult, SearchStats, plan_roots
+from .search import SearchOptions, SearchResult, SearchStats, roots_or_failure
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
@@ -22,12 +21,8 @@ def independent(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult
 
     Reads no option: one plan per robot cannot be cut short usefully.
     """
-    stats = SearchStats()
-    t0 = time.perf_counter()
-    try:
-        roots = plan_roots(domain)
-    except Infeasible as exc:
-        stats.time_root_s = time.perf_counter() - t0
-        return SearchResult("infeasible", reason=exc.reason, stats=stats, failed="root")
-    stats.time_root_s = time.perf_counter() - t0
-    return SearchResult("solved", roots, stats=stats)
+    roots, failed, took = roots_or_failure(domain)
+    if roots is None:
+        assert failed is not None
+        return failed
+    return SearchResult("solved", roots, stats=SearchStats(time_root_s=took))

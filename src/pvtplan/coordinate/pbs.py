@@ -35,8 +35,8 @@ from typing import Generic, Hashable, Mapping, Sequence, TypeVar
 
 from ..errors import Infeasible
 from .contract import Conflict, Domain
-from .search import (SearchOptions, SearchResult, SearchStats, Ticker, TreeStats, conflict_order, conflicts_of,
-                     describe, fresh_conflicts, merge_conflicts, neighbours, plan_roots)
+from .search import (SearchOptions, SearchResult, Ticker, TreeStats, conflict_order, conflicts_of, describe,
+                     fresh_conflicts, merge_conflicts, neighbours, roots_or_failure)
 
 C = TypeVar("C", bound=Hashable)
 T = TypeVar("T")
@@ -114,14 +114,12 @@ def pbs(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
     its goal even alone, ``time`` or ``nodes`` at a limit, ``search`` when
     every priority order PBS tried leaves some robot without a motion.
     """
-    t0 = time.perf_counter()
-    try:
-        roots = plan_roots(domain)
-    except Infeasible as exc:
-        return SearchResult("infeasible", reason=exc.reason, stats=SearchStats(time.perf_counter() - t0),
-                            failed="root")
+    roots, failed, took = roots_or_failure(domain)
+    if roots is None:
+        assert failed is not None
+        return failed
     t1 = time.perf_counter()
-    stats = PbsStats(time_root_s=t1 - t0)
+    stats = PbsStats(time_root_s=took)
     search = _Search(domain, options, stats)
     root = _Node({rid: frozenset() for rid in domain.ids}, dict(roots), tuple(domain.conflicts(roots)),
                  domain.cost(roots), 0)

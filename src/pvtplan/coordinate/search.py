@@ -249,6 +249,18 @@ def fresh_conflicts(domain: Domain[Any, T], changed: Iterable[str], solution: Ma
     return out
 
 
+def roots_or_failure(domain: Domain[Any, T]) -> tuple[dict[str, T] | None, SearchResult[T] | None, float]:
+    """(roots, None, seconds) with every robot planned alone, or (None, the
+    search's ``infeasible`` result in phase root, seconds) when one cannot be."""
+    t0 = time.perf_counter()
+    try:
+        roots = plan_roots(domain)
+    except Infeasible as exc:
+        took = time.perf_counter() - t0
+        return None, SearchResult("infeasible", reason=exc.reason, stats=SearchStats(took), failed="root"), took
+    return roots, None, time.perf_counter() - t0
+
+
 def plan_roots(domain: Domain[Any, T]) -> dict[str, T]:
     """Every robot planned under no constraint; raises Infeasible naming the first that fails."""
     sol: dict[str, T] = {}
