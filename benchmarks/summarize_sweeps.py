@@ -15,6 +15,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from pvtplan.experiments import read_rows
+from pvtplan.simulate import wilson
 
 
 def _f(x: str) -> float:
@@ -47,6 +48,16 @@ def summarize(path: Path) -> None:
               f"of the frequency at that instant in {inside} of {len(with_mc)}; violations flagged: {viol}; "
               f"largest fleet P(any conflict during the run) = {_f(fleet['mc_fleet_p_any']):.3g} "
               f"(n={fleet['n']} {swept}={fleet[swept]} {fleet['method']})")
+        bounded = [r for r in with_mc if r.get("whole_run_bound")]
+        if bounded:  # the certified whole-run bound beside the simulated frequency (CSVs from 2026-12-16 on)
+            below = sum(_f(r["whole_run_bound"]) + 1e-12 < _f(r["mc_fleet_p_any"]) for r in bounded)
+            below_ci = sum(_f(r["whole_run_bound"]) + 1e-12 < wilson(round(_f(r["mc_fleet_p_any"]) * int(r["mc_samples"])),
+                                                                    int(r["mc_samples"]))[0] for r in bounded)
+            ratios = [_f(r["whole_run_bound"]) / _f(r["mc_fleet_p_any"]) for r in bounded
+                      if _f(r["mc_fleet_p_any"]) * _f(r["mc_samples"]) >= 30]
+            span = f"{min(ratios):.2f}-{max(ratios):.2f}" if ratios else "-"
+            print(f"   certified whole-run bound: below the simulated fleet frequency in {below} of {len(bounded)} "
+                  f"(below its 95% interval in {below_ci}); bound / simulated {span} where >= 30 runs conflicted")
     by: dict[tuple[str, str], dict[str, dict[str, str]]] = defaultdict(dict)
     for r in rows:
         by[(r["n"], r[swept])][r["method"]] = r
