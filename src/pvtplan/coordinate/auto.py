@@ -59,9 +59,14 @@ def _nodes(result: SearchResult[Any]) -> int:
     return int(getattr(result.stats, "nodes_expanded", 0) or 0)
 
 
-def _alone(domain: Domain[C, T]) -> tuple[float, float]:
+def _alone_costs(domain: Domain[C, T]) -> dict[str, float]:
+    """Each robot's cost planned alone (its arrival, for pvtplan)."""
+    return {rid: domain.cost({rid: domain.plan_single(rid, ())})[1] for rid in domain.ids}
+
+
+def _alone(domain: Domain[C, T], costs: dict[str, float] | None = None) -> tuple[float, float]:
     """(largest, sum of) every robot's cost alone: no plan is cheaper (the domain's monotonicity)."""
-    alone = [domain.cost({rid: domain.plan_single(rid, ())})[1] for rid in domain.ids]
+    alone = list((costs if costs is not None else _alone_costs(domain)).values())
     return max(alone), sum(alone)
 
 
@@ -121,14 +126,13 @@ PBS_SHARE = 0.3
 
 
 def _prioritized_first(domain: Domain[C, T], options: SearchOptions, stats: AutoStats,
-                       failed: SearchResult[T]) -> SearchResult[T]:
+                       failed: SearchResult[T], alone: dict[str, float]) -> SearchResult[T]:
     """Prioritized planning, longest robot alone first, when PBS found no first
     plan in its share of the time: on a large fleet of robots that wait at
     stations and leave at their goals it always succeeds (the last robot can
     wait until all before it are gone), where PBS's lazy orders can run into
     dead end after dead end. Returns its plan with its priorities, or PBS's
     failure when it fails too."""
-    alone = {rid: domain.cost({rid: domain.plan_single(rid, ())})[1] for rid in domain.ids}
     order = tuple(sorted(domain.ids, key=lambda rid: (-alone[rid], rid)))
     got = prioritized(domain, dataclasses.replace(options, order=order))
     stats.phases["prior"] = got.stats.as_dict()
@@ -152,6 +156,7 @@ def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
     t0 = time.perf_counter()
     stats = AutoStats()
     big = len(domain.ids) > SMALL_FLEET
+    alone: dict[str, float] | None = None  # each robot's cost alone, once computed
     share = options if not big or options.deadline is None else dataclasses.replace(
         options, deadline=time.perf_counter() + PBS_SHARE * options.remaining())
     first = pbs(domain, share)
@@ -159,7 +164,8 @@ def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
     stats.nodes_expanded += _nodes(first)
     if big and first.status != "solved" and first.failed in ("time", "nodes", "search") \
             and getattr(first.stats, "hopeless_pair", None) is None and not options.past_deadline():
-        first = _prioritized_first(domain, options, stats, first)
+        alone = _alone_costs(domain)
+        first = _prioritized_first(domain, options, stats, first, alone)
     if first.status != "solved" and first.failed == "search" and getattr(first.stats, "hopeless_pair", None) is None:
         # PBS's orders all fail; P-CBS branches otherwise and may still succeed
         # (not for a pair that has no order even alone: P-CBS's constraints are PBS's)
@@ -184,7 +190,7 @@ def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
     cost = domain.cost(best)
     stats.first_makespan, stats.first_sum = cost
 
-    stats.lower_bound_makespan, stats.lower_bound_sum = _alone(domain)
+    stats.lower_bound_makespan, stats.lower_bound_sum = _alone(domain, alone)
     if _at_bound(cost, stats):
         stats.optimal, stats.optimality, stats.stopped = True, "lower bound", "lower bound"
     else:
