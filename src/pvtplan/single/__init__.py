@@ -70,6 +70,7 @@ from .checks import RANGE, AtGoal, AtStart, Spec, check_args, check_box_times
 from .planner import Planner
 from .profiles import Dyn, FArr, free_time, goal_profile
 from .limited import Limited
+from .late import depart_late
 from .limited_search import LimitedPlanner
 from .rebuild import Motion, finish, merge_short, segments
 
@@ -157,9 +158,12 @@ def plan_motion(
         if spec.vs != (0.0, 0.0):
             raise InvalidInput(f"at_start 'station' needs v_start 0 (it departs from rest), got {v_start!r}")
         # waiting at its station the robot is off its path: no box holds it at
-        # p = 0; the motion returned starts when it departs
-        return departure(_within(_plan(limits, [_off_start(b) for b in obstacles], spec._replace(at_start="absent")),
-                                 limits))
+        # p = 0; the motion returned starts when it departs, as late as its
+        # waits on the floor allow (the same arrival: late.py)
+        boxes = [_off_start(b) for b in obstacles]
+        absent = spec._replace(at_start="absent")
+        first = departure(_within(_plan(limits, boxes, absent), limits))
+        return depart_late(first, _relevant_boxes(boxes, absent)[0])
     return _within(_plan(limits, obstacles, spec), limits)
 
 
