@@ -159,3 +159,30 @@ def test_departing_where_another_robot_leaves_the_floor_waits_past_that_instant(
         first, second = sorted(got.trajectories.values(), key=lambda tr: tr.t_start)
         if second.t_start > 0.0:  # one waits at its station for the other
             assert second.t_start > first.arrival_time or second.t_start > first.t_start
+
+
+def test_the_plan_table_shows_a_station_robots_departure(tmp_path: pytest.TempPathFactory) -> None:
+    from typer.testing import CliRunner
+
+    from pvtplan.cli import app
+    from pvtplan.io import save_scenario
+
+    # a cannot slow down and passes b's start: b waits at its station until a has gone by
+    sc = scenario_from_dict({
+        "version": 1, "name": "unstoppable",
+        "defaults": {"sigma": 0.0, "at_goal": "leave", "turn_speed": None},
+        "robots": [
+            {"id": "a", "path": [[17, 0], [40, 0]], "at_start": "absent", "v_start": 3.0, "v_min": 2.99},
+            {"id": "b", "path": [[20, 0.5], [20, 30]], "at_start": "station"},
+        ],
+    })
+    src, out = tmp_path / "s.yaml", tmp_path / "p.json"  # type: ignore[operator]
+    save_scenario(sc, src)
+    res = CliRunner().invoke(app, ["plan", str(src), "-o", str(out), "--method", "pcbs", "--quiet"])
+    assert res.exit_code == 0, res.output
+    from pvtplan.io import load_plan
+
+    b = load_plan(out).trajectories["b"]
+    assert b.t_start > 1.0  # it departs late
+    row = next(line for line in res.output.splitlines() if line.strip("│ ").startswith("b "))
+    assert f"{b.t_start:.3f}" in row

@@ -83,7 +83,8 @@ def plan_table(scenario: Scenario, plan: Plan) -> Table:
         tr = plan.trajectories.get(robot.id)
         table.add_row(
             escape(robot.id),
-            fmt(robot.t_start),
+            # a station robot's start is its departure, which the plan chose
+            fmt(tr.t_start if tr is not None else robot.t_start),
             interval(robot.v_start),
             fmt(tr.arrival_time if tr is not None else None),
             fmt(robot.path_length),
