@@ -4,6 +4,7 @@ time runs out, the lower bound ends the run."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import pytest
@@ -192,8 +193,51 @@ def test_auto_falls_back_to_prioritized_planning_on_a_large_fleet(monkeypatch: p
         return SearchResult("limit", reason="PBS ran out of its share", stats=got.stats, failed="time")
 
     monkeypatch.setattr(auto_module, "pbs", pbs_out_of_time)
-    got = plan(sc, "auto", time_limit=20)
+    domain = RiskDomain(sc, scenario_zones(sc))
+    domain.any_order = False  # as for a fleet that parks: PBS first
+    got = plan(sc, "auto", time_limit=20, domain=domain)
     assert got.solved and got.stats["first_method"] == "prior", got.reason
     assert shares and shares[0] <= auto_module.PBS_SHARE * 20 + 0.5
     assert "prior" in got.stats["phases"]
+    assert verify_plan(sc, got).ok
+
+
+def test_auto_starts_with_prioritized_planning_when_any_order_succeeds(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Warehouse robots wait at stations and leave at their goals: on a large
+    fleet prioritized planning is the first plan, with no time spent on PBS."""
+    from pvtplan.layouts import warehouse
+
+    sc = warehouse(robots=auto_module.SMALL_FLEET + 6, seed=0)
+    assert RiskDomain(sc, scenario_zones(sc)).any_order
+    called: list[str] = []
+    real_pbs = auto_module.pbs
+
+    def spy(domain, options):  # type: ignore[no-untyped-def]
+        called.append("pbs")
+        return real_pbs(domain, options)
+
+    monkeypatch.setattr(auto_module, "pbs", spy)
+    got = plan(sc, "auto", time_limit=15)
+    assert got.solved and got.stats["first_method"] == "prior", got.reason
+    assert not called and "pbs" not in got.stats["phases"]
+    assert got.stats["phases"]["lns"]["iterations"] > 0
+    assert verify_plan(sc, got).ok
+    # a fleet that parks does not qualify, nor one with a horizon
+    assert not RiskDomain(warehouse(robots=8, seed=0, park=True), {}).any_order
+    assert not RiskDomain(dataclasses.replace(sc, horizon=500.0), {}).any_order
+
+
+def test_auto_turns_to_pbs_when_prioritized_planning_fails_after_all(monkeypatch: pytest.MonkeyPatch) -> None:
+    from pvtplan.coordinate.prioritized import PrioritizedStats
+    from pvtplan.layouts import warehouse
+
+    sc = warehouse(robots=auto_module.SMALL_FLEET + 2, seed=1)
+
+    def fails(domain, options):  # type: ignore[no-untyped-def]
+        return SearchResult("infeasible", reason="stand-in", stats=PrioritizedStats(), failed="search")
+
+    monkeypatch.setattr(auto_module, "prioritized", fails)
+    got = plan(sc, "auto", time_limit=20)
+    assert got.solved and got.stats["first_method"] == "pbs", got.reason
+    assert "prior" in got.stats["phases"] and "pbs" in got.stats["phases"]
     assert verify_plan(sc, got).ok

@@ -3,7 +3,12 @@
 1. **First plan**: priority-based search (:mod:`.pbs`), which is fast on
    large fleets; on a fleet of more than :data:`SMALL_FLEET` robots it gets
    :data:`PBS_SHARE` of the time, and prioritized planning (longest robot
-   alone first) the rest when PBS has no plan by then. When PBS exhausts its orders without a plan, P-CBS
+   alone first) the rest when PBS has no plan by then. A large fleet whose
+   domain says prioritized planning succeeds in any order (``any_order``:
+   robots that wait at stations and leave at their goals) starts with
+   prioritized planning instead, and PBS gets the time only if that fails:
+   the search for an order is wasted time there, and LNS gets it instead.
+   When PBS exhausts its orders without a plan, P-CBS
    (:mod:`.cbs`) gets the remaining time instead (not when PBS stopped at a
    pair that has no order even alone: P-CBS would meet it too); when both
    fail, so does ``auto``, with their reasons.
@@ -126,19 +131,21 @@ PBS_SHARE = 0.3
 
 
 def _prioritized_first(domain: Domain[C, T], options: SearchOptions, stats: AutoStats,
-                       failed: SearchResult[T], alone: dict[str, float]) -> SearchResult[T]:
-    """Prioritized planning, longest robot alone first, when PBS found no first
-    plan in its share of the time: on a large fleet of robots that wait at
-    stations and leave at their goals it always succeeds (the last robot can
-    wait until all before it are gone), where PBS's lazy orders can run into
-    dead end after dead end. Returns its plan with its priorities, or PBS's
-    failure when it fails too."""
+                       failed: SearchResult[T] | None, alone: dict[str, float]) -> SearchResult[T]:
+    """Prioritized planning, longest robot alone first: before PBS (``failed``
+    None) on a fleet whose domain says any order succeeds, or when PBS found
+    no first plan in its share of the time (``failed``, its result). On a
+    large fleet of robots that wait at stations and leave at their goals it
+    always succeeds (the last robot can wait until all before it are gone),
+    where PBS's lazy orders can run into dead end after dead end. Returns its
+    plan with its priorities; when it fails, PBS's failure, or PBS's result
+    for the rest of the time if PBS has not run out of time yet."""
     order = tuple(sorted(domain.ids, key=lambda rid: (-alone[rid], rid)))
     got = prioritized(domain, dataclasses.replace(options, order=order))
     stats.phases["prior"] = got.stats.as_dict()
     if got.status != "solved":
-        if got.failed == "time" or failed.failed != "time" or options.past_deadline():
-            return got if got.failed == "time" else failed
+        if got.failed == "time" or options.past_deadline() or (failed is not None and failed.failed != "time"):
+            return got if got.failed == "time" or failed is None else failed
         # this order fails: PBS gets the rest of the time after all
         again = pbs(domain, options)
         stats.phases["pbs"] = again.stats.as_dict()
@@ -157,15 +164,19 @@ def auto(domain: Domain[C, T], options: SearchOptions, /) -> SearchResult[T]:
     stats = AutoStats()
     big = len(domain.ids) > SMALL_FLEET
     alone: dict[str, float] | None = None  # each robot's cost alone, once computed
-    share = options if not big or options.deadline is None else dataclasses.replace(
-        options, deadline=time.perf_counter() + PBS_SHARE * options.remaining())
-    first = pbs(domain, share)
-    stats.phases["pbs"] = first.stats.as_dict()
-    stats.nodes_expanded += _nodes(first)
-    if big and first.status != "solved" and first.failed in ("time", "nodes", "search") \
-            and getattr(first.stats, "hopeless_pair", None) is None and not options.past_deadline():
+    if big and getattr(domain, "any_order", False):
         alone = _alone_costs(domain)
-        first = _prioritized_first(domain, options, stats, first, alone)
+        first = _prioritized_first(domain, options, stats, None, alone)
+    else:
+        share = options if not big or options.deadline is None else dataclasses.replace(
+            options, deadline=time.perf_counter() + PBS_SHARE * options.remaining())
+        first = pbs(domain, share)
+        stats.phases["pbs"] = first.stats.as_dict()
+        stats.nodes_expanded += _nodes(first)
+        if big and first.status != "solved" and first.failed in ("time", "nodes", "search") \
+                and getattr(first.stats, "hopeless_pair", None) is None and not options.past_deadline():
+            alone = _alone_costs(domain)
+            first = _prioritized_first(domain, options, stats, first, alone)
     if first.status != "solved" and first.failed == "search" and getattr(first.stats, "hopeless_pair", None) is None:
         # PBS's orders all fail; P-CBS branches otherwise and may still succeed
         # (not for a pair that has no order even alone: P-CBS's constraints are PBS's)

@@ -93,6 +93,11 @@ class Domain(Protocol[C, T]):
         The cost of a complete solution, compared lexicographically: the
         first term is the one the search bounds (makespan for pvtplan), the
         second a tie-break (sum of arrival times).
+    ``any_order`` (optional, default False)
+        True when prioritized planning succeeds in every order for robots
+        that can each be planned alone (pvtplan: robots that wait at stations
+        and leave at their goals, without a horizon): ``auto`` then takes it
+        for a large fleet's first plan.
 
     What the search assumes of a domain:
 

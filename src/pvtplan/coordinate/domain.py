@@ -189,6 +189,12 @@ class RiskDomain:
         # search node re-checks only the pairs whose trajectories changed
         self._pair_cache: dict[tuple[str, str, int, int], tuple[Trajectory, Trajectory, tuple[Conflict, ...]]] = {}
         self._planner_failed: set[str] = set()
+        #: every robot waits at a station until it departs and leaves at its goal,
+        #: with no horizon: the last robot planned can always wait until all the
+        #: others are gone, so prioritized planning succeeds in any order (what
+        #: contract.py calls ``any_order``; obstacles alone may still block a robot)
+        self.any_order = scenario.horizon is None and all(
+            r.at_start == "station" and r.at_goal == "leave" for r in scenario.robots)
         # one trajectory's occupancy of a zone serves all the pairs it is in
         self._occupancies = OccupancyCache()
 
