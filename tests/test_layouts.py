@@ -446,7 +446,11 @@ def test_blocked_pairs_against_the_model() -> None:
     noisy = [Robot(r.id, r.path, at_start="absent", sigma=0.1) for r in (a, b)]
     # P_a = Phi(-0.1 / (0.1 sqrt 6.6)) = 0.35, P_b = Phi(-0.5 / (0.1 sqrt 12)) = 0.074: 0.026 > 0.01
     assert [x.why for x in blocked_pairs(noisy, [0, 1])] == ["a and b both park in one conflict zone"]
-    assert blocked_pairs(noisy, [0, 1], p_eps=0.05) == []
+    # at 0.05 both parked is fine (0.026), but whichever passes second finds the
+    # other parked in its way: a at 0.35, b at 0.074 (the planner's own rule)
+    assert [x.why for x in blocked_pairs(noisy, [0, 1], p_eps=0.05)] == [
+        "a and b: neither can pass the other once parked"]
+    assert blocked_pairs(noisy, [0, 1], p_eps=0.1) == []
 
 
 def test_cell_size_and_the_geometry() -> None:

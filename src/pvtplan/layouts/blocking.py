@@ -14,7 +14,11 @@ sections 2-4), a pair (a, b) is hopeless when, in one conflict zone:
   that ``stay`` s at a goal where it lies in the zone with a chance above
   ``p_eps`` is in the way for ever, while the other's path drives through
   the zone (with a band: the other passes that robot both where it starts
-  and where it parks).
+  and where it parks);
+- **neither can pass the other**: both park, and whichever reaches its point
+  of the zone second finds the other parked, or on its way to park, in it
+  (the planner's own rule, :func:`pvtplan.coordinate.hopeless.unservable`:
+  what ``plan`` would refuse at once is never handed to it).
 
 At t = 0 nobody has drifted: a start is inside by the model's rule for a
 noiseless robot, ``a + 1e-6 < p < b - 1e-6``. A parked robot's drift is
@@ -29,7 +33,7 @@ from typing import Iterable, NamedTuple, Sequence
 
 import shapely
 
-from ..model import ConflictZone, Interval, Robot, ZoneModel
+from ..model import ConflictZone, Interval, Robot, Safety, Scenario, ZoneModel
 
 __all__ = ["Blocked", "blocked_pairs"]
 
@@ -123,6 +127,7 @@ def blocked_pairs(
     """The hopeless pairs (see the module) among ``robots`` that involve a robot
     of ``check``, as the index to drop and the reason; pairs of two checked
     robots are looked at once. ``p_eps``: the scenario's bound."""
+    from ..coordinate.hopeless import unservable
     from ..geometry import conflict_zones, swept_area
 
     areas = [swept_area(r) for r in robots]
@@ -135,10 +140,18 @@ def blocked_pairs(
             if j == i or (j in seen and j < i):
                 continue
             lo, hi = min(i, j), max(i, j)
-            for z in conflict_zones(robots[lo], robots[hi], model):
+            zones = conflict_zones(robots[lo], robots[hi], model)
+            for z in zones:
                 verdict = _verdict(robots[lo], robots[hi], z, p_eps)
                 if verdict is not None:
                     drop = hi if verdict[0] == "b" else lo
                     out.append(Blocked(drop, lo + hi - drop, verdict[1]))
                     break
+            else:
+                if zones:
+                    pair = Scenario((robots[lo], robots[hi]), safety=Safety(p_eps=p_eps, zones=model))
+                    found = unservable(pair, {(robots[lo].id, robots[hi].id): zones})
+                    if found:
+                        out.append(Blocked(hi, lo, f"{robots[lo].id} and {robots[hi].id}: neither can pass the "
+                                                   "other once parked"))
     return out
