@@ -5,6 +5,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+import random
 from pathlib import Path
 
 import networkx as nx
@@ -396,15 +397,15 @@ def test_agent_without_a_route() -> None:
 
 
 TWO_CORRIDORS = "type octile\nheight 3\nwidth 7\nmap\n.......\n@@@@@@.\n.......\n"
+TWO_CORRIDORS_SCEN = ("version 1\n"
+                      "0\tt\t7\t3\t0\t0\t5\t0\t5\n"    # drives the top corridor
+                      "0\tt\t7\t3\t2\t0\t3\t0\t1\n"    # stands in its way from start to goal (MAPF would let it step aside)
+                      "0\tt\t7\t3\t0\t2\t5\t2\t5\n")   # the bottom corridor, 5 m away
 
 
 def test_agents_that_block_others_for_ever_are_skipped(caplog: pytest.LogCaptureFixture) -> None:
     grid = parse_map(TWO_CORRIDORS, "two.map")
-    scen = ("version 1\n"
-            "0\tt\t7\t3\t0\t0\t5\t0\t5\n"    # drives the top corridor
-            "0\tt\t7\t3\t2\t0\t3\t0\t1\n"    # stands in its way from start to goal (MAPF would let it step aside)
-            "0\tt\t7\t3\t0\t2\t5\t2\t5\n")   # the bottom corridor, 5 m away
-    agents = parse_scen(scen, "two.scen")
+    agents = parse_scen(TWO_CORRIDORS_SCEN, "two.scen")
     with caplog.at_level("WARNING", logger="pvtplan.layouts.movingai"):
         sc = movingai_scenario(grid, agents, 2, scen_source="two.scen")
     assert [r.id for r in sc.robots] == ["a1", "a3"]
@@ -453,6 +454,88 @@ def test_blocked_pairs_against_the_model() -> None:
     assert blocked_pairs(noisy, [0, 1], p_eps=0.1) == []
 
 
+def _cells_of(robot: Robot, height: int, cell: float = 2.5) -> list[tuple[int, int]]:
+    """The cells whose centres lie on ``robot``'s path, in the order it drives them."""
+    line = LineString(robot.path)
+    found = []
+    for x in range(int(max(p[0] for p in robot.path) / cell) + 1):
+        for y in range(height):
+            centre = ShapelyPoint(x * cell, (height - 1 - y) * cell)
+            if line.distance(centre) < 1e-9:
+                found.append((line.project(centre), (x, y)))
+    return [c for _, c in sorted(found)]
+
+
+def _blocked_copy(rows: list[str], cells: set[tuple[int, int]]) -> list[str]:
+    return ["".join("@" if (x, y) in cells else ch for x, ch in enumerate(row)) for y, row in enumerate(rows)]
+
+
+def test_routes_keep_off_other_agents_spots_and_stay_shortest() -> None:
+    """Seeded sweep: every route is as short as the independent octile
+    reference, and passes no other agent's start or goal whenever a route of
+    that length avoids them all (the reference with those cells walled off is
+    no longer)."""
+    rng = random.Random(7)
+    checked = avoidable = 0
+    for _ in range(40):
+        w, h = rng.randint(5, 9), rng.randint(4, 7)
+        rows = ["".join("@" if rng.random() < 0.15 else "." for _ in range(w)) for _ in range(h)]
+        free = [(x, y) for y in range(h) for x in range(w) if rows[y][x] == "."]
+        if len(free) < 8:
+            continue
+        n = rng.randint(2, 4)
+        starts, goals = rng.sample(free, n), rng.sample(free, n)
+        pairs = [(a, b) for a, b in zip(starts, goals) if a != b and octile_length(rows, a, b) < math.inf]
+        if not pairs:
+            continue
+        text = f"type octile\nheight {h}\nwidth {w}\nmap\n" + "\n".join(rows) + "\n"
+        grid = parse_map(text, "r.map")
+        agents = parse_scen(scen_text(rows, pairs), "r.scen")
+        sc = movingai_scenario(grid, agents, len(agents), skip_blocking=False)
+        for k, (robot, agent) in enumerate(zip(sc.robots, agents)):
+            assert robot.path_length / 2.5 == pytest.approx(agent.optimal, abs=1e-7)
+            spots = {c for j, other in enumerate(agents) if j != k for c in (other.start, other.goal)}
+            spots -= {agent.start, agent.goal}
+            passed = set(_cells_of(robot, h)[1:-1])
+            if octile_length(_blocked_copy(rows, spots), agent.start, agent.goal) == pytest.approx(agent.optimal):
+                avoidable += 1
+                assert not passed & spots, (rows, pairs, k)
+            checked += 1
+    assert checked > 60 and avoidable > 30
+
+
+def test_route_steps_around_another_goal_when_as_short() -> None:
+    """In an open room the fewest-turn route from (0, 0) to (4, 2) runs east
+    first, through (1, 0) and (2, 0); an agent standing at (1, 0) and parking
+    at (2, 0) would be in its way for ever (the old routing skipped it). The
+    route that runs diagonal first is as short: taking it, both agents are
+    kept and plan, and the plan verifies."""
+    from pvtplan.coordinate import plan
+    from pvtplan.layouts.blocking import blocked_pairs
+    from pvtplan.verify import verify_plan
+
+    text = "type octile\nheight 3\nwidth 5\nmap\n.....\n.....\n.....\n"
+    rows = text.splitlines()[4:]
+    grid = parse_map(text, "open.map")
+    agents = parse_scen(scen_text(rows, [((0, 0), (4, 2)), ((1, 0), (2, 0))]), "open.scen")
+    # the old routing: the roadmap's fewest-turn shortest route, as the layout took it before
+    rm = grid_roadmap(grid)
+    old = rm.shortest_route("c0_0", "c4_2")
+    assert old == ("c0_0", "c1_0", "c2_0", "c3_1", "c4_2")
+    first = Robot("a1", rm.route_path(old).path, at_start="present", at_goal="stay")
+    second = Robot("a2", rm.route_path(rm.shortest_route("c1_0", "c2_0")).path, at_start="present", at_goal="stay")
+    assert [b.why for b in blocked_pairs([first, second], [1])] == ["a2 stands in a1's way from its start to its goal"]
+
+    sc = movingai_scenario(grid, agents, 2, scen_source="open.scen")
+    a1, a2 = sc.robots
+    assert _cells_of(a1, 3) == [(0, 0), (1, 1), (2, 2), (3, 2), (4, 2)]
+    assert a1.path_length == pytest.approx(first.path_length)  # as short as the old route
+    assert len(a1.path) == 3  # one turn: diagonal, then east
+    result = plan(sc, "auto", time_limit=20.0)
+    assert result.status == "solved", result.reason
+    assert verify_plan(sc, result).ok
+
+
 def test_cell_size_and_the_geometry() -> None:
     """At the default 2.5 m, robots in neighbouring rows or cells never touch;
     rows closer than the 1 m robot width do, as the geometry says."""
@@ -486,14 +569,16 @@ def test_cli_movingai(tmp_path: Path) -> None:
     assert len(sc.robots) == 3 and sc.roadmap is not None
     assert sc.robots[0].path == movingai(mp, sp, 3).robots[0].path
 
+    two_map = write(tmp_path, "two.map", TWO_CORRIDORS)
+    two_scen = write(tmp_path, "two.scen", TWO_CORRIDORS_SCEN)
     bad_map = write(tmp_path, "bad.map", "type octile\nheight 2\nwidth 3\nmap\n...\n.?.\n")
     bad_scen = write(tmp_path, "bad.scen", "version 1\n0\troom.map\t7\t5\t1\t1\t6\t0\t1\n")
     cases = [
         ([str(bad_map), str(sp), "--agents", "1"], f"{bad_map}:6: map row 1: unknown cell '?'"),
         ([str(mp), str(bad_scen), "--agents", "1"], f"{bad_scen}:2: start (1, 1) is a blocked cell"),
         ([str(mp), str(sp), "--agents", "5"], "--agents must be an integer in [1, 4]"),
-        # the 4th agent and the 1st both start on one corridor, head-on: only 3 can be planned together
-        ([str(mp), str(sp), "--agents", "4"], "--agents: only 3 of the 4 agents"),
+        # on the two corridors the 2nd agent stands in the 1st's way from its start to its goal
+        ([str(two_map), str(two_scen), "--agents", "3"], "--agents: only 2 of the 3 agents"),
         ([str(mp), str(sp), "--agents", "1", "--cell", "0"], "--cell"),
         ([str(tmp_path / "none.map"), str(sp), "--agents", "1"], "none.map"),
     ]

@@ -132,8 +132,10 @@ def scenario_movingai_cmd(
     """Write a scenario from a MovingAI MAPF benchmark map and scenario file.
 
     Free cells become a roadmap (8-connected, no corner cutting, as the
-    benchmark's optimal lengths assume); each agent takes its shortest route,
-    straight runs becoming single segments. MAPF semantics: agents stand at
+    benchmark's optimal lengths assume); each agent takes a shortest route,
+    among equally short ones the one passing the fewest other agents' start
+    and goal cells (then the fewest turns), straight runs becoming single
+    segments. MAPF semantics: agents stand at
     their start and stay at their goal. MAPF agents may step aside, ours keep
     to their paths: an agent that no plan could separate from one before it
     (both starting in one conflict zone, or one standing in the other's way
