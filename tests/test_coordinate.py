@@ -142,14 +142,16 @@ def test_node_limit_ends_the_search_quickly() -> None:
 
 
 def test_time_limit_cuts_a_search_that_needs_longer() -> None:
-    """The status is limit, not solved: the limit is a twentieth of the time
-    the whole search takes (on grid(6, 0.3) P-CBS expands about 90 nodes)."""
+    """The status is limit, not solved: the limit is a quarter of the time
+    the whole search takes (on grid(6, 0.3) P-CBS expands about 90 nodes, the
+    first few, whose low-level calls are not yet served from its memo, the
+    slowest: a twentieth of the time was not always one node)."""
     sc = grid(6, sigma=0.3)
     full = plan(sc, "pcbs", time_limit=None)
     assert full.status == "solved"
     need = full.stats["nodes_expanded"]
     assert need >= 40
-    cut = plan(sc, "pcbs", time_limit=full.compute_time_s / 20)
+    cut = plan(sc, "pcbs", time_limit=full.compute_time_s / 4)
     assert cut.status == "limit" and cut.stats["failed_phase"] == "time" and cut.trajectories == {}
     k = cut.stats["nodes_expanded"]
     assert 1 <= k < need

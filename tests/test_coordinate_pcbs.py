@@ -7,13 +7,16 @@ from __future__ import annotations
 import time
 import tracemalloc
 
+from typing import Sequence
+
 import pytest
-from test_toy_domain import corridor_pocket_near_b, goal_on_the_way, junction
+from test_toy_domain import Con, GridWorld, Path, corridor_pocket_near_b, goal_on_the_way, junction
 
 from pvtplan.coordinate import RiskDomain
 from pvtplan.coordinate import cbs as cbs_module
 from pvtplan.coordinate.cbs import CbsStats, pcbs
 from pvtplan.coordinate.search import SearchOptions, SearchResult
+from pvtplan.errors import Infeasible
 from pvtplan.geometry import scenario_zones
 from pvtplan.scenarios import grid
 
@@ -126,3 +129,78 @@ def test_past_deadline_and_node_limit_still_end_it() -> None:
     assert late.status == "limit" and late.failed == "time"
     _, few = _run(sc, node_limit=3)
     assert isinstance(few, SearchResult) and few.status == "limit" and few.failed == "nodes"
+
+
+def _plain_plan(self, rid, constraints, chain):  # type: ignore[no-untyped-def]
+    # the search before the memo: the domain asked for every child
+    try:
+        return self.domain.plan_single(rid, constraints)
+    except Infeasible:
+        return None
+
+
+@pytest.mark.parametrize("n,sigma,zones", [(6, 0.3, "geometric"), (8, 0.3, "geometric"), (6, 0.5, "paper")])
+def test_planning_once_per_constraint_set_changes_nothing(monkeypatch: pytest.MonkeyPatch, n: int, sigma: float,
+                                                         zones: str) -> None:
+    # the memo serves a child from a set planned before: the tree, the costs
+    # and the trajectories are those of asking the domain every time
+    sc = grid(n, sigma=sigma, zones=zones)
+    domain, memo = _run(sc)
+    asked: list[tuple[str, frozenset[int]]] = []
+    original = domain.plan_single
+
+    def plan_single(rid, constraints):  # type: ignore[no-untyped-def]
+        asked.append((rid, frozenset(map(id, constraints))))
+        return original(rid, constraints)
+
+    monkeypatch.setattr(domain, "plan_single", plan_single)
+    again = pcbs(domain, SearchOptions())
+    assert len(asked) == len(set(asked))  # never the same robot and constraint objects twice
+    monkeypatch.setattr(cbs_module._Search, "_plan", _plain_plan)
+    plain_domain, plain = _run(sc)
+    for got in (memo, again):
+        assert got.status == plain.status == "solved"
+        assert isinstance(got.stats, CbsStats) and isinstance(plain.stats, CbsStats)
+        assert (got.stats.nodes_expanded, got.stats.nodes_generated, got.stats.bypasses) == (
+            plain.stats.nodes_expanded, plain.stats.nodes_generated, plain.stats.bypasses)
+        for rid in sc.ids:
+            assert got.trajectories[rid].segments == plain.trajectories[rid].segments
+    assert isinstance(again.stats, CbsStats) and isinstance(plain.stats, CbsStats)
+    assert plain.stats.low_level_reused == 0 and again.stats.low_level_reused > 0
+    # every call the plain search made (the roots too) is made, or served from the memo
+    assert len(asked) + again.stats.low_level_reused == plain_domain.counters.low_level_calls
+
+
+class _Counting(GridWorld):
+    """The junction, whose agent a cannot pass a wall constraint (infeasible), counting its calls."""
+
+    def __init__(self) -> None:
+        base = junction()
+        super().__init__(["#.#", "...", "#.#"], base.agents)
+        self.calls = 0
+
+    def plan_single(self, rid: str, constraints: Sequence[Con]) -> Path:
+        self.calls += 1
+        if any(c[1] < 0 for c in constraints):
+            raise Infeasible("walled in")
+        return super().plan_single(rid, constraints)
+
+
+def test_the_memo_matches_constraint_objects_not_equal_values() -> None:
+    world = _Counting()
+    search = cbs_module._Search(world, {rid: world.plan_single(rid, ()) for rid in world.ids}, SearchOptions(),
+                                True, CbsStats(), None)
+    world.calls = 0
+    wall = (tuple([1, 1]), -1)  # built at run time: a new object each call
+    same_wall = (tuple([1, 1]), -1)
+    assert wall == same_wall and wall is not same_wall
+    first = search._plan("a", (wall,), ((wall,), None))
+    assert first is None and world.calls == 1
+    assert search._plan("a", (wall,), ((wall,), None)) is None and world.calls == 1  # the answer kept, infeasible
+    assert search._plan("a", (same_wall,), ((same_wall,), None)) is None and world.calls == 2  # other objects: asked
+    step = (tuple([2, 2]), 2)
+    went = search._plan("b", (step,), ((step,), None))
+    assert went is not None and world.calls == 3
+    assert search._plan("b", (step,), ((step,), None)) is went and world.calls == 3
+    assert search._plan("a", (step,), ((step,), None)) is not None and world.calls == 4  # per robot
+    assert search.stats.low_level_reused == 2

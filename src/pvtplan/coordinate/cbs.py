@@ -38,6 +38,17 @@ set is collected when a child needs it, and duplicate nodes are found by an
 order-free hash of the constraint set (checked exactly on a hit). A child's
 conflicts are its parent's with the re-planned robot's pairs checked afresh
 (:func:`~.search.merge_conflicts`), not a re-check of every pair.
+
+A robot meets the same constraints in many nodes (the subtrees of siblings
+branch on the same conflicts again; a node re-expanded after a bypass makes
+the children it made before), and ``plan_single`` is a function of the
+robot and its set of constraints, so the search asks the domain once per
+robot and set and keeps the answer (``stats.low_level_reused`` counts the
+children served so; on the paper's 20-robot grid at sigma 0.3 five children
+in six). A set is matched by the identity of its members, so the domain is
+only ever reused for the very objects it was planned against (a domain may
+key its own caches by identity, as the whole-run domain does); the chain
+that holds them is kept with the answer, so no identity is reused.
 """
 
 from __future__ import annotations
@@ -64,9 +75,11 @@ _MOD = 1 << 64
 @dataclass
 class CbsStats(TreeStats):
     """P-CBS statistics (residual_conflicts only once solved; pruned_by_incumbent
-    only when an incumbent was given)."""
+    only when an incumbent was given; low_level_reused: children whose robot
+    had been planned under the same constraint set in another node)."""
 
     children_duplicate: int = 0
+    low_level_reused: int = 0
     conflicts_found: int = 0
     bypasses: int = 0
     pruned_by_incumbent: int | None = None
@@ -181,8 +194,31 @@ class _Search(Generic[C, T]):
         self.open: list[tuple[float, float, int, int, _Node[C, T]]] = []
         # hash and size of a constraint set -> the first node that had it
         self.seen: dict[tuple[int, int], _Node[C, T]] = {}
+        # (robot, hash and size of the identities of its constraints) -> (that
+        # set's chain, the robot's trajectory under it or None when infeasible)
+        self.planned: dict[tuple[str, int, int], list[tuple[_Chain[C], T | None]]] = {}
         if incumbent is not None:
             stats.pruned_by_incumbent = 0
+
+    def _plan(self, rid: str, constraints: tuple[C, ...], chain: _Chain[C]) -> T | None:
+        """``rid`` re-planned under ``constraints`` (distinct; ``chain`` holds
+        them), None when infeasible: the domain is asked once per robot and
+        set of constraint objects, and the same answer serves every node that
+        gives that robot those very objects again (see the module docstring)."""
+        own = (rid, sum(id(c) for c in constraints) % _MOD, len(constraints))
+        entries = self.planned.setdefault(own, [])
+        if entries:
+            mine = frozenset(map(id, constraints))
+            for other, traj in entries:
+                if frozenset(map(id, unchain(other))) == mine:
+                    self.stats.low_level_reused += 1
+                    return traj
+        try:
+            got: T | None = self.domain.plan_single(rid, constraints)
+        except Infeasible:
+            got = None
+        entries.append((chain, got))
+        return got
 
     def _dominated(self, cost: tuple[float, float]) -> bool:
         """Whether a node of this cost cannot beat the incumbent (nor can its
@@ -264,11 +300,11 @@ class _Search(Generic[C, T]):
             if self._duplicate(parent, rid, added, key, size):
                 stats.children_duplicate += 1
                 continue
-            try:
-                traj = domain.plan_single(rid, have + added)
-            except Infeasible:
+            grown: _Chain[C] = (added, chain)
+            traj = self._plan(rid, have + added, grown)
+            if traj is None:
                 stats.children_infeasible += 1
-                self.seen.setdefault((key, size), _Node(parent, rid, (added, chain), None, (), parent.cost,
+                self.seen.setdefault((key, size), _Node(parent, rid, grown, None, (), parent.cost,
                                                         parent.depth + 1, key, size))
                 continue
             child_solution = dict(solution)
@@ -277,7 +313,7 @@ class _Search(Generic[C, T]):
             stats.conflicts_found += len(mine)
             conflicts = merge_conflicts(parent.conflicts, (rid,), mine, self.order)
             cost = domain.cost(child_solution)
-            child = _Node(parent, rid, (added, chain), traj, conflicts, cost, parent.depth + 1, key, size)
+            child = _Node(parent, rid, grown, traj, conflicts, cost, parent.depth + 1, key, size)
             self.seen.setdefault((key, size), child)
             if (self.bypass and cost[0] <= parent.cost[0] + COST_TOL
                     and len(conflicts) < len(parent.conflicts)):
