@@ -45,16 +45,18 @@ def test_every_node_holds_the_conflicts_a_full_check_finds(monkeypatch: pytest.M
 
 
 def test_hash_collisions_are_told_apart_exactly(monkeypatch: pytest.MonkeyPatch) -> None:
-    # every constraint set hashes alike when the modulus is 1: the exact
-    # comparison alone must keep the search what it was
+    # every constraint set hashes alike when the modulus is 1 (the duplicate
+    # table's and the low-level memo's): the exact comparison alone must keep
+    # the search what it was
     sc = grid(6, sigma=0.5, zones="paper")
     _, normal = _run(sc)
     monkeypatch.setattr(cbs_module, "_MOD", 1)
     _, colliding = _run(sc)
     assert normal.status == colliding.status == "solved"
     assert isinstance(normal.stats, CbsStats) and isinstance(colliding.stats, CbsStats)
-    assert (normal.stats.nodes_expanded, normal.stats.children_duplicate) == (
-        colliding.stats.nodes_expanded, colliding.stats.children_duplicate)
+    assert (normal.stats.nodes_expanded, normal.stats.children_duplicate, normal.stats.low_level_reused) == (
+        colliding.stats.nodes_expanded, colliding.stats.children_duplicate, colliding.stats.low_level_reused)
+    assert normal.stats.low_level_reused > 0  # the memo's sets collide too, and are told apart
     for rid in sc.ids:
         assert normal.trajectories[rid].segments == colliding.trajectories[rid].segments
 
