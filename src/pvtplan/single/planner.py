@@ -37,9 +37,10 @@ Entry = tuple[bytes, int]
 #: every motion continuing from a contained interval's speeds continues just
 #: as well from the containing entry's, and the classes grown from that entry
 #: are searched as exactly as before (their labels carry its past instead).
-#: The earliest arrival is the same; on congested warehouse fleets a third of
-#: the entries go and a plan takes about 0.6 of the time
-#: (tests/test_single_pruning.py checks both against each other and the MILP).
+#: The earliest arrival is the same (tests/test_single_pruning.py checks it
+#: against the planner without pruning; the MILP cross-checks run with it);
+#: re-planning each robot of a 100-robot warehouse fleet against all the
+#: others takes 0.8 of the time (benchmarks/bench_prune.py).
 PRUNE_NESTED = True
 
 
