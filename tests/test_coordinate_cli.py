@@ -83,12 +83,22 @@ def grid10(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def test_a_long_run_shows_progress_and_quiet_does_not(grid10: Path, tmp_path: Path) -> None:
-    loud = subprocess.run([PVTPLAN, "plan", grid10, "-o", tmp_path / "a.json", "--time-limit", "4"],
+@pytest.fixture(scope="module")
+def warehouse40(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """40 warehouse robots: auto improves its first plan until the time limit (the 20-robot
+    grid, which this test used, now ends in about 2 s, before progress shows)."""
+    path = tmp_path_factory.mktemp("warehouse") / "w40.yaml"
+    subprocess.run([PVTPLAN, "scenario", "warehouse", "--robots", "40", "--seed", "0", "-o", path], check=True,
+                   capture_output=True)
+    return path
+
+
+def test_a_long_run_shows_progress_and_quiet_does_not(warehouse40: Path, tmp_path: Path) -> None:
+    loud = subprocess.run([PVTPLAN, "plan", warehouse40, "-o", tmp_path / "a.json", "--time-limit", "4"],
                           capture_output=True, text=True, timeout=60)
     assert loud.returncode == 0, loud.stdout + loud.stderr
     assert "planning: " in loud.stderr and "Traceback" not in loud.stderr
-    quiet = subprocess.run([PVTPLAN, "plan", grid10, "-o", tmp_path / "b.json", "--time-limit", "4", "--quiet"],
+    quiet = subprocess.run([PVTPLAN, "plan", warehouse40, "-o", tmp_path / "b.json", "--time-limit", "4", "--quiet"],
                            capture_output=True, text=True, timeout=60)
     assert quiet.returncode == 0 and "planning: " not in quiet.stderr
     plan = load_plan(tmp_path / "a.json")

@@ -304,8 +304,20 @@ def checked(sc: Scenario, p: Plan, samples: int = 2000) -> None:
     assert not mc.violation
     for row in mc.pairs:
         for z in row.zones:
-            # frequencies at the analytic peak: the bound is not beaten beyond sampling error
-            assert z.ci_at_analytic_peak[0] <= z.analytic_peak + 1e-12, z
+            # frequencies at the analytic peak: the bound is not beaten beyond sampling
+            # error. At 99.9%, not 95%: the bound is tight (convoy.yaml's c3-c4 zone:
+            # analytic 5.3e-4, 50,000 runs 5.8e-4 [4.0e-4, 8.3e-4]), and with a dozen
+            # zones per plan a 95% interval alone misses now and then (4 of 2000 there)
+            hits = round(z.freq_at_analytic_peak * samples)
+            assert wilson_lower(hits, samples, 3.29) <= z.analytic_peak + 1e-12, z
+
+
+def wilson_lower(k: int, n: int, z: float) -> float:
+    """Lower end of the Wilson score interval of k successes in n trials (z: the normal quantile)."""
+    f = k / n
+    centre = f + z * z / (2 * n)
+    spread = z * math.sqrt(f * (1 - f) / n + z * z / (4 * n * n))
+    return max(0.0, (centre - spread) / (1 + z * z / n))
 
 
 def delay_needed(leader: Trajectory, d: float, c: float, sigma: float, p_eps: float) -> float:
