@@ -288,6 +288,30 @@ def test_a_motion_whose_segments_do_not_join_never_reaches_a_plan(caplog: pytest
         assert any("do not join" in r.getMessage() for r in caplog.records), method
 
 
+def test_a_motion_that_runs_backwards_never_reaches_a_plan(caplog: pytest.LogCaptureFixture) -> None:
+    """A planner rounding fault (a wait at -2.4e-8 m/s after a 1e-13 m braking
+    phase, tests/data/backward_wait.json) is caught where the domain receives
+    the motion: the search treats it as no motion instead of the risk model
+    refusing the whole run as bad input, and says so."""
+    from pvtplan.model import Segment, Trajectory
+    from pvtplan.verify import verify_plan
+
+    def backwards_when_constrained(length, limits, obstacles=(), **kwargs):  # type: ignore[no-untyped-def]
+        traj = plan_motion(length, limits, list(obstacles), **kwargs)
+        if not obstacles:
+            return traj
+        first = traj.segments[0]
+        wait = Segment(first.t, 0.0, -2.4e-8, 0.0, 1e-3)  # still joins its neighbour within tolerance
+        return Trajectory((wait, *(g._replace(t=g.t + 1e-3) for g in traj.segments)))
+
+    sc = grid(3, sigma=0.3)
+    for method in ("prior", "pcbs", "pbs", "auto"):
+        caplog.clear()
+        got = plan(sc, method, planner=backwards_when_constrained, time_limit=20)
+        assert got.status != "solved" or verify_plan(sc, got).ok, method
+        assert any("runs backwards" in r.getMessage() for r in caplog.records), method
+
+
 def test_another_conflict_model() -> None:
     """domain= replaces the scenario's RiskDomain, here by one built with the
     paper's zones: the plan is the one of the scenario that asks for them."""

@@ -1,5 +1,6 @@
-"""The single-robot planner expands, at a corner, only the entries whose speed
-interval no other entry there contains (pvtplan.single.planner.PRUNE_NESTED).
+"""The single-robot planner can expand, at a corner, only the entries whose
+speed interval no other entry there contains (pvtplan.single.planner.PRUNE_NESTED,
+off by default until the speed-limited rebuild's rounding fault is fixed).
 The earliest arrival must be the one of the planner without it, on random
 boxes (staircases like a following zone's, crossings, presence, speed
 limits) and on a warehouse fleet's real constraints; every motion must stay
@@ -7,6 +8,8 @@ clear of its boxes by the domain's own before/after rule."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -106,3 +109,32 @@ def test_a_warehouse_fleets_constraints_same_arrivals_and_entries_pruned(monkeyp
             assert pruned.arrival_time == pytest.approx(exact.arrival_time, abs=1e-9), rid
             assert not domain.cuts(rid, constraints, pruned), rid
     assert dropped > 0  # the fleet's staircases do leave nested intervals to prune
+
+
+def _stored_call() -> tuple[tuple[Any, ...], dict[str, Any]]:
+    data = json.loads((Path(__file__).parent / "data" / "backward_wait.json").read_text())
+    args = (data["length"], Limits(*data["limits"]), [Box(*b) for b in data["boxes"]])
+    kwargs = {"v_start": tuple(data["v_start"]), "t_start": data["t_start"], "at_goal": data["at_goal"],
+              "at_start": data["at_start"], "speed_limits": [tuple(x) for x in data["speed_limits"]]}
+    return args, kwargs
+
+
+def backwards(traj: Any) -> list[int]:
+    return [k for k, g in enumerate(traj.segments) if min(g.v, g.v + g.a * g.dt) < -1e-12]
+
+
+def test_the_stored_call_without_pruning_never_runs_backwards(monkeypatch: pytest.MonkeyPatch) -> None:
+    args, kwargs = _stored_call()
+    exact, pruned, dropped = both(monkeypatch, *args, **kwargs)
+    assert exact is not None and pruned is not None and dropped > 0
+    assert not backwards(exact)
+    assert pruned.arrival_time == pytest.approx(exact.arrival_time, abs=1e-9)
+    assert not backwards(plan_motion(*args, **kwargs))  # the default: pruning off
+
+
+@pytest.mark.xfail(strict=True, reason="the speed-limited rebuild's rounding fault that keeps PRUNE_NESTED off: "
+                   "passes once the rebuild clamps its phases (then turn the pruning on)")
+def test_the_stored_call_with_pruning_never_runs_backwards(monkeypatch: pytest.MonkeyPatch) -> None:
+    args, kwargs = _stored_call()
+    _, pruned, _ = both(monkeypatch, *args, **kwargs)
+    assert not backwards(pruned)

@@ -126,6 +126,15 @@ def _broken_join(traj: Trajectory) -> int | None:
             return k
     return None
 
+def _backward(traj: Trajectory) -> int | None:
+    """The first segment k of ``traj`` whose speed is below -1e-9 m/s at either
+    end (as the risk model refuses it), or None."""
+    for k, g in enumerate(traj.segments):
+        if min(g.v, g.v_end) < -1e-9:
+            return k
+    return None
+
+
 class RiskDomain:
     """pvtplan's domain: Gaussian drift, conflict zones from geometry, cover boxes.
 
@@ -240,6 +249,16 @@ class RiskDomain:
                         "robot %r (%d constraints); treated as no motion", broken, broken + 1, rid, len(constraints))
             raise Infeasible(f"the single-robot planner returned a motion whose segments {broken} and "
                              f"{broken + 1} do not join")
+        back = _backward(traj)
+        if back is not None:
+            # a motion that runs backwards (seen once: -2.4e-8 m/s after a braking
+            # phase of 1e-13 m, tests/data/backward_wait.json) would make the risk
+            # model refuse the whole search as bad input
+            seg = traj.segments[back]
+            log.warning("the single-robot planner returned a motion whose segment %d runs backwards (%.3g m/s) for "
+                        "robot %r (%d constraints); treated as no motion", back, min(seg.v, seg.v_end), rid,
+                        len(constraints))
+            raise Infeasible(f"the single-robot planner returned a motion whose segment {back} runs backwards")
         return traj
 
     # -- pairs ----------------------------------------------------------------

@@ -15,9 +15,9 @@ at every later corner, with its two extremal examples (fast-then-slow for the
 lowest speed, slow-then-fast for the highest); an example that is
 collision-free contributes its end speed to the class it runs through, both
 together the whole interval when they share one. Within a class only the
-hull is kept, and an entry whose interval lies inside another's at the same
-corner is not expanded: what follows a corner depends on the state there,
-not on the class (``planner.PRUNE_NESTED``). This is exact: the extreme speed of a class is always attained
+hull is kept. An entry whose interval lies inside another's at the same
+corner need not be expanded, since what follows a corner depends on the
+state there, not on the class (``planner.PRUNE_NESTED``, off for now). This is exact: the extreme speed of a class is always attained
 by the example from the last corner that the extremal motion touches. The
 goal is tried from the start and every (corner, class, interval) with the
 fastest admissible profile, and the motion is rebuilt from back-pointers

@@ -38,10 +38,15 @@ Entry = tuple[bytes, int]
 #: as well from the containing entry's, and the classes grown from that entry
 #: are searched as exactly as before (their labels carry its past instead).
 #: The earliest arrival is the same (tests/test_single_pruning.py checks it
-#: against the planner without pruning; the MILP cross-checks run with it);
-#: re-planning each robot of a 100-robot warehouse fleet against all the
-#: others takes 0.8 of the time (benchmarks/bench_prune.py).
-PRUNE_NESTED = True
+#: against the planner without pruning); re-planning each robot of a
+#: 100-robot warehouse fleet against all the others takes 0.8 of the time
+#: (benchmarks/bench_prune.py). OFF for now: the other paths it takes through
+#: the speed-limited rebuild reach a rounding fault there (a braking phase of
+#: a few 1e-13 m lasting 2% too long, then a wait at -2.4e-8 m/s; the risk
+#: model refuses such a motion), on one call of a one-lane 50-robot fleet
+#: (tests/data/backward_wait.json, tests/test_single_pruning.py). Turn it on
+#: once the rebuild clamps its phases.
+PRUNE_NESTED = False
 
 
 @dataclass
