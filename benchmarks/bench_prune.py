@@ -11,7 +11,8 @@ alone first), then re-plans every robot against the boxes of all the others'
 motions (what an LNS repair asks), once with pruning off and once on, in
 alternation in this process. Prints the planner's time each way, their ratio,
 and how many arrivals differ (must be 0: the pruning keeps the earliest
-arrival) and how many entries were pruned.
+arrival) and how many entries were pruned. (The pruning is off by default:
+see the comment on PRUNE_NESTED.)
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ def main() -> None:
         return kept
 
     planner.Planner._widest = counting  # type: ignore[method-assign]
+    default = planner.PRUNE_NESTED
     for k in range(args.rounds):
         times: dict[bool, float] = {False: 0.0, True: 0.0}
         arrivals: dict[bool, list[float]] = {False: [], True: []}
@@ -70,7 +72,7 @@ def main() -> None:
         differ = sum(abs(a - b) > 1e-9 for a, b in zip(arrivals[False], arrivals[True]))
         print(f"round {k + 1}: without pruning {times[False]:.2f} s, with {times[True]:.2f} s, ratio "
               f"{times[True] / times[False]:.2f}; arrivals that differ: {differ}; entries pruned: {dropped[0]}")
-    planner.PRUNE_NESTED = True
+    planner.PRUNE_NESTED = default
 
 
 if __name__ == "__main__":
