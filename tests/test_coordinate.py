@@ -6,6 +6,7 @@ import itertools
 import math
 import re
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -270,7 +271,6 @@ def test_a_motion_whose_segments_do_not_join_never_reaches_a_plan(caplog: pytest
     is caught where the domain receives the motion: the search treats it as no
     motion, says so, and every plan it calls solved passes verify."""
     from pvtplan.model import Segment, Trajectory
-    from pvtplan.verify import verify_plan
 
     def broken_when_constrained(length, limits, obstacles=(), **kwargs):  # type: ignore[no-untyped-def]
         traj = plan_motion(length, limits, list(obstacles), **kwargs)
@@ -280,12 +280,20 @@ def test_a_motion_whose_segments_do_not_join_never_reaches_a_plan(caplog: pytest
         moved = Segment(last.t - 0.26, last.p, last.v, last.a, last.dt)
         return Trajectory((*traj.segments[:-1], moved))
 
+    guarded(broken_when_constrained, "do not join", caplog)
+
+
+def guarded(planner: Any, warning: str, caplog: pytest.LogCaptureFixture) -> None:
+    """Every method with a faulty ``planner`` on a small grid: what it calls
+    solved passes verify, and the domain's guard said ``warning``."""
+    from pvtplan.verify import verify_plan
+
     sc = grid(3, sigma=0.3)
     for method in ("prior", "pcbs", "pbs", "auto"):
         caplog.clear()
-        got = plan(sc, method, planner=broken_when_constrained, time_limit=20)
+        got = plan(sc, method, planner=planner, time_limit=20)
         assert got.status != "solved" or verify_plan(sc, got).ok, method
-        assert any("do not join" in r.getMessage() for r in caplog.records), method
+        assert any(warning in r.getMessage() for r in caplog.records), method
 
 
 def test_a_motion_that_runs_backwards_never_reaches_a_plan(caplog: pytest.LogCaptureFixture) -> None:
@@ -294,7 +302,6 @@ def test_a_motion_that_runs_backwards_never_reaches_a_plan(caplog: pytest.LogCap
     the motion: the search treats it as no motion instead of the risk model
     refusing the whole run as bad input, and says so."""
     from pvtplan.model import Segment, Trajectory
-    from pvtplan.verify import verify_plan
 
     def backwards_when_constrained(length, limits, obstacles=(), **kwargs):  # type: ignore[no-untyped-def]
         traj = plan_motion(length, limits, list(obstacles), **kwargs)
@@ -304,12 +311,7 @@ def test_a_motion_that_runs_backwards_never_reaches_a_plan(caplog: pytest.LogCap
         wait = Segment(first.t, 0.0, -2.4e-8, 0.0, 1e-3)  # still joins its neighbour within tolerance
         return Trajectory((wait, *(g._replace(t=g.t + 1e-3) for g in traj.segments)))
 
-    sc = grid(3, sigma=0.3)
-    for method in ("prior", "pcbs", "pbs", "auto"):
-        caplog.clear()
-        got = plan(sc, method, planner=backwards_when_constrained, time_limit=20)
-        assert got.status != "solved" or verify_plan(sc, got).ok, method
-        assert any("runs backwards" in r.getMessage() for r in caplog.records), method
+    guarded(backwards_when_constrained, "runs backwards", caplog)
 
 
 def test_another_conflict_model() -> None:

@@ -34,6 +34,7 @@ from ..risk import (
     pair_peak,
 )
 from ..risk.bands import BAND_STEP, band_cover, band_peak
+from ..risk.occupancy import backward_segment
 from ..single import plan_motion
 from ..tolerances import CUT_TOL, DET_TOL, POS_TOL, REL_TOL
 from .contract import Conflict, Counters, Domain
@@ -123,14 +124,6 @@ def _broken_join(traj: Trajectory) -> int | None:
     for k in range(len(segs) - 1):
         g, h = segs[k], segs[k + 1]
         if abs(h.t - g.t_end) > JOIN_TOL or abs(h.p - g.p_end) > JOIN_TOL or abs(h.v - g.v_end) > JOIN_TOL:
-            return k
-    return None
-
-def _backward(traj: Trajectory) -> int | None:
-    """The first segment k of ``traj`` whose speed is below -1e-9 m/s at either
-    end (as the risk model refuses it), or None."""
-    for k, g in enumerate(traj.segments):
-        if min(g.v, g.v_end) < -1e-9:
             return k
     return None
 
@@ -249,15 +242,15 @@ class RiskDomain:
                         "robot %r (%d constraints); treated as no motion", broken, broken + 1, rid, len(constraints))
             raise Infeasible(f"the single-robot planner returned a motion whose segments {broken} and "
                              f"{broken + 1} do not join")
-        back = _backward(traj)
+        back = backward_segment(traj)
         if back is not None:
             # a motion that runs backwards (seen once: -2.4e-8 m/s after a braking
             # phase of 1e-13 m, tests/data/backward_wait.json) would make the risk
             # model refuse the whole search as bad input
             seg = traj.segments[back]
-            log.warning("the single-robot planner returned a motion whose segment %d runs backwards (%.3g m/s) for "
-                        "robot %r (%d constraints); treated as no motion", back, min(seg.v, seg.v_end), rid,
-                        len(constraints))
+            log.warning("the single-robot planner returned a motion whose segment %d runs backwards (v %.3g to "
+                        "%.3g m/s, dt %.3g s) for robot %r (%d constraints); treated as no motion", back, seg.v,
+                        seg.v_end, seg.dt, rid, len(constraints))
             raise Infeasible(f"the single-robot planner returned a motion whose segment {back} runs backwards")
         return traj
 

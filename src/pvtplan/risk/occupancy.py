@@ -56,7 +56,7 @@ from .bnb import _INITIAL_PIECES, _ROOT_WIDTH, _bracket_roots, _dense_partition,
 from .gaussian import Clock, _prob, _prob_lower, _prob_upper, distance_clock, elapsed_clock
 from .presence import PAPER, RobotModel
 
-__all__ = ["Occupancy", "OccupancyCache", "occupancy_of"]
+__all__ = ["Occupancy", "OccupancyCache", "backward_segment", "occupancy_of"]
 
 
 class Occupancy:
@@ -432,13 +432,24 @@ def _checked(sigma: float, zone: Interval, det_tol: float, who: str) -> tuple[fl
     return float(sigma), a, b
 
 
-def _check_monotone(tr: Trajectory, who: str) -> None:
+def backward_segment(tr: Trajectory) -> int | None:
+    """The first segment of ``tr`` that runs backwards (a speed below -1e-9 m/s
+    at either end) or back in time (dt < 0), or None: the risk model takes
+    non-decreasing motions only."""
     for k, seg in enumerate(tr.segments):
         if min(seg.v, seg.v_end) < -1e-9 or seg.dt < 0:
-            raise InvalidInput(
-                f"{who}trajectory segment {k} must be non-decreasing with dt >= 0, "
-                f"got v={seg.v}, v_end={seg.v_end}, dt={seg.dt}"
-            )
+            return k
+    return None
+
+
+def _check_monotone(tr: Trajectory, who: str) -> None:
+    k = backward_segment(tr)
+    if k is not None:
+        seg = tr.segments[k]
+        raise InvalidInput(
+            f"{who}trajectory segment {k} must be non-decreasing with dt >= 0, "
+            f"got v={seg.v}, v_end={seg.v_end}, dt={seg.dt}"
+        )
 
 
 def _compute_windows(ti: Occupancy, level: float) -> list[Interval]:

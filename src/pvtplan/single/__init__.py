@@ -15,10 +15,11 @@ at every later corner, with its two extremal examples (fast-then-slow for the
 lowest speed, slow-then-fast for the highest); an example that is
 collision-free contributes its end speed to the class it runs through, both
 together the whole interval when they share one. Within a class only the
-hull is kept. An entry whose interval lies inside another's at the same
-corner need not be expanded, since what follows a corner depends on the
-state there, not on the class (``planner.PRUNE_NESTED``, off for now). This is exact: the extreme speed of a class is always attained
-by the example from the last corner that the extremal motion touches. The
+hull is kept. This is exact: the extreme speed of a class is always attained
+by the example from the last corner that the extremal motion touches. (An
+entry whose interval lies inside another's at the same corner need not be
+expanded either, since what follows a corner depends on the state there,
+not on the class: ``planner.PRUNE_NESTED``, off for now.) The
 goal is tried from the start and every (corner, class, interval) with the
 fastest admissible profile, and the motion is rebuilt from back-pointers
 (interior speeds of a class as convex combinations of its two extremes).
@@ -162,10 +163,9 @@ def plan_motion(
         # waiting at its station the robot is off its path: no box holds it at
         # p = 0; the motion returned starts when it departs, as late as its
         # waits on the floor allow (the same arrival: late.py)
-        boxes = [_off_start(b) for b in obstacles]
         absent = spec._replace(at_start="absent")
-        first = departure(_within(_plan(limits, boxes, absent), limits))
-        return depart_late(first, _relevant_boxes(boxes, absent)[0])
+        bx, t_park = _relevant_boxes([_off_start(b) for b in obstacles], absent)
+        return depart_late(departure(_within(_plan_relevant(limits, absent, bx, t_park), limits)), bx)
     return _within(_plan(limits, obstacles, spec), limits)
 
 
@@ -219,8 +219,12 @@ def departure(traj: Trajectory) -> Trajectory:
 
 
 def _plan(limits: Limits, obstacles: Iterable[Box], spec: Spec) -> Trajectory:
+    return _plan_relevant(limits, spec, *_relevant_boxes(obstacles, spec))
+
+
+def _plan_relevant(limits: Limits, spec: Spec, bx: FArr, t_park: float) -> Trajectory:
+    """:func:`_plan` on the boxes that matter (:func:`_relevant_boxes`)."""
     dyn = Dyn.of(limits)
-    bx, t_park = _relevant_boxes(obstacles, spec)
     if spec.speed_limits:
         return _plan_limited(dyn, limits, spec, bx, t_park)
     horizon = spec.horizon

@@ -29,8 +29,8 @@ from ..model import Segment, Trajectory
 from ..tolerances import POS_TOL
 from .profiles import FArr
 
-#: A segment with |v| and |a| below these stands still (the planner's waits
-#: carry speeds of a few ulps of v_max).
+#: A segment without acceleration and with |v| below this stands still (the
+#: planner's waits carry speeds of a few ulps of v_max).
 _STILL_V = 1e-9
 
 #: Bisection steps for a partial shift (the shift found is within 2^-20 of
@@ -90,13 +90,10 @@ def depart_late(traj: Trajectory, rows: FArr) -> Trajectory:
         wait = _first_wait(segs, start)
         if wait is None:
             break
-        k, m = wait
-        if k == 0:
-            start = m  # standing at its departure: cannot happen after departure(), kept simple
-            continue
+        k, m = wait  # k >= 1: the motion starts at p = 0, and a standstill is at p > 0
         lo_t, hi_t = segs[0].t, segs[m - 1].t_end
         # only boxes over the changed stretch of time can be met anew
-        near = rows[(rows[:, 0] < hi_t) & (rows[:, 1] > lo_t)] if rows.shape[0] else rows
+        near = rows[(rows[:, 0] < hi_t) & (rows[:, 1] > lo_t)]
         length = hi_t - segs[k].t
         candidate = _shifted(segs, k, m, length)
         if _clear(Trajectory(candidate), near):
